@@ -1,0 +1,126 @@
+"""Interval selection: top-k batches and plain uniform batches take turns."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict import NestedKey
+from torchrl.data.replay_buffers.storages import Storage
+
+from torchrl_select.topk import EMPTY_STORAGE_ERROR, Index, TopKRewardSampler, check_positive_int
+
+
+class IntervalSampler(TopKRewardSampler):
+    """Alternates top-|reward| batches with uniform batches (the report's interval data selection).
+
+    The pattern is ``selected_batches`` batches drawn as :class:`TopKRewardSampler` does, then
+    ``uniform_batches`` batches drawn as :class:`~torchrl.data.RandomSampler` does, repeating
+    (report §2.2, Fig. 4). The defaults make them take turns one by one.
+
+    The position in the pattern is sampler state: it is saved by ``rb.state_dict()`` and
+    ``rb.dumps()``, restored by ``rb.load_state_dict()`` and ``rb.loads()`` (so a resumed run
+    continues the exact pattern), and reset by ``rb.empty()``. The pattern counts the batches the
+    sampler *produces*: with ``prefetch > 0`` the buffer samples ahead in worker threads, so the
+    pattern runs over produced batches in order of production, which is also the order in which
+    they are handed out.
+
+    Args:
+        T (int, optional): candidates drawn per kept transition in a selected batch.
+            Defaults to ``2``.
+
+    Keyword Args:
+        reward_key (NestedKey, optional): where the reward is stored. Defaults to
+            ``("next", "reward")``.
+        selected_batches (int, optional): top-k batches per period. Defaults to ``1``.
+        uniform_batches (int, optional): uniform batches per period. Defaults to ``1``.
+        check_finite (bool, optional): raise on NaN or infinite rewards among the candidates of
+            a selected batch. Defaults to ``True``.
+        return_info (bool, optional): add ``"selected"`` (whether the batch is a top-k one) and
+            ``"selection_threshold"`` (NaN for uniform batches) to the info, and hence to each
+            batch of a TensorDictReplayBuffer. Defaults to ``False``.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+        >>> from torchrl_select import IntervalSampler
+        >>> rb = TensorDictReplayBuffer(
+        ...     storage=LazyTensorStorage(1000),
+        ...     sampler=IntervalSampler(T=2, selected_batches=2, uniform_batches=1,
+        ...                             return_info=True),
+        ...     batch_size=64,
+        ... )
+        >>> data = TensorDict(
+        ...     next=TensorDict(reward=torch.randn(1000, 1), batch_size=[1000]), batch_size=[1000]
+        ... )
+        >>> _ = rb.extend(data)
+        >>> [bool(rb.sample()["selected"][0]) for _ in range(6)]
+        [True, True, False, True, True, False]
+    """
+
+    def __init__(
+        self,
+        T: int = 2,
+        *,
+        reward_key: NestedKey | Sequence[str] = ("next", "reward"),
+        selected_batches: int = 1,
+        uniform_batches: int = 1,
+        check_finite: bool = True,
+        return_info: bool = False,
+    ) -> None:
+        super().__init__(
+            T, reward_key=reward_key, check_finite=check_finite, return_info=return_info
+        )
+        self.selected_batches = check_positive_int(selected_batches, "selected_batches")
+        self.uniform_batches = check_positive_int(uniform_batches, "uniform_batches")
+        self.batches_drawn = 0
+
+    requires_shared_state = True
+
+    @property
+    def next_is_selected(self) -> bool:
+        """Whether the next batch drawn is a top-k batch."""
+        period = self.selected_batches + self.uniform_batches
+        return self.batches_drawn % period < self.selected_batches
+
+    def sample(self, storage: Storage, batch_size: int) -> tuple[Index, dict]:
+        if len(storage) == 0:
+            raise RuntimeError(EMPTY_STORAGE_ERROR)
+        selected = self.next_is_selected
+        if selected:
+            index, info = super().sample(storage, batch_size)
+        else:
+            index, info = storage._rand_given_ndim(batch_size), {}
+        self.batches_drawn += 1
+        if self.return_info:
+            info["selected"] = torch.tensor(selected)
+            info.setdefault("selection_threshold", torch.tensor(float("nan")))
+        return index, info
+
+    def _empty(self) -> None:
+        self.batches_drawn = 0
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"batches_drawn": self.batches_drawn}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        self.batches_drawn = int(state_dict["batches_drawn"])
+
+    def dumps(self, path) -> None:
+        path = Path(path)
+        path.mkdir(parents=True, exist_ok=True)
+        (path / "interval_sampler.json").write_text(json.dumps(self.state_dict()))
+
+    def loads(self, path) -> None:
+        self.load_state_dict(json.loads((Path(path) / "interval_sampler.json").read_text()))
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(T={self.T}, reward_key={self.key!r}, "
+            f"selected_batches={self.selected_batches}, uniform_batches={self.uniform_batches}, "
+            f"batches_drawn={self.batches_drawn})"
+        )

@@ -1,0 +1,227 @@
+"""Top-k selection: draw ``T`` batches' worth uniformly, keep the transitions scoring highest."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import torch
+from tensordict import NestedKey
+from torchrl.data.replay_buffers.samplers import Sampler
+from torchrl.data.replay_buffers.storages import Storage
+
+from torchrl_select._keys import gather_column, normalize_key, stored_column
+
+# The message TorchRL's own samplers raise on an empty storage, so that callers see one error.
+EMPTY_STORAGE_ERROR = "Cannot sample from an empty storage."
+
+Index = torch.Tensor | tuple[torch.Tensor, ...]
+
+
+def check_positive_int(value: Any, name: str, *, minimum: int = 1) -> int:
+    """Returns ``value`` if it is an int (not a bool) ``>= minimum``, else raises a clear error."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(
+            f"{name} must be an int >= {minimum}, got {value!r} of type {type(value).__name__}."
+        )
+    if value < minimum:
+        raise ValueError(f"{name} must be an int >= {minimum}, got {value}.")
+    return value
+
+
+class TopKSampler(Sampler):
+    """Draws ``T * batch_size`` transitions uniformly, keeps the ``batch_size`` scoring highest.
+
+    The score of a transition is the value stored under ``key`` (its absolute value by default).
+    Candidates are drawn with replacement from the filled part of the storage, with the generator
+    the replay buffer hands its sampler, so a seeded buffer samples reproducibly. Only the scored
+    column of the candidates is read, never their whole rows; the returned indices have the
+    storage's own format (a tuple of tensors for storages with ``ndim > 1``).
+
+    Selection changes the training distribution towards high-scoring transitions and applies no
+    importance weights. Because candidates are drawn with replacement, a large ``T`` keeps the same
+    few high-scoring transitions over and over (the method report found ``T >= 3`` slower than
+    ``T = 2`` for that reason). Ties are broken by :func:`torch.topk`, i.e. arbitrarily.
+
+    Args:
+        T (int, optional): how many batches' worth of candidates to draw. ``T=1`` draws exactly what
+            :class:`~torchrl.data.RandomSampler` draws from the same generator and reads no scores.
+            Defaults to ``2``.
+
+    Keyword Args:
+        key (NestedKey): the stored entry to score, one scalar per transition (shape ``[..., 1]`` or
+            ``[...]``). A list (as Hydra hands it over from YAML) is read as a nested key.
+        absolute (bool, optional): rank by ``|value|`` if ``True``, by ``value`` if ``False``.
+            Defaults to ``True``.
+        check_finite (bool, optional): raise if a candidate's score is NaN or infinite
+            (:func:`torch.topk` ranks NaN highest, so it would otherwise be preferred). Switch it
+            off only if the stored values are guaranteed finite: on CUDA storages the check costs
+            a host synchronisation per batch. Defaults to ``True``.
+        return_info (bool, optional): add ``"selection_threshold"`` (the lowest kept score) to the
+            sample's info. :class:`~torchrl.data.TensorDictReplayBuffer` writes every info entry
+            into the batch, which costs time on every call, hence opt-in. Defaults to ``False``.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+        >>> from torchrl_select import TopKSampler
+        >>> rb = TensorDictReplayBuffer(
+        ...     storage=LazyTensorStorage(100),
+        ...     sampler=TopKSampler(T=3, key="score"),
+        ...     batch_size=8,
+        ... )
+        >>> _ = rb.extend(TensorDict(score=torch.linspace(-1, 1, 100), batch_size=[100]))
+        >>> batch = rb.sample()
+        >>> bool(batch["score"].abs().mean() > 0.5)
+        True
+    """
+
+    requires_shared_state = False
+
+    def __init__(
+        self,
+        T: int = 2,
+        *,
+        key: NestedKey | Sequence[str],
+        absolute: bool = True,
+        check_finite: bool = True,
+        return_info: bool = False,
+    ) -> None:
+        self.T = check_positive_int(T, "T")
+        self.key = normalize_key(key)
+        self.absolute = bool(absolute)
+        self.check_finite = bool(check_finite)
+        self.return_info = bool(return_info)
+
+    def sample(self, storage: Storage, batch_size: int) -> tuple[Index, dict]:
+        if len(storage) == 0:
+            raise RuntimeError(EMPTY_STORAGE_ERROR)
+        if self.T == 1:
+            return storage._rand_given_ndim(batch_size), {}
+        candidates = storage._rand_given_ndim(batch_size * self.T)
+        scores = self._scores(storage, candidates)
+        kept_scores, kept = torch.topk(scores, batch_size, sorted=False)
+        if isinstance(candidates, tuple):
+            index = tuple(dim_index[kept] for dim_index in candidates)
+        else:
+            index = candidates[kept]
+        if self.return_info:
+            return index, {"selection_threshold": kept_scores.min()}
+        return index, {}
+
+    def _scores(self, storage: Storage, candidates: Index) -> torch.Tensor:
+        column = stored_column(storage, self.key, type(self).__name__)
+        if column is not None:
+            values = column[candidates]
+        else:
+            values = gather_column(storage, candidates, self.key, type(self).__name__)
+        num_candidates = values.shape[0]
+        if values.shape[1:] not in ((), (1,)):
+            raise ValueError(
+                f"{type(self).__name__} ranks one scalar per transition: {self.key!r} must have "
+                f"shape [..., 1] or [...] per stored transition, got trailing shape "
+                f"{tuple(values.shape[1:])} (e.g. one reward per agent). Store a scalar score "
+                f"under its own key and select on that key instead."
+            )
+        values = values.reshape(num_candidates)
+        if self.check_finite and not torch.isfinite(values).all():
+            bad = values[~torch.isfinite(values)]
+            raise ValueError(
+                f"{type(self).__name__} found non-finite values ({bad.unique().tolist()}) under "
+                f"{self.key!r} among the sampled candidates; a NaN would be ranked highest. Clean "
+                f"the data before it enters the buffer (or pass check_finite=False only if the "
+                f"stored values are guaranteed finite)."
+            )
+        return values.abs() if self.absolute else values
+
+    def _empty(self) -> None:
+        pass
+
+    def state_dict(self) -> dict[str, Any]:
+        return {}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        return
+
+    def dumps(self, path) -> None:
+        # Stateless, like RandomSampler: nothing to write.
+        ...
+
+    def loads(self, path) -> None: ...
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(T={self.T}, key={self.key!r}, absolute={self.absolute}, "
+            f"check_finite={self.check_finite}, return_info={self.return_info})"
+        )
+
+
+class TopKRewardSampler(TopKSampler):
+    """The report's data selection: of ``T * batch_size`` uniform draws, keep the largest |reward|.
+
+    For batch size ``N`` it draws ``N * T`` transitions uniformly (with replacement) and keeps the
+    ``N`` with the largest absolute reward (report §2.2, Fig. 3). It is :class:`TopKSampler` with
+    ``key=reward_key`` and ``absolute=True``; see there for the details, and the caveats: selection
+    shifts the training distribution, applies no importance weights, and repeats transitions more
+    as ``T`` grows.
+
+    Args:
+        T (int, optional): candidates drawn per kept transition. ``T=1`` is uniform sampling.
+            Defaults to ``2`` (the setting the report found fastest).
+
+    Keyword Args:
+        reward_key (NestedKey, optional): where the reward is stored. Defaults to
+            ``("next", "reward")``, where TorchRL's collectors put it.
+        check_finite (bool, optional): raise on NaN or infinite rewards among the candidates.
+            Defaults to ``True``.
+        return_info (bool, optional): add ``"selection_threshold"`` (the smallest kept |reward|)
+            to the info, and hence to each batch of a TensorDictReplayBuffer. Defaults to
+            ``False``.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+        >>> from torchrl_select import TopKRewardSampler
+        >>> _ = torch.manual_seed(0)
+        >>> rb = TensorDictReplayBuffer(
+        ...     storage=LazyTensorStorage(1000),
+        ...     sampler=TopKRewardSampler(T=2),
+        ...     batch_size=64,
+        ... )
+        >>> data = TensorDict(
+        ...     observation=torch.randn(1000, 17),
+        ...     next=TensorDict(reward=torch.randn(1000, 1), batch_size=[1000]),
+        ...     batch_size=[1000],
+        ... )
+        >>> _ = rb.extend(data)
+        >>> batch = rb.sample()
+        >>> batch["next", "reward"].shape
+        torch.Size([64, 1])
+        >>> # kept |rewards| sit around the 75th percentile of the buffer's (50th for uniform)
+        >>> bool(batch["next", "reward"].abs().mean() > data["next", "reward"].abs().mean())
+        True
+    """
+
+    def __init__(
+        self,
+        T: int = 2,
+        *,
+        reward_key: NestedKey | Sequence[str] = ("next", "reward"),
+        check_finite: bool = True,
+        return_info: bool = False,
+    ) -> None:
+        super().__init__(
+            T, key=reward_key, absolute=True, check_finite=check_finite, return_info=return_info
+        )
+
+    @property
+    def reward_key(self) -> NestedKey:
+        return self.key
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(T={self.T}, reward_key={self.key!r}, "
+            f"check_finite={self.check_finite}, return_info={self.return_info})"
+        )
