@@ -1,0 +1,57 @@
+# Training config of examples/ddpg_halfcheetah.py. Keys follow TorchRL's sota DDPG config
+# (sota-implementations/ddpg/config.yaml) where one exists; the schema
+# (torchrl_select/training/schema.py) rejects unknown keys and bad values.
+defaults:
+  - torchrl_select_train_schema
+  - env: halfcheetah
+  - sampler: uniform
+  - exploration: ou
+  - network: sota_mlp
+  - algo: ddpg
+  - _self_
+  - experiment: null
+
+seed: 0
+device: auto          # auto: CUDA when present, else CPU
+threads: 1            # torch threads; 1 measured fastest on the 2-core CPU (benchmarks/bench_training.py)
+compile: false        # torch.compile the update step
+
+collector:
+  total_frames: 1_000_000        # includes the init_random_frames
+  init_random_frames: 25_000     # random actions, no updates
+  frames_per_batch: 1000
+
+replay_buffer:
+  size: 1_000_000
+  storage: lazy_tensor           # lazy_tensor (RAM) | lazy_memmap (replay_buffer.scratch_dir)
+  scratch_dir: null
+  prefetch: 0                    # sample() in worker threads; 0 = off (faster here)
+
+optim:
+  batch_size: 256
+  utd_ratio: 1.0                 # updates per collected frame
+  actor_lr: 3.0e-4
+  critic_lr: 3.0e-4
+  weight_decay: 1.0e-4           # both networks, as in the sota script
+  critic_weight_decay: null      # null: use weight_decay
+  gamma: 0.99
+  loss_function: l2
+  target_update_polyak: 0.995    # target ← polyak·target + (1-polyak)·online  (τ = 1 - polyak)
+  fused: true                    # fused Adam kernel
+
+logger:
+  backend: csv                   # csv | tensorboard | wandb | none
+  project_name: torchrl_select
+  exp_name: ddpg_${env.name}
+  mode: offline                  # wandb mode
+  eval_iter: 25_000              # evaluate every this many collected frames (and at the end)
+  eval_episodes: 10              # noise-free episodes per evaluation
+  progress_bar: true
+  plot: true
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}

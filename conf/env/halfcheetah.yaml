@@ -1,0 +1,3 @@
+name: HalfCheetah-v5
+library: gymnasium
+max_episode_steps: 1000

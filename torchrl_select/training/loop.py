@@ -1,0 +1,166 @@
+"""The training loop: collect → extend → sample → update, evaluate every ``logger.eval_iter``.
+
+Why not TorchRL's config-driven ``DDPGTrainer`` (``torchrl.trainers.algorithms``)? We weighed
+it: it would own the loop through hooks (replay-buffer, UTD, target-update, logging hooks),
+takes one optimizer with gradient clipping on by default, logs on its own cadence and has no
+place for the two things this project is about — recording the sampled batch's rewards
+and a noise-free evaluation on the frame axis — without writing custom hooks that a reader
+must chase across files. Its components are the same TorchRL parts used here (``Collector``,
+``TensorDictReplayBuffer``, ``DDPGLoss``, ``SoftUpdate``, loggers), so the explicit loop
+below loses nothing and reads top to bottom in the order it runs; it also let us measure
+and remove per-update overhead (benchmarks/bench_training.py).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDictBase
+from torchrl._utils import timeit
+from tqdm import tqdm
+
+from torchrl_select.training.build import Parts, build, instantiate_groups, resolve_device
+from torchrl_select.training.evaluation import evaluate
+from torchrl_select.training.records import (
+    BatchRewardWriter,
+    make_logger,
+    plot_curve,
+    write_finished,
+)
+from torchrl_select.training.schema import validate
+
+REWARD_KEY = ("next", "reward")
+
+
+@dataclass
+class Progress:
+    """Counters of a run (and, later, of a checkpoint)."""
+
+    frames: int = 0
+    updates: int = 0
+    evals: int = 0
+    eval_frames: list[int] = field(default_factory=list)
+    eval_returns: list[float] = field(default_factory=list)
+
+
+def setup(cfg: DictConfig) -> tuple[Parts, torch.device]:
+    """Validates ``cfg``, sets threads and seeds, and builds the run's parts."""
+    validate(cfg)
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    device = resolve_device(cfg.device)
+    builders = instantiate_groups(cfg)  # fails fast: before any env exists
+    return build(cfg, builders, device), device
+
+
+def _episode_metrics(data: TensorDictBase) -> dict[str, float]:
+    done = data["next", "done"].squeeze(-1)
+    if not done.any():
+        return {}
+    return {
+        "train/episode_reward": data["next", "episode_reward"][done].mean().item(),
+        "train/episode_length": data["next", "step_count"][done].float().mean().item(),
+    }
+
+
+def _learn(parts: Parts, num_updates: int, device: torch.device) -> tuple[dict, TensorDictBase]:
+    """``num_updates`` sample+update steps; returns the mean losses and the last batch."""
+    keys, acc, batch = None, None, None
+    for _ in range(num_updates):
+        with timeit("sample"):
+            batch = parts.replay_buffer.sample().to(device)
+        with timeit("update"):
+            losses = parts.learner.update(batch)
+        if keys is None:
+            keys = [k for k in losses.keys(include_nested=False) if k.startswith("loss_")]
+            acc = torch.zeros(len(keys))
+        acc += torch.stack([losses[k] for k in keys]).cpu()
+    means = (acc / num_updates).tolist()
+    return {f"train/{k}": v for k, v in zip(keys, means, strict=True)}, batch
+
+
+def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
+    """Trains per ``cfg`` and writes the run directory's files (see ``records``).
+
+    Args:
+        cfg: the composed config (``conf/config.yaml``).
+        run_dir: the Hydra run directory.
+
+    Returns:
+        The final :class:`Progress`.
+    """
+    start = time.perf_counter()
+    parts, device = setup(cfg)
+    run_dir = Path(run_dir)
+    logger = make_logger(cfg.logger, run_dir, cfg)
+    batch_log = BatchRewardWriter(run_dir, cfg.optim.batch_size)
+    progress = Progress()
+    c = cfg.collector
+    updates_per_batch = int(c.frames_per_batch * cfg.optim.utd_ratio)
+    bar = tqdm(total=c.total_frames, disable=not cfg.logger.progress_bar, unit="frame")
+    learn_start, learn_frames0, last_batch = None, 0, None
+    timeit.erase()
+
+    collector_iter = iter(parts.collector)
+    while progress.frames < c.total_frames:
+        with timeit("collect"):
+            data = next(collector_iter)
+        parts.noise.step(data.numel())  # anneal the exploration noise, stepped by name
+        with timeit("extend"):
+            parts.replay_buffer.extend(data.reshape(-1))
+        progress.frames += data.numel()
+        metrics = _episode_metrics(data)
+
+        if progress.frames >= c.init_random_frames:
+            if learn_start is None:
+                learn_start, learn_frames0 = time.perf_counter(), progress.frames
+            loss_metrics, last_batch = _learn(parts, updates_per_batch, device)
+            progress.updates += updates_per_batch
+            metrics.update(loss_metrics)
+
+        eval_due = progress.frames // cfg.logger.eval_iter > progress.evals
+        if eval_due or progress.frames >= c.total_frames:
+            with timeit("eval"):
+                eval_return = evaluate(
+                    parts.eval_env, parts.actor, cfg.logger.eval_episodes, cfg.env.max_episode_steps
+                )
+            progress.evals = progress.frames // cfg.logger.eval_iter
+            progress.eval_frames.append(progress.frames)
+            progress.eval_returns.append(eval_return)
+            metrics["eval/reward"] = eval_return
+            batch = last_batch if last_batch is not None else parts.replay_buffer.sample()
+            batch_log.write(progress.frames, batch[REWARD_KEY])
+            bar.set_postfix_str(f"eval {eval_return:.1f}", refresh=False)
+
+        metrics.update(timeit.todict(percall=False, prefix="time"))
+        timeit.erase()
+        if learn_start is not None:
+            elapsed = time.perf_counter() - learn_start
+            metrics["time/updates_per_s"] = progress.updates / max(elapsed, 1e-9)
+            metrics["time/frames_per_s"] = (progress.frames - learn_frames0) / max(elapsed, 1e-9)
+            bar.set_postfix(
+                upd_s=f"{metrics['time/updates_per_s']:.0f}",
+                eval=f"{progress.eval_returns[-1]:.1f}" if progress.eval_returns else "-",
+                refresh=False,
+            )
+        if logger is not None:
+            for name, value in metrics.items():
+                logger.log_scalar(name, value, step=progress.frames)
+        bar.update(data.numel())
+
+    bar.close()
+    parts.collector.shutdown()
+    for env in (parts.env, parts.eval_env):
+        if not env.is_closed:
+            env.close()
+    if cfg.logger.plot and progress.eval_frames:
+        title = f"{cfg.env.name} · {OmegaConf.select(cfg, 'sampler._target_')} · seed {cfg.seed}"
+        plot_curve(run_dir, progress.eval_frames, progress.eval_returns, title)
+    write_finished(run_dir, progress.frames, progress.updates, time.perf_counter() - start)
+    return progress

@@ -1,0 +1,160 @@
+"""Structured-config schema of the training scripts.
+
+The YAML files in ``conf/`` are merged onto these dataclasses (the first entry of
+``conf/config.yaml``'s defaults list is :data:`SCHEMA_NAME`), so an unknown key or a
+value of the wrong type fails at composition with Hydra's message naming the key.
+Range checks (``optim.batch_size=-1``) are declared next to each field and run by
+:func:`validate` before anything is built.
+
+The component groups (``sampler``, ``exploration``, ``network``, ``algo``) are
+``_target_`` nodes: they are checked by instantiating them, which happens before the
+first environment step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields, is_dataclass
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import DictConfig, OmegaConf
+
+SCHEMA_NAME = "torchrl_select_train_schema"
+LOGGER_BACKENDS = ("csv", "tensorboard", "wandb", "none", "")
+STORAGES = ("lazy_tensor", "lazy_memmap")
+
+
+def _check(rule: str, predicate: Callable[[Any], bool]) -> dict[str, Any]:
+    return {"rule": rule, "predicate": predicate}
+
+
+POSITIVE = _check("> 0", lambda v: v > 0)
+NON_NEGATIVE = _check(">= 0", lambda v: v >= 0)
+UNIT = _check("in [0, 1]", lambda v: 0.0 <= v <= 1.0)
+UNIT_OPEN = _check("in (0, 1)", lambda v: 0.0 < v < 1.0)
+
+
+def _num(default: Any, check: dict[str, Any] | None = None) -> Any:
+    return field(default=default, metadata={"check": check} if check else {})
+
+
+def _one_of(default: str, allowed: tuple[str, ...]) -> Any:
+    return field(
+        default=default,
+        metadata={"check": _check(f"one of {allowed}", lambda v: v in allowed)},
+    )
+
+
+@dataclass
+class EnvConfig:
+    """``env.*``: which Gymnasium task and how episodes are cut."""
+
+    name: str = "HalfCheetah-v5"
+    library: str = "gymnasium"
+    max_episode_steps: int = _num(1000, POSITIVE)
+
+
+@dataclass
+class CollectorConfig:
+    """``collector.*``: frame budget; ``total_frames`` includes the random frames."""
+
+    total_frames: int = _num(1_000_000, POSITIVE)
+    init_random_frames: int = _num(25_000, NON_NEGATIVE)
+    frames_per_batch: int = _num(1000, POSITIVE)
+
+
+@dataclass
+class ReplayBufferConfig:
+    """``replay_buffer.*``: capacity and storage kind (``lazy_tensor`` or ``lazy_memmap``)."""
+
+    size: int = _num(1_000_000, POSITIVE)
+    storage: str = _one_of("lazy_tensor", STORAGES)
+    scratch_dir: str | None = None
+    prefetch: int = _num(0, NON_NEGATIVE)
+
+
+@dataclass
+class OptimConfig:
+    """``optim.*``: key names follow TorchRL's sota DDPG config where one exists."""
+
+    batch_size: int = _num(256, POSITIVE)
+    utd_ratio: float = _num(1.0, POSITIVE)
+    actor_lr: float = _num(3e-4, POSITIVE)
+    critic_lr: float = _num(3e-4, POSITIVE)
+    weight_decay: float = _num(1e-4, NON_NEGATIVE)
+    critic_weight_decay: float | None = _num(None, NON_NEGATIVE)
+    gamma: float = _num(0.99, UNIT)
+    loss_function: str = _one_of("l2", ("l1", "l2", "smooth_l1"))
+    target_update_polyak: float = _num(0.995, UNIT_OPEN)
+    fused: bool = True
+
+
+@dataclass
+class LoggerConfig:
+    """``logger.*``: backend, evaluation cadence and progress bar."""
+
+    backend: str | None = _one_of("csv", LOGGER_BACKENDS)
+    project_name: str = "torchrl_select"
+    exp_name: str = "ddpg"
+    mode: str = "offline"
+    eval_iter: int = _num(25_000, POSITIVE)
+    eval_episodes: int = _num(10, POSITIVE)
+    progress_bar: bool = True
+    plot: bool = True
+
+
+@dataclass
+class TrainConfig:
+    """The whole training config (``conf/config.yaml``)."""
+
+    seed: int = 0
+    device: str = "auto"
+    threads: int = _num(1, POSITIVE)
+    compile: bool = False
+    env: EnvConfig = field(default_factory=EnvConfig)
+    collector: CollectorConfig = field(default_factory=CollectorConfig)
+    replay_buffer: ReplayBufferConfig = field(default_factory=ReplayBufferConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    logger: LoggerConfig = field(default_factory=LoggerConfig)
+    sampler: Any = None
+    exploration: Any = None
+    network: Any = None
+    algo: Any = None
+
+
+def register_schema() -> None:
+    """Stores :class:`TrainConfig` in Hydra's ConfigStore as :data:`SCHEMA_NAME`."""
+    ConfigStore.instance().store(name=SCHEMA_NAME, node=TrainConfig)
+
+
+def _walk(schema: type, node: Any, prefix: str) -> None:
+    for f in fields(schema):
+        value, key = node[f.name], f"{prefix}{f.name}"
+        if is_dataclass(f.default_factory):  # a nested section such as ``optim``
+            _walk(f.default_factory, value, key + ".")
+            continue
+        check = f.metadata.get("check")
+        if check is not None and value is not None and not check["predicate"](value):
+            raise ValueError(f"Config key '{key}' must be {check['rule']}, got {value!r}.")
+
+
+def validate(cfg: DictConfig) -> None:
+    """Checks value ranges and cross-field rules; raises ``ValueError`` naming the key.
+
+    Args:
+        cfg: the composed training config.
+    """
+    _walk(TrainConfig, cfg, "")
+    c = cfg.collector
+    if c.init_random_frames > c.total_frames:
+        raise ValueError(
+            f"Config key 'collector.init_random_frames' ({c.init_random_frames}) must not "
+            f"exceed 'collector.total_frames' ({c.total_frames})."
+        )
+    for group in ("sampler", "exploration", "network", "algo"):
+        node = cfg[group]
+        if node is None or "_target_" not in node:
+            raise ValueError(f"Config group '{group}' needs an option with a '_target_'.")
+    if OmegaConf.is_missing(cfg, "seed"):
+        raise ValueError("Config key 'seed' is missing.")
