@@ -101,7 +101,8 @@ def test_bootstrap_is_stratified_by_task():
 
 def test_bootstrap_is_reproducible_with_a_seed_and_checks_arguments():
     x = np.arange(10.0)
-    assert stratified_bootstrap_ci(x, reps=300, rng=7) == stratified_bootstrap_ci(x, reps=300, rng=7)
+    first, again = (stratified_bootstrap_ci(x, reps=300, rng=7) for _ in range(2))
+    assert first == again
     with pytest.raises(TypeError, match="reps must be an int"):
         stratified_bootstrap_ci(x, reps=10.0)
     with pytest.raises(ValueError, match="reps must be >= 1"):

@@ -58,7 +58,8 @@ BATCH_REWARDS_CSV = Path("batch_rewards.csv")
 FINISHED_JSON = Path("finished.json")
 
 #: ``fnmatch`` patterns of keys that do not change what is learned: the seed (pooled) and
-#: infrastructure (Hydra itself and its launchers, the device, the logger).
+#: infrastructure: Hydra itself and its launchers, the device, the logger, torch threads,
+#: ``torch.compile``, and where/how the replay buffer stores and prefetches rows.
 DEFAULT_IGNORED_KEYS: tuple[str, ...] = (
     "seed",
     "hydra",
@@ -68,6 +69,11 @@ DEFAULT_IGNORED_KEYS: tuple[str, ...] = (
     "*.device",
     "logger",
     "logger.*",
+    "threads",
+    "compile",
+    "replay_buffer.storage",
+    "replay_buffer.scratch_dir",
+    "replay_buffer.prefetch",
 )
 
 
@@ -191,7 +197,8 @@ def config_key(
 ) -> tuple[tuple[str, str], ...]:
     """The configuration key of a run: group choices merged with overrides, minus ignored keys.
 
-    Choices make a defaulted ``sampler`` and an explicit ``sampler=uniform`` the same key.
+    Choices make a defaulted ``sampler`` and an explicit ``sampler=uniform`` the same key; a
+    ``null`` choice (an unselected optional group, e.g. ``experiment: null``) is left out.
 
     Args:
         choices: ``hydra.runtime.choices``.
@@ -203,11 +210,11 @@ def config_key(
         A sorted tuple of ``(key, value)`` pairs.
 
     Examples:
-        >>> config_key({"sampler": "topk", "hydra/launcher": "joblib"},
+        >>> config_key({"sampler": "topk", "hydra/launcher": "joblib", "experiment": None},
         ...            {"sampler": "topk", "sampler.T": "3", "seed": "4", "device": "cpu"})
         (('sampler', 'topk'), ('sampler.T', '3'))
     """
-    merged = {str(k): str(v) for k, v in choices.items()}
+    merged = {str(k): str(v) for k, v in choices.items() if v is not None}  # null: unselected
     merged.update(overrides)
     return tuple(
         sorted(
