@@ -11,7 +11,13 @@ import torch
 from tensordict import NestedKey
 from torchrl.data.replay_buffers.storages import Storage
 
-from torchrl_select.topk import EMPTY_STORAGE_ERROR, Index, TopKRewardSampler, check_positive_int
+from torchrl_select.topk import (
+    EMPTY_STORAGE_ERROR,
+    Index,
+    TopKRewardSampler,
+    check_positive_int,
+    draw_uniform,
+)
 
 
 class IntervalSampler(TopKRewardSampler):
@@ -88,13 +94,14 @@ class IntervalSampler(TopKRewardSampler):
         return self.batches_drawn % period < self.selected_batches
 
     def sample(self, storage: Storage, batch_size: int) -> tuple[Index, dict]:
-        if len(storage) == 0:
+        filled = len(storage)
+        if filled == 0:
             raise RuntimeError(EMPTY_STORAGE_ERROR)
         selected = self.next_is_selected
         if selected:
             index, info = super().sample(storage, batch_size)
         else:
-            index, info = storage._rand_given_ndim(batch_size), {}
+            index, info = draw_uniform(storage, batch_size, filled), {}
         self.batches_drawn += 1
         if self.return_info:
             info["selected"] = torch.tensor(selected)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -27,6 +28,19 @@ def check_positive_int(value: Any, name: str, *, minimum: int = 1) -> int:
     if value < minimum:
         raise ValueError(f"{name} must be an int >= {minimum}, got {value}.")
     return value
+
+
+def draw_uniform(storage: Storage, count: int, filled: int) -> Index:
+    """Draws ``count`` indices uniformly from the ``filled`` part of ``storage``, as RandomSampler.
+
+    For 1-D storages this is the very draw of ``Storage._rand_given_ndim`` (same generator, same
+    call), made here because TorchRL wraps that method in ``torch.compiler.disable``, whose
+    wrapper costs about 13 µs per call on this CPU: 4 % of a whole ``rb.sample()`` at N=256.
+    """
+    if storage.ndim == 1:
+        device = getattr(storage, "device", None)
+        return torch.randint(0, filled, (count,), generator=storage._rng, device=device)
+    return storage._rand_given_ndim(count)
 
 
 class TopKSampler(Sampler):
@@ -95,45 +109,62 @@ class TopKSampler(Sampler):
         self.return_info = bool(return_info)
 
     def sample(self, storage: Storage, batch_size: int) -> tuple[Index, dict]:
-        if len(storage) == 0:
+        filled = len(storage)
+        if filled == 0:
             raise RuntimeError(EMPTY_STORAGE_ERROR)
         if self.T == 1:
-            return storage._rand_given_ndim(batch_size), {}
-        candidates = storage._rand_given_ndim(batch_size * self.T)
-        scores = self._scores(storage, candidates)
-        kept_scores, kept = torch.topk(scores, batch_size, sorted=False)
+            return draw_uniform(storage, batch_size, filled), {}
+        candidates = draw_uniform(storage, batch_size * self.T, filled)
+        values = self._candidate_values(storage, candidates)
+        if self.absolute:
+            kept_scores, kept = values.abs().topk(batch_size, sorted=False)
+            # topk ranks NaN above +inf above every finite |value|: if any candidate is NaN or
+            # infinite, so is the largest kept score. One scalar check instead of an NT-wide one.
+            if self.check_finite and not math.isfinite(kept_scores.max()):
+                self._raise_non_finite(values)
+        else:
+            if self.check_finite and not torch.isfinite(values).all():
+                self._raise_non_finite(values)
+            kept_scores, kept = values.topk(batch_size, sorted=False)
         if isinstance(candidates, tuple):
             index = tuple(dim_index[kept] for dim_index in candidates)
         else:
-            index = candidates[kept]
+            index = candidates.index_select(0, kept)
         if self.return_info:
             return index, {"selection_threshold": kept_scores.min()}
         return index, {}
 
-    def _scores(self, storage: Storage, candidates: Index) -> torch.Tensor:
-        column = stored_column(storage, self.key, type(self).__name__)
-        if column is not None:
-            values = column[candidates]
+    def _candidate_values(self, storage: Storage, candidates: Index) -> torch.Tensor:
+        """The stored values of the candidates, one per candidate, read from the column only."""
+        owner = type(self).__name__
+        column = stored_column(storage, self.key, owner)
+        if column is None:
+            values = gather_column(storage, candidates, self.key, owner)
+            trailing = values.shape[1:]
         else:
-            values = gather_column(storage, candidates, self.key, type(self).__name__)
-        num_candidates = values.shape[0]
-        if values.shape[1:] not in ((), (1,)):
+            trailing = column.shape[storage.ndim :]
+        if trailing not in ((), (1,)):
             raise ValueError(
-                f"{type(self).__name__} ranks one scalar per transition: {self.key!r} must have "
-                f"shape [..., 1] or [...] per stored transition, got trailing shape "
-                f"{tuple(values.shape[1:])} (e.g. one reward per agent). Store a scalar score "
-                f"under its own key and select on that key instead."
+                f"{owner} ranks one scalar per transition: {self.key!r} must have shape "
+                f"[..., 1] or [...] per stored transition, got trailing shape {tuple(trailing)} "
+                f"(e.g. one reward per agent). Store a scalar score under its own key and select "
+                f"on that key instead."
             )
-        values = values.reshape(num_candidates)
-        if self.check_finite and not torch.isfinite(values).all():
-            bad = values[~torch.isfinite(values)]
-            raise ValueError(
-                f"{type(self).__name__} found non-finite values ({bad.unique().tolist()}) under "
-                f"{self.key!r} among the sampled candidates; a NaN would be ranked highest. Clean "
-                f"the data before it enters the buffer (or pass check_finite=False only if the "
-                f"stored values are guaranteed finite)."
-            )
-        return values.abs() if self.absolute else values
+        if column is None:
+            return values.reshape(-1)
+        if storage.ndim == 1 and column.is_contiguous():
+            # index_select on the flat view costs half of advanced indexing on [max_size, 1].
+            return column.view(-1).index_select(0, candidates)
+        return column[candidates].reshape(-1)
+
+    def _raise_non_finite(self, values: torch.Tensor) -> None:
+        bad = values[~torch.isfinite(values)].unique().tolist()
+        raise ValueError(
+            f"{type(self).__name__} found non-finite values ({bad}) under {self.key!r} among the "
+            f"sampled candidates; a NaN would be ranked highest. Clean the data before it enters "
+            f"the buffer (or pass check_finite=False only if the stored values are guaranteed "
+            f"finite)."
+        )
 
     def _empty(self) -> None:
         pass

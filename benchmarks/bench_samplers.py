@@ -1,0 +1,135 @@
+"""Cost of ``rb.sample()`` per sampler, against TorchRL's RandomSampler measured in the same run.
+
+One HalfCheetah-shaped storage per storage kind (observation 17, action 6, next observation 17,
+reward, done flags; 1M transitions by default) is shared by one TensorDictReplayBuffer per
+sampler. Samplers are timed in blocks of calls, in a freshly shuffled order in every round, so
+that the machine's drift hits all of them alike. Per-call times are bimodal on a shared machine,
+so a sampler's figure is the median over rounds of its block mean, and its ratio is the median
+over rounds of (block mean / RandomSampler's block mean in the same round).
+
+    python benchmarks/bench_samplers.py                 # 1M transitions, N=64 and 256
+    python benchmarks/bench_samplers.py --size 100000 --rounds 5 --calls 50   # quick look
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+
+import torch
+from tensordict import TensorDict
+from torchrl.data import (
+    LazyMemmapStorage,
+    LazyTensorStorage,
+    PrioritizedSampler,
+    RandomSampler,
+    TensorDictReplayBuffer,
+)
+
+from torchrl_select import IntervalSampler, TopKRewardSampler
+
+SAMPLERS: dict[str, Callable[[int], object]] = {
+    "RandomSampler": lambda size: RandomSampler(),
+    "TopK T=1": lambda size: TopKRewardSampler(T=1),
+    "TopK T=2": lambda size: TopKRewardSampler(T=2),
+    "TopK T=3": lambda size: TopKRewardSampler(T=3),
+    "Interval T=2": lambda size: IntervalSampler(T=2),
+    "Prioritized": lambda size: PrioritizedSampler(size, alpha=0.6, beta=0.4),
+}
+
+
+def halfcheetah_transitions(size: int) -> TensorDict:
+    flags = {k: torch.zeros(size, 1, dtype=torch.bool) for k in ("done", "terminated", "truncated")}
+    return TensorDict(
+        observation=torch.randn(size, 17),
+        action=torch.rand(size, 6) * 2 - 1,
+        next=TensorDict(
+            observation=torch.randn(size, 17),
+            reward=torch.randn(size, 1),
+            **flags,
+            batch_size=[size],
+        ),
+        batch_size=[size],
+    )
+
+
+def make_buffers(storage, size: int, batch_size: int) -> tuple[dict, dict]:
+    buffers, skipped = {}, {}
+    for name, make in SAMPLERS.items():
+        try:
+            rb = TensorDictReplayBuffer(storage=storage, sampler=make(size), batch_size=batch_size)
+            if not buffers:
+                rb.extend(halfcheetah_transitions(size))
+            elif name == "Prioritized":
+                rb.sampler.extend(torch.arange(size))  # the storage is already filled
+            rb.sample()
+        except Exception as err:  # noqa: BLE001 - reported, not hidden
+            skipped[name] = f"{type(err).__name__}: {str(err).splitlines()[0][:90]}"
+            continue
+        buffers[name] = rb
+    return buffers, skipped
+
+
+def time_block(rb: TensorDictReplayBuffer, calls: int) -> float:
+    start = time.perf_counter()
+    for _ in range(calls):
+        rb.sample()
+    return (time.perf_counter() - start) / calls
+
+
+def bench(buffers: dict, rounds: int, calls: int) -> dict[str, tuple[float, float]]:
+    names = list(buffers)
+    means: dict[str, list[float]] = {name: [] for name in names}
+    for _ in range(rounds):
+        random.shuffle(names)
+        for name in names:
+            means[name].append(time_block(buffers[name], calls))
+    base = means["RandomSampler"]
+    return {
+        name: (
+            statistics.median(block_means),
+            statistics.median(m / b for m, b in zip(block_means, base, strict=True)),
+        )
+        for name, block_means in means.items()
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", type=int, default=1_000_000, help="stored transitions")
+    parser.add_argument("--batch-sizes", type=int, nargs="+", default=[64, 256])
+    parser.add_argument("--storages", nargs="+", default=["tensor", "memmap"])
+    parser.add_argument("--rounds", type=int, default=15, help="blocks per sampler")
+    parser.add_argument("--calls", type=int, default=100, help="rb.sample() calls per block")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    print(
+        f"torch {torch.__version__}, {args.size:,} transitions, {args.rounds} rounds x "
+        f"{args.calls} calls, {args.threads} thread(s); median block mean, ratio = median of "
+        f"per-round ratios to RandomSampler"
+    )
+    print("| storage | N | sampler | µs / rb.sample() | × RandomSampler |\n|---|---|---|---|---|")
+    notes: dict[str, str] = {}
+    with tempfile.TemporaryDirectory() as scratch:
+        for kind in args.storages:
+            for n in args.batch_sizes:
+                if kind == "tensor":
+                    storage = LazyTensorStorage(args.size)
+                else:
+                    storage = LazyMemmapStorage(args.size, scratch_dir=f"{scratch}/{kind}{n}")
+                buffers, skipped = make_buffers(storage, args.size, n)
+                notes.update(skipped)
+                for name, (seconds, ratio) in bench(buffers, args.rounds, args.calls).items():
+                    print(f"| {kind} | {n} | {name} | {seconds * 1e6:.0f} | {ratio:.3f} |")
+                del buffers, storage
+    for name, why in notes.items():
+        print(f"skipped {name}: {why}")
+
+
+if __name__ == "__main__":
+    main()
