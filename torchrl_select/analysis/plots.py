@@ -45,6 +45,20 @@ def _colour(index: int) -> tuple[float, ...]:
     return plt.get_cmap("tab10")(index % 10)
 
 
+def _draw_threshold(ax: plt.Axes, threshold: float, bands: Sequence[CurveBand]) -> None:
+    """A dotted line at ``threshold`` if it lies near the curves, else a note (keeps the scale)."""
+    low = min(float(b.low.min()) for b in bands)
+    high = max(float(b.high.max()) for b in bands)
+    margin = 0.25 * max(high - low, 1e-9)
+    if low - margin <= threshold <= high + margin:
+        ax.axhline(threshold, color="0.4", ls=":", lw=1, label=f"threshold {threshold:g}")
+    else:
+        where = "above" if threshold > high else "below"
+        ax.text(0.01, 0.99 if where == "above" else 0.01, f"threshold {threshold:g} ({where})",
+                transform=ax.transAxes, va="top" if where == "above" else "bottom",
+                fontsize="small", color="0.4")  # fmt: skip
+
+
 def plot_learning_curves(
     bands: Sequence[CurveBand],
     path: Path | str,
@@ -77,7 +91,7 @@ def plot_learning_curves(
             ax.fill_between(band.frames, band.low, band.high, color=colour, alpha=0.2, lw=0)
         threshold = (thresholds or {}).get(panel)
         if threshold is not None:
-            ax.axhline(threshold, color="0.4", ls=":", lw=1, label=f"threshold {threshold:g}")
+            _draw_threshold(ax, threshold, [b for b in bands if b.panel == panel])
         ax.set_xlabel("collected frames")
         ax.set_ylabel("eval return (IQM across seeds)")
         ax.set_title(panel or f"IQM, {confidence:.0%} stratified-bootstrap CI")

@@ -391,6 +391,14 @@ def _summary_md(analysis: Analysis, table_md: str, batch_md: str | None, opts: d
             batch_md,
             "",
         ]
+    fewest = min(s.n_seeds for s in summaries)
+    if fewest < 5:
+        lines += [
+            f"Caution: a group has only {fewest} seed(s). A percentile bootstrap over so few "
+            "seeds undercovers (with 2 seeds the interval is roughly the range of the two), and "
+            "with 1 seed there is no interval at all; read these intervals as rough.",
+            "",
+        ]
     lines += ["## Groups", ""]
     for s in summaries:
         key = ", ".join(f"{k}={v}" for k, v in s.group.key) or "(no keys)"

@@ -1,0 +1,54 @@
+"""A real (tiny) Hydra sweep through examples/ddpg_halfcheetah.py, then the analysis over it.
+
+Pendulum, 2 samplers x 2 seeds, 600 frames each: real numbers, only tiny (about 40 s on 2 cores).
+"""
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from torchrl_select.analysis.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = [
+    "env=pendulum",
+    "collector.total_frames=600",
+    "collector.init_random_frames=200",
+    "collector.frames_per_batch=200",
+    "replay_buffer.size=1000",
+    "optim.batch_size=32",
+    "optim.utd_ratio=0.5",
+    "logger.eval_iter=200",
+    "logger.eval_episodes=1",
+    "logger.progress_bar=false",
+    "logger.plot=false",
+]
+
+
+@pytest.mark.slow
+def test_tiny_pendulum_sweep_then_analysis(tmp_path, capsys):
+    sweep = tmp_path / "multirun"
+    cmd = [sys.executable, str(ROOT / "examples" / "ddpg_halfcheetah.py"), "-m"]
+    cmd += ["seed=0,1", "sampler=uniform,topk", *TINY, f"hydra.sweep.dir={sweep}"]
+    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert sorted(p.name for p in sweep.iterdir() if p.is_dir()) == ["0", "1", "2", "3"]
+
+    assert main([str(sweep), "--reps", "1000", "--curve-reps", "300"]) == 0
+    assert "4 runs in 2 groups, 0 skipped" in capsys.readouterr().out
+    out = sweep / "analysis"
+    with (out / "table.csv").open(newline="") as fh:
+        rows = {r["sampler"]: r for r in csv.DictReader(fh)}
+    assert set(rows) == {"uniform", "topk"}
+    for row in rows.values():
+        assert row["n_seeds"] == "2" and row["seeds"] == "0 1"
+        assert row["last_frame"] == "600"
+        assert -2000.0 < float(row["final_iqm"]) < 0.0  # Pendulum returns are negative
+        assert row["threshold"] == "-200.0"  # the Pendulum default
+    assert rows["uniform"]["poi"] == "" and 0.0 <= float(rows["topk"]["poi"]) <= 1.0
+    summary = (out / "summary.md").read_text()
+    assert "![batch reward histogram](batch_reward_hist.png)" in summary
+    assert (out / "learning_curves.png").stat().st_size > 0
