@@ -104,7 +104,7 @@ def by_label(analysis):
 def test_groups_pool_seeds_and_known_numbers(tmp_path):
     analysis = analyse(make_sweep(tmp_path / "sweep"), threshold=-350.0, reps=2000, curve_reps=500)
     groups = by_label(analysis)
-    assert list(groups) == ["sampler=uniform, sampler.T=<unset>", "sampler=topk, sampler.T=2"]
+    assert list(groups) == ["sampler=uniform", "sampler=topk, sampler.T=2"]
     uni, top = groups.values()
     assert uni.n_seeds == top.n_seeds == 5
     # finals -400 + seed (seeds 0..4): the IQM cuts one from each end -> mean(-399, -398, -397)
@@ -172,7 +172,7 @@ def test_bad_runs_are_skipped_listed_and_never_averaged_in(tmp_path):
         "malformed": "malformed line 2 of metrics/scalars/eval/reward.csv: '2000;6.0'",
     }
     assert reasons["broken_finished"].startswith("finished.json unreadable")
-    uni = by_label(analysis)["sampler=uniform, sampler.T=<unset>"]
+    uni = by_label(analysis)["sampler=uniform"]
     assert uni.n_seeds == 3 and uni.final[0] == pytest.approx(-399.0)
     summary = (analysis.out / "summary.md").read_text()
     for name, reason in reasons.items():
@@ -284,3 +284,12 @@ def test_default_threshold_by_environment(tmp_path):
     assert default_threshold(run) == 4800.0
     run.choices["env"], run.config["env"] = "hopper", {"name": "Hopper-v5"}
     assert default_threshold(run) is None
+
+
+def test_repeated_seeds_in_one_group_are_flagged(tmp_path):
+    root = tmp_path / "runs"
+    for sweep in ("first", "second"):
+        write_run(root / sweep / "0", seed=0)
+    analysis = analyse(root, reps=100, curve_reps=50)
+    summary = (analysis.out / "summary.md").read_text()
+    assert "pools runs with the same seed (0)" in summary

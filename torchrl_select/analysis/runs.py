@@ -152,10 +152,11 @@ def find_run_dirs(root: Path | str) -> list[Path]:
 
     Examples:
         >>> import tempfile
-        >>> root = Path(tempfile.mkdtemp())
-        >>> for name in ("10", "2", "a/0"):
-        ...     (root / name / ".hydra").mkdir(parents=True)
-        >>> [str(p.relative_to(root)) for p in find_run_dirs(root)]
+        >>> with tempfile.TemporaryDirectory() as tmp:
+        ...     root = Path(tmp)
+        ...     for name in ("10", "2", "a/0"):
+        ...         (root / name / ".hydra").mkdir(parents=True)
+        ...     [str(p.relative_to(root)) for p in find_run_dirs(root)]
         ['2', '10', 'a/0']
     """
     root = Path(root)
@@ -361,7 +362,8 @@ def load_runs(root: Path | str) -> tuple[list[Run], list[SkippedRun]]:
 def group_runs(runs: list[Run], ignored: tuple[str, ...] = DEFAULT_IGNORED_KEYS) -> list[Group]:
     """Pool runs of equal configuration key; label each group by the keys that differ.
 
-    Groups come uniform first, then in order of their labels.
+    Groups come uniform first, then in order of their labels. A label lists the keys whose value
+    differs between groups, leaving out those a group does not set (``sampler.T`` for uniform).
 
     Args:
         runs: usable runs.
@@ -379,7 +381,8 @@ def group_runs(runs: list[Run], ignored: tuple[str, ...] = DEFAULT_IGNORED_KEYS)
     varying = [k for k in all_keys if len({dict(g.key).get(k) for g in groups}) > 1]
     for group in groups:
         values = dict(group.key)
-        group.label = ", ".join(f"{k}={values.get(k, '<unset>')}" for k in varying) or "all runs"
+        shown = [f"{k}={values[k]}" for k in varying if k in values]
+        group.label = ", ".join(shown) or "all runs"
     groups.sort(key=lambda g: (not g.is_uniform, g.label))
     return groups
 
