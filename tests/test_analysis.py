@@ -37,6 +37,7 @@ def write_run(
     finished=True,
     extra_overrides=(),
     env_name="Pendulum-v1",
+    env="pendulum",
 ):
     """Write one run directory exactly as the training code does (fabricated metrics)."""
     hydra_dir = run_dir / ".hydra"
@@ -50,7 +51,7 @@ def write_run(
         "network": "sota_mlp",
         "exploration": "ou",
         "sampler": sampler,
-        "env": "pendulum",
+        "env": env,
         "hydra/launcher": "basic",
         "hydra/job_logging": "default",
     }
@@ -293,3 +294,40 @@ def test_repeated_seeds_in_one_group_are_flagged(tmp_path):
     analysis = analyse(root, reps=100, curve_reps=50)
     summary = (analysis.out / "summary.md").read_text()
     assert "pools runs with the same seed (0)" in summary
+
+
+def test_environments_get_their_own_panel_and_threshold(tmp_path):
+    root = tmp_path / "runs"
+    for seed in range(2):
+        write_run(root / f"p{seed}", seed=seed, extra_overrides=["env=pendulum"])
+        write_run(
+            root / f"c{seed}",
+            seed=seed,
+            env="halfcheetah",
+            env_name="HalfCheetah-v5",
+            returns=[0.0, 1000.0, 2000.0, 5000.0 + seed],
+            extra_overrides=["env=halfcheetah"],
+        )
+    analysis = analyse(root, reps=100, curve_reps=50)
+    thresholds = {dict(s.group.key)["env"]: s for s in analysis.summaries}
+    assert thresholds["pendulum"].threshold == -200.0
+    assert thresholds["halfcheetah"].threshold == 4800.0
+    assert thresholds["halfcheetah"].frames_to_threshold == 3000
+    assert (analysis.out / "learning_curves.png").stat().st_size > 0
+
+
+def test_seeds_without_a_common_frame_range_are_skipped_not_crashing(tmp_path):
+    root = tmp_path / "runs"
+    write_run(root / "early", seed=0, frames=(0, 1000), returns=[0.0, 1.0])
+    write_run(root / "late", seed=1, frames=(5000, 6000), returns=[0.0, 1.0])
+    write_run(root / "topk", seed=0, sampler="topk", T=2)
+    analysis = analyse(root, reps=100, curve_reps=50)
+    assert [s.group.label for s in analysis.summaries] == ["sampler=topk, sampler.T=2"]
+    assert {s.path.name for s in analysis.skipped} == {"early", "late"}
+    assert "share no frame range" in analysis.skipped[0].reason
+
+
+def test_bad_interval_settings_exit_nonzero(tmp_path, capsys):
+    write_run(tmp_path / "runs" / "0")
+    assert main([str(tmp_path / "runs"), "--confidence", "95"]) == 1
+    assert "confidence must lie in (0, 1)" in capsys.readouterr().err

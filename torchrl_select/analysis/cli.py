@@ -86,7 +86,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             seed=args.seed,
             ignored=DEFAULT_IGNORED_KEYS + tuple(args.ignore_key),
         )
-    except (FileNotFoundError, NoUsableRunsError) as err:
+    except (FileNotFoundError, NoUsableRunsError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
     n_runs = sum(s.n_seeds for s in analysis.summaries)

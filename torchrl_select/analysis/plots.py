@@ -87,7 +87,8 @@ def plot_learning_curves(
             if band.panel != panel:
                 continue
             colour = _colour(index)
-            ax.plot(band.frames, band.iqm, color=colour, label=f"{band.label} (n={band.n_seeds})")
+            label = f"{band.label} (n={band.n_seeds})"
+            ax.plot(band.frames, band.iqm, color=colour, marker="o", ms=2.5, label=label)
             ax.fill_between(band.frames, band.low, band.high, color=colour, alpha=0.2, lw=0)
         threshold = (thresholds or {}).get(panel)
         if threshold is not None:

@@ -476,16 +476,26 @@ def analyse(
         found = f"{len(skipped)} run directories, none usable" if skipped else "no run directories"
         details = "".join(f"\n  {_rel(s.path, root)}: {s.reason}" for s in skipped)
         raise NoUsableRunsError(f"{root}: {found} (a run directory holds .hydra/).{details}")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must lie in (0, 1), got {confidence}.")
+    for name, value in (("reps", reps), ("curve_reps", curve_reps)):
+        if value < 1:
+            raise ValueError(f"{name} must be >= 1, got {value}.")
     rng = np.random.default_rng(seed)
-    groups = group_runs(runs, ignored)
-    summaries = []
-    for g in groups:
+    groups, summaries = [], []
+    for g in group_runs(runs, ignored):
         thr = threshold if threshold is not None else default_threshold(g.runs[0])
-        summaries.append(
-            summarise_group(
+        try:
+            summary = summarise_group(
                 g, thr, reps=reps, curve_reps=curve_reps, confidence=confidence, rng=rng
             )
-        )
+        except ValueError as err:  # e.g. seeds whose eval frames do not overlap
+            skipped += [SkippedRun(r.path, f"group {g.label}: {err}") for r in g.runs]
+            continue
+        groups.append(g)
+        summaries.append(summary)
+    if not summaries:
+        raise NoUsableRunsError(f"{root}: no group could be summarised: {skipped[-1].reason}")
     by_group = {id(s.group): s for s in summaries}
     for s in summaries:
         ref = None if s.group.is_uniform else uniform_reference(s.group, groups)
