@@ -329,7 +329,7 @@ def _batch_table(series: list[tuple[int, plots.HistogramSeries]]) -> str:
         "mean",
         "median",
         "10th pct",
-        f"share < {REPORT_SMALL_REWARD}",
+        f"share below {REPORT_SMALL_REWARD} (report's cut)",
     ]
     rows = [
         [
@@ -379,6 +379,14 @@ def _summary_md(analysis: Analysis, table_md: str, batch_md: str | None, opts: d
         f"(rng seed {opts['seed']}). Also in `table.csv`.",
         "",
     ]
+    fewest = min(s.n_seeds for s in summaries)
+    if fewest < 5:
+        lines += [
+            f"Caution: a group has only {fewest} seed(s). A percentile bootstrap over so few "
+            "seeds undercovers (with 2 seeds the interval is roughly the range of the two), and "
+            "with 1 seed there is no interval at all; read these intervals as rough.",
+            "",
+        ]
     if batch_md is not None:
         lines += [
             "## Batch |reward| (the report's Fig. 6)",
@@ -389,14 +397,6 @@ def _summary_md(analysis: Analysis, table_md: str, batch_md: str | None, opts: d
             "evaluation) pooled per group; densities over shared bins.",
             "",
             batch_md,
-            "",
-        ]
-    fewest = min(s.n_seeds for s in summaries)
-    if fewest < 5:
-        lines += [
-            f"Caution: a group has only {fewest} seed(s). A percentile bootstrap over so few "
-            "seeds undercovers (with 2 seeds the interval is roughly the range of the two), and "
-            "with 1 seed there is no interval at all; read these intervals as rough.",
             "",
         ]
     lines += ["## Groups", ""]
