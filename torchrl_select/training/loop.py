@@ -59,6 +59,15 @@ def setup(cfg: DictConfig) -> tuple[Parts, torch.device]:
     return build(cfg, builders, device), device
 
 
+def stored_keys(cfg: DictConfig, parts: Parts) -> list:
+    """Keys kept in the replay buffer: what the loss reads plus the sampler's reward key."""
+    keys = [k if isinstance(k, str) else tuple(k) for k in parts.learner.loss_module.in_keys]
+    reward_key = OmegaConf.select(cfg, "sampler.reward_key", default=None)
+    if reward_key is not None:
+        keys.append(reward_key if isinstance(reward_key, str) else tuple(reward_key))
+    return [*keys, REWARD_KEY]
+
+
 def _episode_metrics(data: TensorDictBase) -> dict[str, float]:
     done = data["next", "done"].squeeze(-1)
     if not done.any():
@@ -105,6 +114,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
     updates_per_batch = int(c.frames_per_batch * cfg.optim.utd_ratio)
     bar = tqdm(total=c.total_frames, disable=not cfg.logger.progress_bar, unit="frame")
     learn_start, learn_frames0, last_batch = None, 0, None
+    keep = stored_keys(cfg, parts)  # leaner rows: faster sampling, less memory
     timeit.erase()
 
     collector_iter = iter(parts.collector)
@@ -113,7 +123,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
             data = next(collector_iter)
         parts.noise.step(data.numel())  # anneal the exploration noise, stepped by name
         with timeit("extend"):
-            parts.replay_buffer.extend(data.reshape(-1))
+            parts.replay_buffer.extend(data.select(*keep, strict=False).reshape(-1))
         progress.frames += data.numel()
         metrics = _episode_metrics(data)
 
