@@ -6,7 +6,7 @@ Importing this package registers the schema in Hydra's ConfigStore (see ``schema
 from torchrl_select.training.build import Parts, build, instantiate_groups, resolve_device
 from torchrl_select.training.evaluation import evaluate
 from torchrl_select.training.learner import Learner, ddpg
-from torchrl_select.training.loop import Progress, setup, train
+from torchrl_select.training.loop import Progress, close, run, setup, train
 from torchrl_select.training.schema import SCHEMA_NAME, TrainConfig, register_schema, validate
 
 register_schema()
@@ -18,11 +18,13 @@ __all__ = [
     "Progress",
     "TrainConfig",
     "build",
+    "close",
     "ddpg",
     "evaluate",
     "instantiate_groups",
     "register_schema",
     "resolve_device",
+    "run",
     "setup",
     "train",
     "validate",

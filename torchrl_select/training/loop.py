@@ -46,6 +46,14 @@ class Progress:
     evals: int = 0
     eval_frames: list[int] = field(default_factory=list)
     eval_returns: list[float] = field(default_factory=list)
+    learn_time_s: float = 0.0  # wall time of the learning phase, evaluation excluded
+    learn_frames: int = 0
+    split: dict[str, float] = field(default_factory=dict)  # seconds per timeit split
+
+    @property
+    def updates_per_s(self) -> float:
+        """Optimizer steps per wall-clock second of the learning phase, collection included."""
+        return self.updates / self.learn_time_s if self.learn_time_s else 0.0
 
 
 def setup(cfg: DictConfig) -> tuple[Parts, torch.device]:
@@ -106,6 +114,35 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
     """
     start = time.perf_counter()
     parts, device = setup(cfg)
+    progress = run(cfg, parts, device, run_dir)
+    close(parts)
+    if cfg.logger.plot and progress.eval_frames:
+        title = f"{cfg.env.name} · {OmegaConf.select(cfg, 'sampler._target_')} · seed {cfg.seed}"
+        plot_curve(run_dir, progress.eval_frames, progress.eval_returns, title)
+    write_finished(run_dir, progress.frames, progress.updates, time.perf_counter() - start)
+    return progress
+
+
+def close(parts: Parts) -> None:
+    """Shuts the collector down and closes both environments."""
+    parts.collector.shutdown()
+    for env in (parts.env, parts.eval_env):
+        if not env.is_closed:
+            env.close()
+
+
+def run(cfg: DictConfig, parts: Parts, device: torch.device, run_dir: str | Path) -> Progress:
+    """The loop proper: collect, store, learn, evaluate, log — until ``collector.total_frames``.
+
+    Args:
+        cfg: the validated config.
+        parts: the output of :func:`setup`.
+        device: device of the networks.
+        run_dir: where metrics and ``batch_rewards.csv`` go.
+
+    Returns:
+        The final :class:`Progress` (``learn_time_s`` and ``split`` cover the learning phase).
+    """
     run_dir = Path(run_dir)
     logger = make_logger(cfg.logger, run_dir, cfg)
     batch_log = BatchRewardWriter(run_dir, cfg.optim.batch_size)
@@ -113,12 +150,14 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
     c = cfg.collector
     updates_per_batch = int(c.frames_per_batch * cfg.optim.utd_ratio)
     bar = tqdm(total=c.total_frames, disable=not cfg.logger.progress_bar, unit="frame")
-    learn_start, learn_frames0, last_batch = None, 0, None
     keep = stored_keys(cfg, parts)  # leaner rows: faster sampling, less memory
+    last_batch = None
     timeit.erase()
 
     collector_iter = iter(parts.collector)
     while progress.frames < c.total_frames:
+        learning = False  # does this iteration update the networks?
+        tick = time.perf_counter()
         with timeit("collect"):
             data = next(collector_iter)
         parts.noise.step(data.numel())  # anneal the exploration noise, stepped by name
@@ -128,14 +167,17 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
         metrics = _episode_metrics(data)
 
         if progress.frames >= c.init_random_frames:
-            if learn_start is None:
-                learn_start, learn_frames0 = time.perf_counter(), progress.frames
+            learning = True
             loss_metrics, last_batch = _learn(parts, updates_per_batch, device)
             progress.updates += updates_per_batch
             metrics.update(loss_metrics)
+        if learning:
+            progress.learn_time_s += time.perf_counter() - tick
+            progress.learn_frames += data.numel()
 
-        eval_due = progress.frames // cfg.logger.eval_iter > progress.evals
-        if eval_due or progress.frames >= c.total_frames:
+        if progress.frames // cfg.logger.eval_iter > progress.evals or (
+            progress.frames >= c.total_frames
+        ):
             with timeit("eval"):
                 eval_return = evaluate(
                     parts.eval_env, parts.actor, cfg.logger.eval_episodes, cfg.env.max_episode_steps
@@ -146,31 +188,23 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
             metrics["eval/reward"] = eval_return
             batch = last_batch if last_batch is not None else parts.replay_buffer.sample()
             batch_log.write(progress.frames, batch[REWARD_KEY])
-            bar.set_postfix_str(f"eval {eval_return:.1f}", refresh=False)
 
-        metrics.update(timeit.todict(percall=False, prefix="time"))
+        splits = timeit.todict(percall=False)
         timeit.erase()
-        if learn_start is not None:
-            elapsed = time.perf_counter() - learn_start
-            metrics["time/updates_per_s"] = progress.updates / max(elapsed, 1e-9)
-            metrics["time/frames_per_s"] = (progress.frames - learn_frames0) / max(elapsed, 1e-9)
-            bar.set_postfix(
-                upd_s=f"{metrics['time/updates_per_s']:.0f}",
-                eval=f"{progress.eval_returns[-1]:.1f}" if progress.eval_returns else "-",
-                refresh=False,
-            )
+        metrics.update({f"time/{k}": v for k, v in splits.items()})
+        if learning:
+            for k, v in splits.items():
+                progress.split[k] = progress.split.get(k, 0.0) + v
+            metrics["time/updates_per_s"] = progress.updates_per_s
+            metrics["time/frames_per_s"] = progress.learn_frames / progress.learn_time_s
+        bar.set_postfix(
+            upd_s=f"{progress.updates_per_s:.0f}",
+            eval=f"{progress.eval_returns[-1]:.1f}" if progress.eval_returns else "-",
+            refresh=False,
+        )
         if logger is not None:
             for name, value in metrics.items():
                 logger.log_scalar(name, value, step=progress.frames)
         bar.update(data.numel())
-
     bar.close()
-    parts.collector.shutdown()
-    for env in (parts.env, parts.eval_env):
-        if not env.is_closed:
-            env.close()
-    if cfg.logger.plot and progress.eval_frames:
-        title = f"{cfg.env.name} · {OmegaConf.select(cfg, 'sampler._target_')} · seed {cfg.seed}"
-        plot_curve(run_dir, progress.eval_frames, progress.eval_returns, title)
-    write_finished(run_dir, progress.frames, progress.updates, time.perf_counter() - start)
     return progress
