@@ -182,6 +182,8 @@ def _add_improvement(
     rng: np.random.Generator,
 ) -> None:
     frame = int(min(summary.frames[-1], reference.frames[-1]))
+    if frame < max(summary.frames[0], reference.frames[0]):
+        return  # the two groups share no frame: nothing to compare without extrapolating
     x, y = _final_at(summary.group.runs, frame), _final_at(reference.group.runs, frame)
     summary.reference, summary.poi_frame = reference.group, frame
     summary.poi = stats.probability_of_improvement_ci(
