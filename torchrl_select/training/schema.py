@@ -129,6 +129,10 @@ def register_schema() -> None:
 
 
 def _walk(schema: type, node: Any, prefix: str) -> None:
+    names = {f.name for f in fields(schema)}
+    for key in node:  # keys added with Hydra's ``+key=value`` bypass the schema's struct flag
+        if key not in names:
+            raise ValueError(f"Config key '{prefix}{key}' is not in the schema ({sorted(names)}).")
     for f in fields(schema):
         value, key = node[f.name], f"{prefix}{f.name}"
         if is_dataclass(f.default_factory):  # a nested section such as ``optim``

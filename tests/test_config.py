@@ -1,0 +1,186 @@
+"""Config tests: every option of every group composes (with TorchRL's ConfigStore loaded) and
+instantiates; presets carry the report's numbers; bad values fail before training, naming the key.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+import torchrl.trainers.algorithms.configs  # noqa: F401  (registers TorchRL's clashing groups)
+from hydra import compose, initialize_config_dir
+from hydra.errors import ConfigCompositionException, HydraException
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+import torchrl_select.training as training
+from torchrl_select.training.build import instantiate_groups
+from torchrl_select.training.env import make_env
+from torchrl_select.training.learner import Learner
+from torchrl_select.training.loop import setup
+
+CONF = Path(__file__).resolve().parent.parent / "conf"
+GROUPS = ("env", "sampler", "exploration", "network", "algo", "experiment")
+OPTIONS = [(g, p.stem) for g in GROUPS for p in sorted((CONF / g).glob("*.yaml"))]
+PENDULUM = [
+    "env=pendulum",
+    "replay_buffer.size=1000",
+    "collector.init_random_frames=100",
+    "collector.frames_per_batch=100",
+]
+
+
+def _compose(overrides: list[str]):
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return compose("config", overrides=overrides)
+
+
+def test_every_group_has_options():
+    for group in GROUPS:
+        assert any(g == group for g, _ in OPTIONS), f"conf/{group}/ is empty"
+
+
+@pytest.mark.parametrize(("group", "option"), OPTIONS, ids=[f"{g}={o}" for g, o in OPTIONS])
+def test_option_composes_and_instantiates(group, option):
+    overrides = [f"{group}={option}"] if group != "env" else []
+    if group != "env":
+        overrides += PENDULUM  # keep the build cheap; HalfCheetah is tested below
+    else:
+        overrides += [f"env={option}", "replay_buffer.size=1000", "collector.init_random_frames=0"]
+    cfg = _compose(overrides)
+    training.validate(cfg)
+    builders = instantiate_groups(cfg)
+    parts = training.build(cfg, builders, torch.device("cpu"))
+    assert isinstance(parts.learner, Learner)
+    td = parts.env.reset()
+    td = parts.policy(td)
+    assert parts.env.action_spec.is_in(td["action"])
+    training.close(parts)
+
+
+def test_default_config_is_the_sota_like_setup():
+    cfg = _compose([])
+    assert cfg.env.name == "HalfCheetah-v5"
+    assert cfg.optim.batch_size == 256 and cfg.optim.utd_ratio == 1.0
+    assert list(cfg.network.hidden_sizes) == [256, 256]
+    assert cfg.logger.backend == "csv" and cfg.device == "auto"
+    assert cfg.sampler._target_ == "torchrl.data.RandomSampler"
+    for key in (
+        "seed",
+        "env.name",
+        "collector.total_frames",
+        "collector.init_random_frames",
+        "collector.frames_per_batch",
+        "replay_buffer.size",
+        "optim.batch_size",
+        "optim.utd_ratio",
+        "optim.actor_lr",
+        "optim.critic_lr",
+        "optim.gamma",
+        "optim.target_update_polyak",
+        "optim.weight_decay",
+        "optim.loss_function",
+        "logger.backend",
+        "logger.eval_iter",
+        "logger.eval_episodes",
+        "device",
+    ):
+        assert OmegaConf.select(cfg, key) is not None, key
+
+
+def test_seed_report_preset_has_the_report_numbers():
+    cfg = _compose(["experiment=seed_report", "sampler=topk", "sampler.T=2"])
+    assert cfg.optim.batch_size == 64
+    assert cfg.replay_buffer.size == 500_000
+    assert cfg.collector.init_random_frames == 50_000  # 10 % of memory
+    assert cfg.collector.total_frames == 400_000
+    assert cfg.optim.actor_lr == 1e-4 and cfg.optim.critic_lr == 1e-3
+    assert cfg.optim.target_update_polyak == 0.999
+    assert cfg.network._target_.endswith("ddpg_paper")
+    assert cfg.exploration._target_.endswith("AdditiveGaussianModule")
+    assert cfg.exploration.std == 0.1
+    assert cfg.logger.eval_episodes == 10
+    assert cfg.sampler.T == 2
+
+
+def test_quick_preset_is_halfcheetah():
+    cfg = _compose(["experiment=quick"])
+    assert cfg.env.name == "HalfCheetah-v5"
+    assert cfg.collector.total_frames <= 50_000
+
+
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [
+        ("optim.batch_size=-1", "optim.batch_size"),
+        ("optim.batch_size=0", "optim.batch_size"),
+        ("optim.gamma=1.5", "optim.gamma"),
+        ("optim.target_update_polyak=1.0", "optim.target_update_polyak"),
+        ("optim.loss_function=l3", "optim.loss_function"),
+        ("collector.total_frames=0", "collector.total_frames"),
+        ("collector.init_random_frames=-5", "collector.init_random_frames"),
+        ("replay_buffer.storage=disk", "replay_buffer.storage"),
+        ("replay_buffer.size=0", "replay_buffer.size"),
+        ("logger.backend=stdout", "logger.backend"),
+        ("logger.eval_episodes=0", "logger.eval_episodes"),
+        ("threads=0", "threads"),
+        ("collector.init_random_frames=2000000", "collector.init_random_frames"),
+        ("+optim.momentum=0.9", "optim.momentum"),
+        ("+verbose=true", "verbose"),
+    ],
+)
+def test_bad_value_fails_naming_the_key(override, key):
+    cfg = _compose([override])
+    with pytest.raises(ValueError, match=key.replace(".", r"\.")) as err:
+        training.validate(cfg)
+    print(err.value)
+
+
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [
+        ("optim.batch_sizee=64", "batch_sizee"),
+        ("optim.batch_size=abc", "optim.batch_size"),
+        ("seedd=1", "seedd"),
+        ("sampler.TT=2", "TT"),
+    ],
+)
+def test_typo_or_wrong_type_fails_at_compose(override, key):
+    with pytest.raises((ConfigCompositionException, HydraException, OmegaConfBaseException)) as err:
+        _compose(["sampler=topk", override])
+    message = f"{err.value} {err.value.__cause__}"
+    print(message)
+    assert key in message
+
+
+def test_sampler_constructor_error_fires_before_any_env():
+    cfg = _compose(["sampler=topk", "sampler.T=0", *PENDULUM])
+    with pytest.raises(ValueError, match="sampler") as err:
+        instantiate_groups(cfg)
+    assert "T" in str(err.value)
+    print(err.value)
+
+
+def test_unknown_builder_key_names_the_group():
+    cfg = _compose(["+exploration.sigmaa=0.3", *PENDULUM])
+    with pytest.raises(ValueError, match="exploration") as err:
+        setup(cfg)
+    assert "sigmaa" in str(err.value)
+
+
+def test_bad_device_names_the_key():
+    with pytest.raises(ValueError, match="device"):
+        training.resolve_device("tpu9")
+    assert training.resolve_device("auto").type in ("cpu", "cuda")
+
+
+def test_halfcheetah_constructs_and_steps():
+    cfg = _compose([])
+    env = make_env(cfg.env, seed=0)
+    rollout = env.rollout(5)
+    assert rollout["observation"].shape == (5, 17)
+    assert rollout["observation"].dtype == torch.float32
+    assert rollout["next", "step_count"][-1].item() == 5
+    assert ("next", "episode_reward") in rollout.keys(include_nested=True)
+    env.close()
