@@ -82,7 +82,8 @@ def write_run(
 
 def make_sweep(root, seeds=5, with_batches=True):
     """uniform: returns -1000 + 200 i + seed; topk T=2: the same + 100 (a known, clear lead)."""
-    root.mkdir(parents=True)
+    (root / ".submitit" / "123").mkdir(parents=True)  # submitit's logs: no .hydra, not a run
+    (root / ".submitit" / "123" / "123_0_log.out").write_text("")
     (root / "multirun.yaml").write_text("hydra: {}\n")
     rng = np.random.default_rng(0)
     job = 0
@@ -198,7 +199,7 @@ def test_cli_writes_into_out_and_has_help(tmp_path, capsys):
     out = tmp_path / "report"
     assert main([str(sweep), "--out", str(out), "--reps", "200", "--curve-reps", "100"]) == 0
     printed = capsys.readouterr().out
-    assert "4 runs in 2 groups, 1 skipped" in printed and "unfinished" in printed
+    assert "4 runs in 2 group(s), 1 skipped" in printed and "unfinished" in printed
     assert (out / "summary.md").is_file() and not (sweep / "analysis").exists()
     with pytest.raises(SystemExit) as exit_info:
         build_parser().parse_args(["--help"])
@@ -228,7 +229,7 @@ def test_infrastructure_keys_do_not_split_groups_and_defaults_equal_explicit(tmp
     runs, skipped = load_runs(root)
     assert not skipped
     (group,) = group_runs(runs)
-    assert len(group.runs) == 2 and group.label == "all runs" and group.is_uniform
+    assert len(group.runs) == 2 and group.label == "sampler=uniform" and group.is_uniform
     assert config_key({"sampler": "uniform"}, {}) == config_key(
         {"sampler": "uniform"}, {"sampler": "uniform"}
     )

@@ -38,7 +38,7 @@ def test_tiny_pendulum_sweep_then_analysis(tmp_path, capsys):
     assert sorted(p.name for p in sweep.iterdir() if p.is_dir()) == ["0", "1", "2", "3"]
 
     assert main([str(sweep), "--reps", "1000", "--curve-reps", "300"]) == 0
-    assert "4 runs in 2 groups, 0 skipped" in capsys.readouterr().out
+    assert "4 runs in 2 group(s), 0 skipped" in capsys.readouterr().out
     out = sweep / "analysis"
     with (out / "table.csv").open(newline="") as fh:
         rows = {r["sampler"]: r for r in csv.DictReader(fh)}

@@ -91,7 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     n_runs = sum(s.n_seeds for s in analysis.summaries)
     print(
-        f"{n_runs} runs in {len(analysis.summaries)} groups, {len(analysis.skipped)} skipped; "
+        f"{n_runs} runs in {len(analysis.summaries)} group(s), {len(analysis.skipped)} skipped; "
         f"wrote {analysis.files['summary']}"
     )
     for skipped in analysis.skipped:

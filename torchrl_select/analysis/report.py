@@ -362,7 +362,7 @@ def _summary_md(analysis: Analysis, table_md: str, batch_md: str | None, opts: d
     lines = [
         f"# Sweep analysis: `{root}`",
         "",
-        f"{n_runs} usable runs in {len(summaries)} groups; {len(skipped)} skipped "
+        f"{n_runs} usable runs in {len(summaries)} group(s); {len(skipped)} skipped "
         "(listed below, never averaged in).",
         "",
         "## Learning curves",

@@ -382,6 +382,8 @@ def group_runs(runs: list[Run], ignored: tuple[str, ...] = DEFAULT_IGNORED_KEYS)
     for group in groups:
         values = dict(group.key)
         shown = [f"{k}={values[k]}" for k in varying if k in values]
+        if not shown and "sampler" in values:  # one group: still say how it samples
+            shown = [f"sampler={values['sampler']}"]
         group.label = ", ".join(shown) or "all runs"
     groups.sort(key=lambda g: (not g.is_uniform, g.label))
     return groups
