@@ -389,6 +389,15 @@ def _summary_md(analysis: Analysis, table_md: str, batch_md: str | None, opts: d
             "with 1 seed there is no interval at all; read these intervals as rough.",
             "",
         ]
+    for s in summaries:
+        seeds = [r.seed for r in s.group.runs]
+        repeated = sorted({str(x) for x in seeds if seeds.count(x) > 1})
+        if repeated:
+            lines += [
+                f"Warning: group **{s.group.label}** pools runs with the same seed "
+                f"({', '.join(repeated)}); they count as separate seeds above.",
+                "",
+            ]
     if batch_md is not None:
         lines += [
             "## Batch |reward| (the report's Fig. 6)",
@@ -407,12 +416,6 @@ def _summary_md(analysis: Analysis, table_md: str, batch_md: str | None, opts: d
         lines.append(f"- **{s.group.label}** ({key}):")
         lines += [f"  - `{_rel(r.path, root)}` (seed {r.seed})" for r in s.group.runs]
     notes = [(r, n) for s in summaries for r in s.group.runs for n in r.notes]
-    for s in summaries:
-        seeds = [r.seed for r in s.group.runs]
-        repeated = sorted({str(x) for x in seeds if seeds.count(x) > 1})
-        if repeated:
-            lines += ["", f"Warning: group **{s.group.label}** pools runs with the same seed "
-                      f"({', '.join(repeated)}); they count as separate seeds above."]  # fmt: skip
     if notes:
         lines += ["", "Notes on used runs:", ""]
         lines += [f"- `{_rel(r.path, root)}`: {n}" for r, n in notes]
