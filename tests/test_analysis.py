@@ -332,3 +332,24 @@ def test_bad_interval_settings_exit_nonzero(tmp_path, capsys):
     write_run(tmp_path / "runs" / "0")
     assert main([str(tmp_path / "runs"), "--confidence", "95"]) == 1
     assert "confidence must lie in (0, 1)" in capsys.readouterr().err
+
+
+def test_arm_presets_of_a_seed_study_group_and_compare_to_uniform(tmp_path):
+    # experiment=seed_study style: arms are sampler presets, the experiment is a shared override.
+    root = tmp_path / "multirun"
+    arms = {"uniform": 0.0, "topk2": 5.0, "topk3": -5.0, "interval2": 1.0}
+    job = 0
+    for arm, lead in arms.items():
+        for seed in range(3):
+            returns = [lead + seed] * len(FRAMES)
+            write_run(root / str(job), seed=seed, sampler=arm, returns=returns,
+                      extra_overrides=["experiment=seed_study"])  # fmt: skip
+            job += 1
+    analysis = analyse(root, reps=200, curve_reps=50)
+    summaries = by_label(analysis)
+    assert list(summaries) == [
+        "sampler=uniform", "sampler=interval2", "sampler=topk2", "sampler=topk3"
+    ]  # fmt: skip
+    assert [summaries[f"sampler={a}"].poi[0] for a in ("topk2", "topk3")] == [1.0, 0.0]
+    # interval2 leads by 1 over seeds 0..2: pairs (x, y) with x = s + 1 > y = s' unless s' >= s + 1
+    assert summaries["sampler=interval2"].poi[0] == pytest.approx((6 + 0.5 * 2) / 9)

@@ -30,6 +30,12 @@ def build_parser() -> argparse.ArgumentParser:
             "uniform), the batch-|reward| histogram and summary.md. Runs without finished.json "
             "or with missing/empty metrics are listed as skipped."
         ),
+        epilog=(
+            "examples:\n"
+            "  python -m torchrl_select.analysis multirun/2026-12-14/03-00-00\n"
+            "  python -m torchrl_select.analysis docs/runs --out docs/figures --threshold 3000"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("runs_dir", help="a Hydra multirun directory, or any directory of runs")
     parser.add_argument("--out", default=None, help="output directory (default: RUNS_DIR/analysis)")
