@@ -184,3 +184,33 @@ def test_halfcheetah_constructs_and_steps():
     assert rollout["next", "step_count"][-1].item() == 5
     assert ("next", "episode_reward") in rollout.keys(include_nested=True)
     env.close()
+
+
+def test_memmap_storage_option(tmp_path):
+    cfg = _compose(
+        [*PENDULUM, "replay_buffer.storage=lazy_memmap", f"replay_buffer.scratch_dir={tmp_path}"]
+    )
+    parts, _ = setup(cfg)
+    data = parts.env.rollout(50, parts.policy)
+    parts.replay_buffer.extend(data.reshape(-1))
+    assert len(parts.replay_buffer) == 50
+    assert parts.replay_buffer.sample()["next", "reward"].shape == (cfg.optim.batch_size, 1)
+    assert any(tmp_path.iterdir())  # rows live in files under scratch_dir
+    training.close(parts)
+
+
+@pytest.mark.parametrize("backend", ["tensorboard", "wandb"])
+def test_optional_logger_backends(tmp_path, backend):
+    from torchrl_select.training.records import make_logger
+
+    cfg = _compose([*PENDULUM, f"logger.backend={backend}", "logger.mode=offline"])
+    try:
+        __import__(backend)
+    except ImportError:
+        with pytest.raises(ValueError, match="logger.backend"):
+            training.validate(cfg)  # before anything is built
+        with pytest.raises(ValueError, match="logger.backend"):
+            make_logger(cfg.logger, tmp_path, cfg)
+    else:
+        training.validate(cfg)
+        assert make_logger(cfg.logger, tmp_path, cfg) is not None

@@ -44,12 +44,15 @@ def make_logger(logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig) ->
         "config": OmegaConf.to_container(cfg, resolve=True),
         "name": logger_cfg.exp_name,
     }
-    return get_logger(
-        backend,
-        logger_name=str(run_dir),
-        experiment_name=METRICS_EXP_NAME,
-        wandb_kwargs=wandb_kwargs,
-    )
+    try:
+        return get_logger(
+            backend,
+            logger_name=str(run_dir),
+            experiment_name=METRICS_EXP_NAME,
+            wandb_kwargs=wandb_kwargs,
+        )
+    except ImportError as err:
+        raise ValueError(f"Config key 'logger.backend={backend}' needs a package: {err}") from err
 
 
 class BatchRewardWriter:

@@ -13,6 +13,7 @@ first environment step.
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any
@@ -23,6 +24,7 @@ from omegaconf import DictConfig, OmegaConf
 SCHEMA_NAME = "torchrl_select_train_schema"
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb", "none", "")
 STORAGES = ("lazy_tensor", "lazy_memmap")
+BACKEND_MODULES = {"tensorboard": "tensorboard", "wandb": "wandb"}
 
 
 def _check(rule: str, predicate: Callable[[Any], bool]) -> dict[str, Any]:
@@ -160,5 +162,10 @@ def validate(cfg: DictConfig) -> None:
         node = cfg[group]
         if node is None or "_target_" not in node:
             raise ValueError(f"Config group '{group}' needs an option with a '_target_'.")
+    module = BACKEND_MODULES.get(cfg.logger.backend)
+    if module is not None and importlib.util.find_spec(module) is None:
+        raise ValueError(
+            f"Config key 'logger.backend={cfg.logger.backend}' needs the '{module}' package."
+        )
     if OmegaConf.is_missing(cfg, "seed"):
         raise ValueError("Config key 'seed' is missing.")
