@@ -2,7 +2,8 @@
 
 ``python -m torchrl_select.analysis <multirun dir> [--out DIR] [--threshold X]``; the modules:
 :mod:`.runs` (reading and grouping), :mod:`.stats` (IQM, stratified bootstrap, probability of
-improvement), :mod:`.plots` (figures), :mod:`.report` (the table, ``summary.md``, :func:`analyse`).
+improvement), :mod:`.plots` (figures), :mod:`.report` (:func:`analyse`: per-group numbers, the
+files written), :mod:`.tables` (markdown/CSV and ``summary.md`` text), :mod:`.cli` (the CLI).
 """
 
 from .report import Analysis, GroupSummary, NoUsableRunsError, analyse

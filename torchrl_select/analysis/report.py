@@ -1,7 +1,8 @@
 """From a directory of runs to figures, a table and ``summary.md``.
 
 :func:`analyse` is what the CLI calls: load and group the runs (:mod:`.runs`), summarise each group
-(:func:`summarise_group`, statistics from :mod:`.stats`), draw (:mod:`.plots`) and write:
+(:func:`summarise_group`, statistics from :mod:`.stats`), draw (:mod:`.plots`) and write
+(formatting in :mod:`.tables`):
 
 - ``learning_curves.png`` and ``curves.csv`` (the IQM and band behind the figure);
 - ``table.md`` and ``table.csv``;
@@ -24,7 +25,6 @@ Definitions used by the table (also written into ``summary.md``):
 
 from __future__ import annotations
 
-import csv
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,6 +41,15 @@ from .runs import (
     load_runs,
     uniform_reference,
 )
+from .tables import (
+    batch_table,
+    markdown_table,
+    relative,
+    summary_markdown,
+    table_rows,
+    write_curves_csv,
+    write_table_csv,
+)
 
 __all__ = [
     "DEFAULT_THRESHOLDS",
@@ -56,9 +65,6 @@ __all__ = [
 #: letters and digits only). HalfCheetah: Gymnasium's registered ``reward_threshold`` for
 #: HalfCheetah-v5. Pendulum: Gymnasium registers none; -200 is the level usually called solved.
 DEFAULT_THRESHOLDS: dict[str, float] = {"halfcheetah": 4800.0, "pendulum": -200.0}
-
-#: The cut the report uses to describe its Fig. 6 ("rewards smaller than 0.5 are filtered out").
-REPORT_SMALL_REWARD = 0.5
 
 
 class NoUsableRunsError(RuntimeError):
@@ -191,124 +197,6 @@ def _add_improvement(
     )
 
 
-# ---------------------------------------------------------------------------- formatting
-
-
-def _ci(triple: tuple[float, float, float] | None, n: int, digits: int = 1) -> str:
-    if triple is None:
-        return "n/a"
-    est, low, high = triple
-    if n < 2:
-        return f"{est:.{digits}f} (1 seed: no CI)"
-    return f"{est:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
-
-
-def _frames(frame: int | None) -> str:
-    return "not reached" if frame is None else f"{frame:,}"
-
-
-def _md_table(header: list[str], rows: list[list[str]]) -> str:
-    def line(cells: list[str]) -> str:
-        return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
-
-    return "\n".join([line(header), line(["---"] * len(header)), *map(line, rows)])
-
-
-def _table_rows(summaries: list[GroupSummary], confidence: float) -> tuple[list[str], list]:
-    pct = f"{confidence:.0%}"
-    header = [
-        "group",
-        "seeds",
-        "last frame",
-        f"final return IQM [{pct} CI]",
-        f"AUC / frames IQM [{pct} CI]",
-        "threshold",
-        "frames to threshold (IQM curve)",
-        "seeds reaching it",
-        f"P(improvement over uniform) [{pct} CI]",
-    ]
-    rows = []
-    for s in summaries:
-        if s.group.is_uniform:
-            poi = "reference"
-        elif s.poi is None:
-            poi = "n/a (no matching uniform group)"
-        else:
-            poi = _ci(s.poi, min(s.n_seeds, len(s.reference.runs)), digits=2)
-            if s.poi_frame != int(s.frames[-1]):
-                poi += f" at {s.poi_frame:,} frames"
-        has_threshold = s.threshold is not None
-        rows.append(
-            [
-                s.group.label,
-                str(s.n_seeds),
-                f"{int(s.frames[-1]):,}",
-                _ci(s.final, s.n_seeds),
-                _ci(s.auc, s.n_seeds),
-                f"{s.threshold:g}" if has_threshold else "none (pass --threshold)",
-                _frames(s.frames_to_threshold) if has_threshold else "n/a",
-                f"{s.seeds_reached}/{s.n_seeds}" if has_threshold else "n/a",
-                poi,
-            ]
-        )
-    return header, rows
-
-
-def _write_table_csv(summaries: list[GroupSummary], path: Path) -> None:
-    fields = [
-        "group",
-        "sampler",
-        "n_seeds",
-        "seeds",
-        "last_frame",
-        "final_iqm",
-        "final_ci_low",
-        "final_ci_high",
-        "auc_iqm",
-        "auc_ci_low",
-        "auc_ci_high",
-        "threshold",
-        "frames_to_threshold",
-        "seeds_reached",
-        "reference",
-        "poi",
-        "poi_ci_low",
-        "poi_ci_high",
-        "poi_frame",
-    ]
-    with path.open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(fields)
-        for s in summaries:
-            poi = s.poi or (None, None, None)
-            writer.writerow(
-                [
-                    s.group.label,
-                    s.group.sampler,
-                    s.n_seeds,
-                    " ".join(str(r.seed) for r in s.group.runs),
-                    int(s.frames[-1]),
-                    *s.final,
-                    *s.auc,
-                    s.threshold,
-                    s.frames_to_threshold,
-                    s.seeds_reached if s.threshold is not None else None,
-                    s.reference.label if s.reference else None,
-                    *poi,
-                    s.poi_frame,
-                ]
-            )
-
-
-def _write_curves_csv(summaries: list[GroupSummary], path: Path) -> None:
-    with path.open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(["group", "frame", "iqm", "ci_low", "ci_high", "n_seeds"])
-        for s in summaries:
-            for frame, est, low, high in zip(s.frames, *s.curve, strict=True):
-                writer.writerow([s.group.label, int(frame), est, low, high, s.n_seeds])
-
-
 def _batch_series(summaries: list[GroupSummary]) -> list[tuple[int, plots.HistogramSeries]]:
     out = []
     for index, s in enumerate(summaries):
@@ -321,123 +209,6 @@ def _batch_series(summaries: list[GroupSummary]) -> list[tuple[int, plots.Histog
             n_batches = sum(b.shape[0] for b in batches)
             out.append((index, plots.HistogramSeries(s.group.label, np.abs(values), n_batches)))
     return out
-
-
-def _batch_table(series: list[tuple[int, plots.HistogramSeries]]) -> str:
-    header = [
-        "group",
-        "batches",
-        "transitions",
-        "mean",
-        "median",
-        "10th pct",
-        f"share below {REPORT_SMALL_REWARD} (report's cut)",
-    ]
-    rows = [
-        [
-            s.label,
-            str(s.n_batches),
-            str(s.values.size),
-            f"{s.values.mean():.3f}",
-            f"{np.median(s.values):.3f}",
-            f"{np.percentile(s.values, 10):.3f}",
-            f"{(s.values < REPORT_SMALL_REWARD).mean():.1%}",
-        ]
-        for _, s in series
-    ]
-    return _md_table(header, rows)
-
-
-def _rel(path: Path, root: Path) -> str:
-    try:
-        return str(path.relative_to(root)) or "."
-    except ValueError:
-        return str(path)
-
-
-def _summary_md(analysis: Analysis, table_md: str, batch_md: str | None, opts: dict) -> str:
-    root, summaries, skipped = analysis.root, analysis.summaries, analysis.skipped
-    n_runs = sum(s.n_seeds for s in summaries)
-    pct = f"{opts['confidence']:.0%}"
-    lines = [
-        f"# Sweep analysis: `{root}`",
-        "",
-        f"{n_runs} usable runs in {len(summaries)} group(s); {len(skipped)} skipped "
-        "(listed below, never averaged in).",
-        "",
-        "## Learning curves",
-        "",
-        "![learning curves](learning_curves.png)",
-        "",
-        f"Line: IQM of the eval return across seeds; band: {pct} stratified-bootstrap CI "
-        f"(percentile, {opts['curve_reps']:,} replicates, whole curves resampled by seed). "
-        "Numbers in `curves.csv`.",
-        "",
-        "## Table",
-        "",
-        table_md,
-        "",
-        f"Intervals: {pct} percentile stratified bootstrap, {opts['reps']:,} replicates "
-        f"(rng seed {opts['seed']}). Also in `table.csv`.",
-        "",
-    ]
-    fewest = min(s.n_seeds for s in summaries)
-    if fewest < 5:
-        lines += [
-            f"Caution: a group has only {fewest} seed(s). A percentile bootstrap over so few "
-            "seeds undercovers (with 2 seeds the interval is roughly the range of the two), and "
-            "with 1 seed there is no interval at all; read these intervals as rough.",
-            "",
-        ]
-    for s in summaries:
-        seeds = [r.seed for r in s.group.runs]
-        repeated = sorted({str(x) for x in seeds if seeds.count(x) > 1})
-        if repeated:
-            lines += [
-                f"Warning: group **{s.group.label}** pools runs with the same seed "
-                f"({', '.join(repeated)}); they count as separate seeds above.",
-                "",
-            ]
-    if batch_md is not None:
-        lines += [
-            "## Batch |reward| (the report's Fig. 6)",
-            "",
-            "![batch reward histogram](batch_reward_hist.png)",
-            "",
-            "Every row of every seed's `batch_rewards.csv` (one sampled training batch per "
-            "evaluation) pooled per group; densities over shared bins.",
-            "",
-            batch_md,
-            "",
-        ]
-    lines += ["## Groups", ""]
-    for s in summaries:
-        key = ", ".join(f"{k}={v}" for k, v in s.group.key) or "(no keys)"
-        lines.append(f"- **{s.group.label}** ({key}):")
-        lines += [f"  - `{_rel(r.path, root)}` (seed {r.seed})" for r in s.group.runs]
-    notes = [(r, n) for s in summaries for r in s.group.runs for n in r.notes]
-    if notes:
-        lines += ["", "Notes on used runs:", ""]
-        lines += [f"- `{_rel(r.path, root)}`: {n}" for r, n in notes]
-    lines += ["", "## Skipped runs", ""]
-    lines += [f"- `{_rel(s.path, root)}`: {s.reason}" for s in skipped] or ["None."]
-    lines += [
-        "",
-        "## Definitions",
-        "",
-        "- Curves of one group are put on one frame grid: the union of the seeds' eval frames, "
-        "over the range all seeds cover, each seed linearly interpolated (no extrapolation).",
-        "- Final return: each seed's return at the group's last grid frame. AUC: area under each "
-        "seed's aligned curve divided by the frame span (mean return over training).",
-        "- Frames to threshold: first grid frame where the IQM curve reaches the threshold. "
-        f"Default thresholds by environment: {DEFAULT_THRESHOLDS} (`--threshold` overrides).",
-        "- P(improvement): P(X > Y) + P(X = Y)/2 over all seed pairs of the group's (X) and the "
-        "matching uniform group's (Y) returns at the earlier of their last grid frames.",
-        "- Groups: config-group choices plus overrides, minus the seed and keys matching "
-        f"{list(opts['ignored'])}.",
-        "",
-    ]
-    return "\n".join(lines)
 
 
 def analyse(
@@ -479,7 +250,7 @@ def analyse(
     runs, skipped = load_runs(root)
     if not runs:
         found = f"{len(skipped)} run directories, none usable" if skipped else "no run directories"
-        details = "".join(f"\n  {_rel(s.path, root)}: {s.reason}" for s in skipped)
+        details = "".join(f"\n  {relative(s.path, root)}: {s.reason}" for s in skipped)
         raise NoUsableRunsError(f"{root}: {found} (a run directory holds .hydra/).{details}")
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence must lie in (0, 1), got {confidence}.")
@@ -523,12 +294,12 @@ def analyse(
     files["learning_curves"] = plots.plot_learning_curves(
         bands, out / "learning_curves.png", thresholds=thresholds, confidence=confidence
     )
-    _write_curves_csv(summaries, files.setdefault("curves_csv", out / "curves.csv"))
-    header, rows = _table_rows(summaries, confidence)
-    table_md = _md_table(header, rows)
+    write_curves_csv(summaries, files.setdefault("curves_csv", out / "curves.csv"))
+    header, rows = table_rows(summaries, confidence)
+    table_md = markdown_table(header, rows)
     files["table_md"] = out / "table.md"
     files["table_md"].write_text(table_md + "\n")
-    _write_table_csv(summaries, files.setdefault("table_csv", out / "table.csv"))
+    write_table_csv(summaries, files.setdefault("table_csv", out / "table.csv"))
     series = _batch_series(summaries)
     batch_md = None
     if series:
@@ -537,8 +308,15 @@ def analyse(
             out / "batch_reward_hist.png",
             colours=[i for i, _ in series],
         )
-        batch_md = _batch_table(series)
-    opts = dict(confidence=confidence, reps=reps, curve_reps=curve_reps, seed=seed, ignored=ignored)
+        batch_md = batch_table(series)
+    opts = dict(
+        thresholds=DEFAULT_THRESHOLDS,
+        confidence=confidence,
+        reps=reps,
+        curve_reps=curve_reps,
+        seed=seed,
+        ignored=ignored,
+    )
     files["summary"] = out / "summary.md"
-    files["summary"].write_text(_summary_md(analysis, table_md, batch_md, opts))
+    files["summary"].write_text(summary_markdown(analysis, table_md, batch_md, opts))
     return analysis
