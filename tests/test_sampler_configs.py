@@ -72,3 +72,11 @@ def test_store_schema_rejects_typos_and_wrong_types():
         compose_sampler("topk_reward", "sampler.TT=2")
     with pytest.raises(ConfigCompositionException, match="Error merging override sampler.T=two"):
         compose_sampler("topk_reward", "sampler.T=two")
+
+
+@pytest.mark.parametrize("option", [o for o in SAMPLER_OPTIONS if o[-1].isdigit()])
+def test_arm_presets_are_their_base_with_that_T(option):
+    base, T = option.rstrip("0123456789"), int(option[len(option.rstrip("0123456789")) :])
+    sampler = instantiate(compose_sampler(option))
+    reference = instantiate(compose_sampler(base, f"sampler.T={T}"))
+    assert repr(sampler) == repr(reference)
