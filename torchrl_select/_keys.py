@@ -35,12 +35,22 @@ def normalize_key(key: NestedKey | Sequence[str]) -> NestedKey:
     )
 
 
-def _missing_key_error(key: NestedKey, present: list, owner: str) -> KeyError:
-    return KeyError(
-        f"{owner} reads the key {key!r}, which the stored data does not have. Keys present: "
-        f"{', '.join(sorted(map(str, present)))}. Pass the key under which the data keeps it "
-        f"(e.g. reward_key=('next', 'reward') for data collected by TorchRL, or 'reward')."
-    )
+def read_key(data: object, key: NestedKey, owner: str) -> torch.Tensor:
+    """``data.get(key)`` for TensorDict ``data``; otherwise an error saying what is wrong."""
+    if not is_tensor_collection(data):
+        raise TypeError(
+            f"{owner} selects on the key {key!r} and needs TensorDict data; this storage holds "
+            f"{type(data).__name__}. Store TensorDicts (e.g. through TensorDictReplayBuffer)."
+        )
+    value = data.get(key, None)
+    if value is None:
+        present = ", ".join(sorted(map(str, data.keys(True, True))))
+        raise KeyError(
+            f"{owner} reads the key {key!r}, which the stored data does not have. Keys present: "
+            f"{present}. Pass the key under which the data keeps it (e.g. "
+            f"reward_key=('next', 'reward') for data collected by TorchRL, or 'reward')."
+        )
+    return value
 
 
 def stored_column(storage: Storage, key: NestedKey, owner: str) -> torch.Tensor | None:
@@ -52,16 +62,7 @@ def stored_column(storage: Storage, key: NestedKey, owner: str) -> torch.Tensor 
     """
     if not isinstance(storage, TensorStorage):
         return None
-    data = getattr(storage, "_storage", None)
-    if not is_tensor_collection(data):
-        raise TypeError(
-            f"{owner} selects on the key {key!r} and needs TensorDict data; this storage holds "
-            f"{type(data).__name__}. Store TensorDicts (TensorDictReplayBuffer) instead."
-        )
-    column = data.get(key, None)
-    if column is None:
-        raise _missing_key_error(key, list(data.keys(True, True)), owner)
-    return column
+    return read_key(getattr(storage, "_storage", None), key, owner)
 
 
 def gather_column(
@@ -70,21 +71,5 @@ def gather_column(
     """Reads ``key`` of the rows ``index`` through the storage's generic ``get`` (slow path)."""
     rows = storage.get(index)
     if isinstance(rows, list):
-        if not all(is_tensor_collection(row) for row in rows):
-            raise TypeError(
-                f"{owner} selects on the key {key!r} and needs TensorDict data; this storage "
-                f"holds {type(rows[0]).__name__}."
-            )
-        missing = [row for row in rows if row.get(key, None) is None]
-        if missing:
-            raise _missing_key_error(key, list(missing[0].keys(True, True)), owner)
-        return torch.stack([row.get(key) for row in rows])
-    if not is_tensor_collection(rows):
-        raise TypeError(
-            f"{owner} selects on the key {key!r} and needs TensorDict data; this storage holds "
-            f"{type(rows).__name__}."
-        )
-    column = rows.get(key, None)
-    if column is None:
-        raise _missing_key_error(key, list(rows.keys(True, True)), owner)
-    return column
+        return torch.stack([read_key(row, key, owner) for row in rows])
+    return read_key(rows, key, owner)
