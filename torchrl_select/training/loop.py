@@ -49,6 +49,7 @@ class Progress:
     learn_time_s: float = 0.0  # wall time of the learning phase, evaluation excluded
     learn_frames: int = 0
     split: dict[str, float] = field(default_factory=dict)  # seconds per timeit split
+    iteration_s: list[float] = field(default_factory=list)  # per learning iteration, no eval
 
     @property
     def updates_per_s(self) -> float:
@@ -172,7 +173,8 @@ def run(cfg: DictConfig, parts: Parts, device: torch.device, run_dir: str | Path
             progress.updates += updates_per_batch
             metrics.update(loss_metrics)
         if learning:
-            progress.learn_time_s += time.perf_counter() - tick
+            progress.iteration_s.append(time.perf_counter() - tick)
+            progress.learn_time_s += progress.iteration_s[-1]
             progress.learn_frames += data.numel()
 
         if progress.frames // cfg.logger.eval_iter > progress.evals or (
