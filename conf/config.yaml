@@ -15,6 +15,8 @@ seed: 0
 device: auto          # auto: CUDA when present, else CPU
 threads: 1            # torch threads; 1 measured fastest on the 2-core CPU (benchmarks/bench_training.py)
 compile: false        # torch.compile the update step
+checkpoint_every: 100_000  # frames between checkpoints (<run dir>/checkpoints); 0: only on SIGTERM/Ctrl-C
+resume: null          # a run directory: continue that run in place from its latest checkpoint
 
 collector:
   total_frames: 1_000_000        # includes the init_random_frames
@@ -48,6 +50,7 @@ logger:
   eval_episodes: 10              # noise-free episodes per evaluation
   progress_bar: true
   plot: true
+  video: false                   # end of run: video.mp4 + video_strip.png (needs imageio-ffmpeg, OSMesa/EGL)
 
 hydra:
   run:

@@ -5,12 +5,14 @@
     python examples/ddpg_halfcheetah.py experiment=quick          # ~5 min on a 2-core CPU
     python examples/ddpg_halfcheetah.py experiment=seed_report sampler=interval
     python examples/ddpg_halfcheetah.py -m seed=0,1,2 sampler=uniform,topk
+    python examples/ddpg_halfcheetah.py resume=outputs/<date>/<time>  # continue a stopped run
 
 Config: conf/config.yaml (groups env, sampler, exploration, network, algo, experiment).
 The run directory (outputs/… or multirun/…) receives the files listed in
 torchrl_select/training/records.py.
 """
 
+import signal
 from pathlib import Path
 
 import hydra
@@ -24,7 +26,9 @@ CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
 def main(cfg: DictConfig) -> None:
-    training.train(cfg, HydraConfig.get().runtime.output_dir)
+    progress = training.train(cfg, HydraConfig.get().runtime.output_dir)
+    if progress.stopped_by is not None:  # checkpointed on SIGTERM/Ctrl-C: resume=<run dir>
+        raise SystemExit(128 + signal.Signals[progress.stopped_by].value)
 
 
 if __name__ == "__main__":

@@ -22,9 +22,11 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 from torchrl._utils import timeit
+from torchrl.checkpoint import StopOnSignal
 from tqdm import tqdm
 
 from torchrl_select.training.build import Parts, build, instantiate_groups, resolve_device
+from torchrl_select.training.checkpoint import RunCheckpoints, resume_run_config
 from torchrl_select.training.evaluation import evaluate
 from torchrl_select.training.records import (
     BatchRewardWriter,
@@ -33,6 +35,7 @@ from torchrl_select.training.records import (
     write_finished,
 )
 from torchrl_select.training.schema import validate
+from torchrl_select.training.video import write_policy_video
 
 REWARD_KEY = ("next", "reward")
 
@@ -49,6 +52,7 @@ class Progress:
     learn_time_s: float = 0.0  # wall time of the learning phase, evaluation excluded
     learn_frames: int = 0
     split: dict[str, float] = field(default_factory=dict)  # seconds per timeit split
+    stopped_by: str | None = None  # signal that stopped the run after a checkpoint
     iteration_s: list[float] = field(default_factory=list)  # per learning iteration, no eval
 
     @property
@@ -114,12 +118,20 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
         The final :class:`Progress`.
     """
     start = time.perf_counter()
-    parts, device = setup(cfg)
-    progress = run(cfg, parts, device, run_dir)
-    close(parts)
+    if cfg.resume:  # continue that run in place, with its saved config
+        cfg = resume_run_config(cfg)
+        run_dir = cfg.resume
+    with StopOnSignal() as stop:  # SIGTERM/Ctrl-C: finish the batch, checkpoint, return
+        parts, device = setup(cfg)
+        progress = run(cfg, parts, device, run_dir, stop=stop)
+        close(parts)
+    if progress.stopped_by is not None:
+        return progress
     if cfg.logger.plot and progress.eval_frames:
         title = f"{cfg.env.name} · {OmegaConf.select(cfg, 'sampler._target_')} · seed {cfg.seed}"
         plot_curve(run_dir, progress.eval_frames, progress.eval_returns, title)
+    if cfg.logger.video:
+        write_policy_video(cfg, parts.actor, run_dir)  # logs, never raises
     write_finished(run_dir, progress.frames, progress.updates, time.perf_counter() - start)
     return progress
 
@@ -132,25 +144,39 @@ def close(parts: Parts) -> None:
             env.close()
 
 
-def run(cfg: DictConfig, parts: Parts, device: torch.device, run_dir: str | Path) -> Progress:
+def run(
+    cfg: DictConfig,
+    parts: Parts,
+    device: torch.device,
+    run_dir: str | Path,
+    stop: StopOnSignal | None = None,
+) -> Progress:
     """The loop proper: collect, store, learn, evaluate, log — until ``collector.total_frames``.
 
     Args:
         cfg: the validated config.
         parts: the output of :func:`setup`.
         device: device of the networks.
-        run_dir: where metrics and ``batch_rewards.csv`` go.
+        run_dir: where metrics, ``batch_rewards.csv`` and ``checkpoints/`` go.
+        stop: when it has seen a signal, the loop checkpoints and returns after the batch.
 
     Returns:
         The final :class:`Progress` (``learn_time_s`` and ``split`` cover the learning phase).
     """
     run_dir = Path(run_dir)
     logger = make_logger(cfg.logger, run_dir, cfg)
-    batch_log = BatchRewardWriter(run_dir, cfg.optim.batch_size)
     progress = Progress()
+    checkpoints = RunCheckpoints(cfg, parts, progress, logger, run_dir)
+    resumed = checkpoints.restore()  # no-op unless cfg.resume
+    batch_log = BatchRewardWriter(run_dir, cfg.optim.batch_size, append=resumed)
     c = cfg.collector
     updates_per_batch = int(c.frames_per_batch * cfg.optim.utd_ratio)
-    bar = tqdm(total=c.total_frames, disable=not cfg.logger.progress_bar, unit="frame")
+    bar = tqdm(
+        total=c.total_frames,
+        initial=progress.frames,
+        disable=not cfg.logger.progress_bar,
+        unit="frame",
+    )
     keep = stored_keys(cfg, parts)  # leaner rows: faster sampling, less memory
     last_batch = None
     timeit.erase()
@@ -208,5 +234,11 @@ def run(cfg: DictConfig, parts: Parts, device: torch.device, run_dir: str | Path
             for name, value in metrics.items():
                 logger.log_scalar(name, value, step=progress.frames)
         bar.update(data.numel())
+        checkpoints.save(progress.frames, force=stop is not None and stop.requested)
+        if stop is not None and stop.requested:
+            progress.stopped_by = stop.signal_name
+            break
     bar.close()
+    if progress.stopped_by is None and cfg.checkpoint_every > 0:
+        checkpoints.save(progress.frames, force=True)  # the final state: extend or render it
     return progress

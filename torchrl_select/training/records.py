@@ -61,11 +61,14 @@ class BatchRewardWriter:
     Args:
         run_dir: the run directory.
         batch_size: N, the number of values per row.
+        append: keep an existing file (a resumed run). Defaults to ``False``.
     """
 
-    def __init__(self, run_dir: str | Path, batch_size: int) -> None:
+    def __init__(self, run_dir: str | Path, batch_size: int, *, append: bool = False) -> None:
         self.path = Path(run_dir) / BATCH_REWARDS_FILE
         self.batch_size = batch_size
+        if append and self.path.is_file():
+            return
         with self.path.open("w", newline="") as f:
             csv.writer(f).writerow(["frame", *(f"r{i}" for i in range(batch_size))])
 

@@ -104,6 +104,7 @@ class LoggerConfig:
     eval_episodes: int = _num(10, POSITIVE)
     progress_bar: bool = True
     plot: bool = True
+    video: bool = False  # end of run: mp4 clip + PNG strip of the noise-free policy (video.py)
 
 
 @dataclass
@@ -114,6 +115,8 @@ class TrainConfig:
     device: str = "auto"
     threads: int = _num(1, POSITIVE)
     compile: bool = False
+    checkpoint_every: int = _num(100_000, NON_NEGATIVE)  # frames; 0: only on SIGTERM/Ctrl-C
+    resume: str | None = None  # a run directory to continue (training/checkpoint.py)
     env: EnvConfig = field(default_factory=EnvConfig)
     collector: CollectorConfig = field(default_factory=CollectorConfig)
     replay_buffer: ReplayBufferConfig = field(default_factory=ReplayBufferConfig)

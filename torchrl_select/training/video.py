@@ -1,0 +1,156 @@
+"""A rendered look at the trained policy: an mp4 clip and a PNG strip (``logger.video=true``).
+
+Frames come from Gymnasium's ``rgb_array`` rendering through TorchRL's
+``GymEnv(from_pixels=True, pixels_only=False)``; files are written with ``imageio`` (mp4 via
+``imageio-ffmpeg``). TorchRL's own CSV video path needs torchcodec, which cannot be installed
+beside this torch, hence imageio.
+
+MuJoCo needs an OpenGL context. Without a display, :func:`set_gl_defaults` picks OSMesa
+(software rendering: Debian's ``libosmesa6``, about 5–7 frames/s at 320×240 on this CPU);
+``MUJOCO_GL=egl`` uses a GPU instead. A failure to render is logged with what to install and
+never fails the finished run (:func:`write_policy_video` returns no paths).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs import Compose, DoubleToFloat, StepCounter, TransformedEnv
+from torchrl.envs.libs.gym import GymEnv, set_gym_backend
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+log = logging.getLogger(__name__)
+
+VIDEO_FILE = "video.mp4"
+STRIP_FILE = "video_strip.png"
+VIDEO_SEED_OFFSET = 20_000  # the clip's episode is seeded apart from training and evaluation
+INSTALL_HINT = (
+    "Rendering MuJoCo without a display needs OSMesa (Debian/Ubuntu: apt-get install "
+    "libosmesa6; MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa) or a GPU with EGL (MUJOCO_GL=egl); "
+    "mp4 needs pip install imageio imageio-ffmpeg."
+)
+
+
+def set_gl_defaults() -> None:
+    """Defaults ``MUJOCO_GL`` and ``PYOPENGL_PLATFORM`` to ``osmesa`` when no display is set.
+
+    Call it before the first render context is made (Gymnasium reads ``MUJOCO_GL`` when it
+    creates its renderer; PyOpenGL reads ``PYOPENGL_PLATFORM`` when first imported). Values
+    already in the environment are kept.
+    """
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        os.environ.setdefault("MUJOCO_GL", "osmesa")
+    backend = os.environ.get("MUJOCO_GL")
+    if backend in ("osmesa", "egl"):
+        os.environ.setdefault("PYOPENGL_PLATFORM", backend)
+
+
+def render_policy(
+    env_cfg: DictConfig,
+    actor: TensorDictModuleBase,
+    *,
+    seed: int,
+    steps: int = 150,
+    width: int = 320,
+    height: int = 240,
+) -> tuple[np.ndarray, int]:
+    """Rolls out the noise-free ``actor`` in a rendering copy of the task.
+
+    Args:
+        env_cfg: the ``env`` config node (``name``, ``library``, ``max_episode_steps``).
+        actor: the deterministic policy (reads ``observation``, writes ``action``).
+        seed: seed of the rendered episode.
+        steps: frames to render (fewer if the episode ends). Defaults to ``150``.
+        width: frame width in pixels. Defaults to ``320``.
+        height: frame height in pixels. Defaults to ``240``.
+
+    Returns:
+        ``(frames, fps)``: uint8 frames ``[T, H, W, 3]`` and the task's ``render_fps``.
+    """
+    if steps <= 0:
+        raise ValueError(f"render_policy: steps must be > 0, got {steps}.")
+    set_gl_defaults()
+    with set_gym_backend(env_cfg.library):
+        base = GymEnv(env_cfg.name, from_pixels=True, pixels_only=False, width=width, height=height)
+    env = TransformedEnv(base, Compose(DoubleToFloat(), StepCounter(env_cfg.max_episode_steps)))
+    try:
+        env.set_seed(seed)
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            rollout = env.rollout(steps, actor, break_when_any_done=True)
+        fps = int(base._env.metadata.get("render_fps") or 30)
+        return rollout["pixels"].cpu().numpy(), fps
+    finally:
+        env.close()
+
+
+def strip(frames: np.ndarray, count: int = 6, gap: int = 4) -> np.ndarray:
+    """``count`` evenly spaced frames side by side, ``gap`` white pixels apart.
+
+    Args:
+        frames: uint8 ``[T, H, W, 3]``.
+        count: frames in the strip (at most ``T``). Defaults to ``6``.
+        gap: width of the white separator. Defaults to ``4``.
+
+    Returns:
+        A uint8 image ``[H, count * W + (count - 1) * gap, 3]``.
+    """
+    if frames.ndim != 4 or frames.shape[0] == 0:
+        raise ValueError(f"strip: expected frames [T, H, W, C] with T > 0, got {frames.shape}.")
+    picks = np.linspace(0, frames.shape[0] - 1, min(count, frames.shape[0])).round().astype(int)
+    white = np.full((frames.shape[1], gap, frames.shape[3]), 255, dtype=frames.dtype)
+    parts = []
+    for i in picks:
+        parts += [frames[i], white]
+    return np.concatenate(parts[:-1], axis=1)
+
+
+def write_policy_video(
+    cfg: DictConfig, actor: TensorDictModuleBase, run_dir: str | Path
+) -> list[Path]:
+    """Writes ``video.mp4`` and ``video_strip.png`` of the noise-free policy into ``run_dir``.
+
+    Never raises: a missing GL backend, renderer or encoder is logged with
+    :data:`INSTALL_HINT`, and the files that could not be made are left out.
+
+    Args:
+        cfg: the run's config (``env``, ``seed``).
+        actor: the trained deterministic policy.
+        run_dir: the run directory.
+
+    Returns:
+        The paths written.
+    """
+    run_dir = Path(run_dir)
+    try:
+        frames, fps = render_policy(cfg.env, actor, seed=cfg.seed + VIDEO_SEED_OFFSET)
+    except Exception as err:  # GL/pygame/renderer errors come in many types
+        log.error(
+            "logger.video: could not render %s (MUJOCO_GL=%s): %s: %s. %s The run's results "
+            "are unaffected.",
+            cfg.env.name,
+            os.environ.get("MUJOCO_GL"),
+            type(err).__name__,
+            err,
+            INSTALL_HINT,
+        )
+        return []
+    import imageio.v2 as imageio
+
+    written = []
+    path = run_dir / STRIP_FILE
+    imageio.imwrite(path, strip(frames))
+    written.append(path)
+    try:
+        path = run_dir / VIDEO_FILE
+        imageio.mimwrite(path, list(frames), fps=fps)
+        written.append(path)
+    except Exception as err:  # imageio-ffmpeg missing, or no codec
+        log.error("logger.video: could not write %s: %s. %s", path, err, INSTALL_HINT)
+    log.info("logger.video: wrote %s (%d frames)", ", ".join(map(str, written)), len(frames))
+    return written
