@@ -7,8 +7,8 @@ defaults:
   - sampler: uniform
   - exploration: ou
   - network: sota_mlp
-  - algo: ddpg
   - _self_
+  - algo: ddpg          # after _self_: td3/sac set their optim defaults (conf/algo/*.yaml)
   - experiment: null
 
 seed: 0
@@ -39,6 +39,8 @@ optim:
   gamma: 0.99
   loss_function: l2
   target_update_polyak: 0.995    # target ← polyak·target + (1-polyak)·online  (τ = 1 - polyak)
+  policy_update_delay: 1         # actor + target update every this many updates (TD3: 2)
+  adam_eps: 1.0e-8
   fused: true                    # fused Adam kernel
 
 logger:

@@ -109,7 +109,15 @@ def build(cfg: DictConfig, builders: Builders, device: torch.device) -> Parts:
     actor, critic = actor.to(device), critic.to(device)
     noise = call_builder("exploration", builders.exploration, spec=action_spec, device=device)
     policy = TensorDictSequential(actor, noise)
-    learner = call_builder("algo", builders.algo, actor, critic, cfg.optim, compile=cfg.compile)
+    learner = call_builder(
+        "algo",
+        builders.algo,
+        actor,
+        critic,
+        cfg.optim,
+        action_spec=action_spec,
+        compile=cfg.compile,
+    )
     replay_buffer = make_replay_buffer(
         cfg.replay_buffer, builders.sampler, cfg.optim.batch_size, cfg.seed
     )

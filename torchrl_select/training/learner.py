@@ -1,8 +1,13 @@
-"""The learner: a TorchRL loss, one Adam over actor and critic, and a target updater.
+"""The learner: a TorchRL loss, one Adam over its parameter groups, and a target updater.
 
-An algorithm is a builder ``(actor, critic, optim_cfg, **yaml_keys) -> Learner`` named by
-``_target_`` in ``conf/algo/<name>.yaml`` (``ddpg`` here); TD3 or SAC are one more builder
-and one more YAML file.
+An algorithm is a builder ``(actor, critic, optim_cfg, *, action_spec, compile, **yaml_keys)
+-> Learner`` named by ``_target_`` in ``conf/algo/<name>.yaml``: :func:`ddpg`, :func:`td3`,
+:func:`sac`. A new algorithm is one more builder and one more YAML file.
+
+Delayed policy updates (TD3's ``optim.policy_update_delay``) are decided by the loop, which
+passes ``update_actor=False`` on the steps in between: the actor loss is then left out of
+the backward pass (its parameters get no gradient, so Adam skips them) and the target
+networks are not moved, as in Fujimoto et al. (2018).
 """
 
 from __future__ import annotations
@@ -13,8 +18,12 @@ import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
-from torchrl.objectives import DDPGLoss, LossModule, SoftUpdate
+from torchrl.data import TensorSpec
+from torchrl.modules import ProbabilisticActor
+from torchrl.objectives import DDPGLoss, LossModule, SACLoss, SoftUpdate, TD3Loss
 from torchrl.objectives.utils import TargetNetUpdater
+
+ACTOR_LOSS = "loss_actor"
 
 
 class Learner:
@@ -38,25 +47,42 @@ class Learner:
         self.loss_module = loss_module
         self.optimizer = optimizer
         self.target_updater = target_updater
-        self._step: Callable[[TensorDictBase], TensorDictBase] = (
+        self._step: Callable[[TensorDictBase, bool], TensorDictBase] = (
             torch.compile(self._update) if compile else self._update
         )
 
-    def _update(self, batch: TensorDictBase) -> TensorDictBase:
+    def _update(self, batch: TensorDictBase, update_actor: bool) -> TensorDictBase:
         self.optimizer.zero_grad(set_to_none=True)
         losses = self.loss_module(batch)
-        total = sum(v for k, v in losses.items() if k.startswith("loss_"))
+        total = sum(
+            v
+            for k, v in losses.items()
+            if k.startswith("loss_") and (update_actor or k != ACTOR_LOSS)
+        )
         total.backward()
         self.optimizer.step()
-        self.target_updater.step()
+        if update_actor:
+            self.target_updater.step()
         return losses.detach()
 
-    def update(self, batch: TensorDictBase) -> TensorDictBase:
-        """Runs one optimisation step on ``batch`` and returns the detached loss values."""
-        return self._step(batch)
+    def update(self, batch: TensorDictBase, update_actor: bool = True) -> TensorDictBase:
+        """Runs one optimisation step on ``batch`` and returns the detached loss values.
+
+        Args:
+            batch: the sampled transitions.
+            update_actor: step the actor and the target networks too; ``False`` steps only
+                the critic (and SAC's temperature). Defaults to ``True``.
+        """
+        return self._step(batch, update_actor)
 
 
-def _adam(loss_module: DDPGLoss, optim: DictConfig) -> torch.optim.Adam:
+def _adam(
+    loss_module: LossModule,
+    critic_params: TensorDictBase,
+    optim: DictConfig,
+    extra_groups: tuple[dict, ...] = (),
+) -> torch.optim.Adam:
+    """Adam with the actor at ``optim.actor_lr`` and the critic at ``optim.critic_lr``."""
     critic_wd = optim.critic_weight_decay
     groups = [
         {
@@ -65,12 +91,13 @@ def _adam(loss_module: DDPGLoss, optim: DictConfig) -> torch.optim.Adam:
             "weight_decay": optim.weight_decay,
         },
         {
-            "params": list(loss_module.value_network_params.values(True, True)),
+            "params": list(critic_params.values(True, True)),
             "lr": optim.critic_lr,
             "weight_decay": optim.weight_decay if critic_wd is None else critic_wd,
         },
+        *extra_groups,
     ]
-    return torch.optim.Adam(groups, fused=optim.fused or None)
+    return torch.optim.Adam(groups, eps=optim.adam_eps, fused=optim.fused or None)
 
 
 def ddpg(
@@ -78,6 +105,7 @@ def ddpg(
     critic: TensorDictModuleBase,
     optim: DictConfig,
     *,
+    action_spec: TensorSpec | None = None,
     delay_actor: bool = True,
     delay_value: bool = True,
     compile: bool = False,
@@ -89,6 +117,7 @@ def ddpg(
         critic: Q network writing ``state_action_value``.
         optim: the ``optim`` config node (``gamma``, ``loss_function``, learning rates,
             weight decays, ``target_update_polyak``, ``fused``).
+        action_spec: unused (DDPG needs no action bounds); part of the builder signature.
         delay_actor: keep a target actor. Defaults to ``True``.
         delay_value: keep a target critic. Defaults to ``True``.
         compile: compile the update step. Defaults to ``False``.
@@ -105,4 +134,113 @@ def ddpg(
     )
     loss_module.make_value_estimator(gamma=optim.gamma)
     target_updater = SoftUpdate(loss_module, eps=optim.target_update_polyak)
-    return Learner(loss_module, _adam(loss_module, optim), target_updater, compile=compile)
+    optimizer = _adam(loss_module, loss_module.value_network_params, optim)
+    return Learner(loss_module, optimizer, target_updater, compile=compile)
+
+
+def td3(
+    actor: TensorDictModuleBase,
+    critic: TensorDictModuleBase,
+    optim: DictConfig,
+    *,
+    action_spec: TensorSpec,
+    num_qvalue_nets: int = 2,
+    policy_noise: float = 0.2,
+    noise_clip: float = 0.5,
+    compile: bool = False,
+) -> Learner:
+    """TD3 from TorchRL's :class:`TD3Loss`: twin critics, target policy smoothing, targets.
+
+    The delayed actor update is ``optim.policy_update_delay``, applied by the loop.
+
+    Args:
+        actor: deterministic policy writing ``action``.
+        critic: Q network writing ``state_action_value``; TD3Loss keeps
+            ``num_qvalue_nets`` independently initialised copies of it.
+        optim: the ``optim`` config node.
+        action_spec: the bounded action spec; the smoothed target action is clamped to it.
+        num_qvalue_nets: number of critics (the minimum is the target). Defaults to ``2``.
+        policy_noise: std of the Gaussian added to the target action. Defaults to ``0.2``.
+        noise_clip: that noise is clipped to ``±noise_clip``. Defaults to ``0.5``.
+        compile: compile the update step. Defaults to ``False``.
+
+    Returns:
+        The :class:`Learner`.
+    """
+    loss_module = TD3Loss(
+        actor_network=actor,
+        qvalue_network=critic,
+        action_spec=action_spec,
+        num_qvalue_nets=num_qvalue_nets,
+        policy_noise=policy_noise,
+        noise_clip=noise_clip,
+        loss_function=optim.loss_function,
+        delay_actor=True,
+        delay_qvalue=True,
+    )
+    loss_module.make_value_estimator(gamma=optim.gamma)
+    target_updater = SoftUpdate(loss_module, eps=optim.target_update_polyak)
+    optimizer = _adam(loss_module, loss_module.qvalue_network_params, optim)
+    return Learner(loss_module, optimizer, target_updater, compile=compile)
+
+
+def sac(
+    actor: TensorDictModuleBase,
+    critic: TensorDictModuleBase,
+    optim: DictConfig,
+    *,
+    action_spec: TensorSpec,
+    num_qvalue_nets: int = 2,
+    alpha_init: float = 1.0,
+    alpha_lr: float = 3e-4,
+    fixed_alpha: bool = False,
+    target_entropy: str | float = "auto",
+    compile: bool = False,
+) -> Learner:
+    """SAC from TorchRL's :class:`SACLoss` (v2: twin critics, no value net), learned temperature.
+
+    Args:
+        actor: a :class:`~torchrl.modules.ProbabilisticActor` (e.g. a tanh-Normal one,
+            ``network=tanh_normal_mlp``).
+        critic: Q network writing ``state_action_value``.
+        optim: the ``optim`` config node.
+        action_spec: the action spec (``target_entropy="auto"`` is ``-action_dim``).
+        num_qvalue_nets: number of critics. Defaults to ``2``.
+        alpha_init: initial temperature. Defaults to ``1.0``.
+        alpha_lr: Adam learning rate of ``log_alpha``. Defaults to ``3e-4``.
+        fixed_alpha: keep the temperature at ``alpha_init``. Defaults to ``False``.
+        target_entropy: entropy target of the temperature loss. Defaults to ``"auto"``.
+        compile: compile the update step. Defaults to ``False``.
+
+    Returns:
+        The :class:`Learner`.
+
+    Raises:
+        ValueError: when ``actor`` is not stochastic.
+    """
+    if not isinstance(actor, ProbabilisticActor):
+        raise ValueError(
+            f"SAC needs a stochastic actor (a ProbabilisticActor, e.g. network=tanh_normal_mlp), "
+            f"got {type(actor).__name__}."
+        )
+    loss_module = SACLoss(
+        actor_network=actor,
+        qvalue_network=critic,
+        num_qvalue_nets=num_qvalue_nets,
+        loss_function=optim.loss_function,
+        alpha_init=alpha_init,
+        fixed_alpha=fixed_alpha,
+        target_entropy=target_entropy,
+        action_spec=action_spec,
+        delay_actor=False,
+        delay_qvalue=True,
+    )
+    loss_module.make_value_estimator(gamma=optim.gamma)
+    target_updater = SoftUpdate(loss_module, eps=optim.target_update_polyak)
+    alpha_group = (
+        ()
+        if fixed_alpha
+        else ({"params": [loss_module.log_alpha], "lr": alpha_lr, "weight_decay": 0.0},)
+    )
+    optimizer = _adam(loss_module, loss_module.qvalue_network_params, optim, alpha_group)
+    return Learner(loss_module, optimizer, target_updater, compile=compile)

@@ -91,14 +91,19 @@ def _episode_metrics(data: TensorDictBase) -> dict[str, float]:
     }
 
 
-def _learn(parts: Parts, num_updates: int, device: torch.device) -> tuple[dict, TensorDictBase]:
-    """``num_updates`` sample+update steps; returns the mean losses and the last batch."""
+def _learn(
+    parts: Parts, num_updates: int, device: torch.device, *, done: int = 0, delay: int = 1
+) -> tuple[dict, TensorDictBase]:
+    """``num_updates`` sample+update steps; returns the mean losses and the last batch.
+
+    The actor and the targets move on every ``delay``-th update, counting the ``done`` before.
+    """
     keys, acc, batch = None, None, None
-    for _ in range(num_updates):
+    for i in range(num_updates):
         with timeit("sample"):
             batch = parts.replay_buffer.sample().to(device)
         with timeit("update"):
-            losses = parts.learner.update(batch)
+            losses = parts.learner.update(batch, update_actor=(done + i + 1) % delay == 0)
         if keys is None:
             keys = [k for k in losses.keys(include_nested=False) if k.startswith("loss_")]
             acc = torch.zeros(len(keys))
@@ -195,7 +200,13 @@ def run(
 
         if progress.frames >= c.init_random_frames:
             learning = True
-            loss_metrics, last_batch = _learn(parts, updates_per_batch, device)
+            loss_metrics, last_batch = _learn(
+                parts,
+                updates_per_batch,
+                device,
+                done=progress.updates,
+                delay=cfg.optim.policy_update_delay,
+            )
             progress.updates += updates_per_batch
             metrics.update(loss_metrics)
         if learning:

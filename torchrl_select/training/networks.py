@@ -1,10 +1,10 @@
-"""Actor/critic presets: deterministic tanh actors and Q critics.
+"""Actor/critic presets: deterministic tanh actors (DDPG/TD3), a tanh-Normal actor (SAC), Q nets.
 
 Each preset is a function ``(observation_dim, action_spec, **yaml_keys) -> (actor, critic)``
 named by ``_target_`` in ``conf/network/<preset>.yaml``; a new preset is a new function
-and a new YAML file. Actors read ``observation`` and write ``action`` in (-1, 1); critics
-read ``observation`` and ``action`` and write ``state_action_value`` (the keys
-TorchRL's DDPG/TD3 losses expect).
+and a new YAML file. Actors read ``observation`` and write ``action`` in the action box;
+critics read ``observation`` and ``action`` and write ``state_action_value`` (the keys
+TorchRL's DDPG/TD3/SAC losses expect).
 """
 
 from __future__ import annotations
@@ -12,10 +12,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
-from tensordict.nn import TensorDictModule, TensorDictSequential
+from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
 from torch import nn
 from torchrl.data import TensorSpec
-from torchrl.modules import MLP, TanhModule, ValueOperator
+from torchrl.envs.utils import ExplorationType
+from torchrl.modules import MLP, ProbabilisticActor, TanhModule, TanhNormal, ValueOperator
 
 ACTIVATIONS: dict[str, type[nn.Module]] = {
     "relu": nn.ReLU,
@@ -67,15 +68,73 @@ def sota_mlp(
         num_cells=list(hidden_sizes),
         activation_class=act,
     )
-    critic_net = MLP(
-        in_features=observation_dim + action_dim,
-        out_features=1,
-        num_cells=list(hidden_sizes),
-        activation_class=act,
+    return _tanh_actor(actor_net, action_spec), _mlp_critic(
+        observation_dim + action_dim, hidden_sizes, act
     )
-    return _tanh_actor(actor_net, action_spec), ValueOperator(
-        critic_net, in_keys=["observation", "action"]
+
+
+def _mlp_critic(
+    in_features: int, hidden_sizes: Sequence[int], act: type[nn.Module]
+) -> ValueOperator:
+    net = MLP(
+        in_features=in_features, out_features=1, num_cells=list(hidden_sizes), activation_class=act
     )
+    return ValueOperator(net, in_keys=["observation", "action"])
+
+
+def tanh_normal_mlp(
+    observation_dim: int,
+    action_spec: TensorSpec,
+    *,
+    hidden_sizes: Sequence[int] = (256, 256),
+    activation: str = "relu",
+    default_policy_scale: float = 1.0,
+    scale_lb: float = 0.1,
+) -> tuple[ProbabilisticActor, ValueOperator]:
+    """TorchRL's sota SAC networks: a tanh-Normal actor and the :func:`sota_mlp` critic.
+
+    The actor MLP writes ``loc`` and ``scale`` (``biased_softplus`` with value
+    ``default_policy_scale`` at zero, floored at ``scale_lb``); :class:`TanhNormal` squashes
+    the Gaussian into the action box. It samples under ``ExplorationType.RANDOM`` (the
+    collector) and returns its deterministic action under ``ExplorationType.DETERMINISTIC``.
+
+    Args:
+        observation_dim: size of the flat observation.
+        action_spec: the unbatched, bounded action spec.
+        hidden_sizes: hidden layer widths of both MLPs. Defaults to ``(256, 256)``.
+        activation: hidden activation, a key of :data:`ACTIVATIONS`. Defaults to ``"relu"``.
+        default_policy_scale: the scale at a zero network output. Defaults to ``1.0``.
+        scale_lb: lower bound of the scale. Defaults to ``0.1``.
+
+    Returns:
+        ``(actor, critic)``.
+    """
+    act = _activation(activation)
+    action_dim = action_spec.shape[-1]
+    actor_net = nn.Sequential(
+        MLP(
+            in_features=observation_dim,
+            out_features=2 * action_dim,
+            num_cells=list(hidden_sizes),
+            activation_class=act,
+        ),
+        NormalParamExtractor(
+            scale_mapping=f"biased_softplus_{default_policy_scale}", scale_lb=scale_lb
+        ),
+    )
+    actor = ProbabilisticActor(
+        TensorDictModule(actor_net, in_keys=["observation"], out_keys=["loc", "scale"]),
+        in_keys=["loc", "scale"],
+        spec=action_spec,
+        distribution_class=TanhNormal,
+        distribution_kwargs={
+            "low": action_spec.space.low,
+            "high": action_spec.space.high,
+            "tanh_loc": False,
+        },
+        default_interaction_type=ExplorationType.RANDOM,
+    )
+    return actor, _mlp_critic(observation_dim + action_dim, hidden_sizes, act)
 
 
 class PaperCritic(nn.Module):

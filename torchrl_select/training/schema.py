@@ -89,6 +89,8 @@ class OptimConfig:
     gamma: float = _num(0.99, UNIT)
     loss_function: str = _one_of("l2", ("l1", "l2", "smooth_l1"))
     target_update_polyak: float = _num(0.995, UNIT_OPEN)
+    policy_update_delay: int = _num(1, POSITIVE)  # TD3: actor and targets every this many updates
+    adam_eps: float = _num(1e-8, POSITIVE)
     fused: bool = True
 
 

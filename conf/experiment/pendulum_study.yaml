@@ -1,0 +1,28 @@
+# @package _global_
+# A small real sweep for a 2-core machine (about 10 min with hydra/launcher=local_parallel):
+# DDPG (sota-like defaults) on Pendulum-v1, uniform vs top-k T=2, three seeds.
+#   python examples/ddpg_halfcheetah.py -m experiment=pendulum_study hydra/launcher=local_parallel
+# Its analysis is committed in docs/sweeps/pendulum_study/.
+defaults:
+  - override /env: pendulum
+
+collector:
+  total_frames: 20_000
+  init_random_frames: 2_000
+  frames_per_batch: 200
+
+replay_buffer:
+  size: 20_000
+
+logger:
+  eval_iter: 2_000
+  eval_episodes: 5
+  progress_bar: false
+
+hydra:
+  sweep:
+    dir: multirun/pendulum_study/${now:%Y-%m-%d_%H-%M-%S}
+  sweeper:
+    params:
+      sampler: uniform,topk2
+      seed: 0,1,2
