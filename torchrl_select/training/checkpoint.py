@@ -113,15 +113,16 @@ def latest_checkpoint(run_dir: str | Path) -> Path:
 def resume_run_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -> DictConfig:
     """The config of the run ``cfg.resume`` names: its saved config plus allowed overrides.
 
-    ``resume=<run dir>`` alone continues the run as it was configured. A command line that
-    repeats the original overrides is accepted too; any value that differs from the saved
-    config, other than the keys in :data:`RESUME_MAY_CHANGE`, raises ``ValueError`` naming
-    each key with its saved and requested value.
+    Under Hydra, ``resume=<run dir>`` alone continues the run as it was configured, and a
+    command line that repeats the original overrides is accepted too. Outside Hydra (no
+    ``overrides``), ``cfg`` itself is the request. Either way, a value that differs from the
+    saved config, other than the keys in :data:`RESUME_MAY_CHANGE`, raises ``ValueError``
+    naming each key with its saved and requested value.
 
     Args:
         cfg: the config composed for this invocation (``resume`` set).
         overrides: this invocation's command-line overrides. Defaults to Hydra's task
-            overrides (none outside a Hydra app).
+            overrides; outside a Hydra app, ``None`` means "all of ``cfg``".
 
     Returns:
         The config to run, with ``resume`` set.
@@ -134,7 +135,14 @@ def resume_run_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -
     if overrides is None:
         from hydra.core.hydra_config import HydraConfig
 
-        overrides = list(HydraConfig.get().overrides.task) if HydraConfig.initialized() else []
+        if HydraConfig.initialized():
+            overrides = list(HydraConfig.get().overrides.task)
+    if overrides is None:  # a config built in code: all of it is the request
+        _check_same_config(saved, OmegaConf.to_container(cfg, resolve=False), path)
+        resumed = OmegaConf.create(saved)
+        for key in RESUME_MAY_CHANGE:
+            OmegaConf.update(resumed, key, OmegaConf.select(cfg, key), merge=False)
+        return resumed
     allowed = [o for o in overrides if _override_key(o) in RESUME_MAY_CHANGE]
     if len(allowed) < len(overrides):  # the command line restates a config: it must agree
         _check_same_config(saved, OmegaConf.to_container(cfg, resolve=False), path)

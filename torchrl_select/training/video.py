@@ -111,7 +111,7 @@ def strip(frames: np.ndarray, count: int = 6, gap: int = 4) -> np.ndarray:
 
 
 def write_policy_video(
-    cfg: DictConfig, actor: TensorDictModuleBase, run_dir: str | Path
+    cfg: DictConfig, actor: TensorDictModuleBase, run_dir: str | Path, *, steps: int = 150
 ) -> list[Path]:
     """Writes ``video.mp4`` and ``video_strip.png`` of the noise-free policy into ``run_dir``.
 
@@ -122,13 +122,14 @@ def write_policy_video(
         cfg: the run's config (``env``, ``seed``).
         actor: the trained deterministic policy.
         run_dir: the run directory.
+        steps: frames to render. Defaults to ``150`` (7.5 s of HalfCheetah).
 
     Returns:
         The paths written.
     """
     run_dir = Path(run_dir)
     try:
-        frames, fps = render_policy(cfg.env, actor, seed=cfg.seed + VIDEO_SEED_OFFSET)
+        frames, fps = render_policy(cfg.env, actor, seed=cfg.seed + VIDEO_SEED_OFFSET, steps=steps)
     except Exception as err:  # GL/pygame/renderer errors come in many types
         log.error(
             "logger.video: could not render %s (MUJOCO_GL=%s): %s: %s. %s The run's results "

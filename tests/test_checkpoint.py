@@ -1,0 +1,218 @@
+"""Checkpoint tests: a run stopped by SIGTERM (and one killed outright) and resumed ends with the
+metrics of its uninterrupted twin; resume refuses other configs and corrupt checkpoints.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+import torchrl_select.training as training
+from torchrl_select.training.checkpoint import (
+    checkpoint_dir,
+    latest_checkpoint,
+    resume_run_config,
+    truncate_metrics,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+CONF = ROOT / "conf"
+SCRIPT = ROOT / "examples" / "ddpg_halfcheetah.py"
+# Pendulum episodes are 200 steps: every batch boundary is an episode boundary.
+TINY = [
+    "env=pendulum",
+    "collector.total_frames=1000",
+    "collector.init_random_frames=200",
+    "collector.frames_per_batch=200",
+    "replay_buffer.size=2000",
+    "optim.batch_size=32",
+    "logger.eval_iter=200",
+    "logger.eval_episodes=1",
+    "logger.progress_bar=false",
+    "logger.plot=false",
+    "checkpoint_every=400",
+]
+ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
+
+
+def _compose(overrides: list[str]):
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return compose("config", overrides=overrides)
+
+
+def _start(args: list[str], hydra_dir: Path) -> subprocess.Popen:
+    cmd = [sys.executable, str(SCRIPT), *args, f"hydra.run.dir={hydra_dir}"]
+    log = (hydra_dir.parent / f"{hydra_dir.name}.log").open("w")
+    return subprocess.Popen(
+        cmd, stdout=log, stderr=subprocess.STDOUT, env=ENV, cwd=hydra_dir.parent
+    )
+
+
+def _wait_for(predicate, proc: subprocess.Popen, timeout: float = 240.0) -> None:
+    end = time.monotonic() + timeout
+    while not predicate():
+        assert proc.poll() is None, f"run ended (rc {proc.returncode}) before the condition"
+        assert time.monotonic() < end, "timed out"
+        time.sleep(0.05)
+
+
+def _metrics(run_dir: Path) -> dict[str, list[tuple[int, float]]]:
+    scalars = run_dir / "metrics" / "scalars"
+    out = {}
+    for path in sorted(scalars.rglob("*.csv")):
+        name = path.relative_to(scalars).with_suffix("").as_posix()
+        if not name.startswith("time/"):  # wall-clock timings differ between any two runs
+            rows = [line.split(",") for line in path.read_text().splitlines()]
+            out[name] = [(int(s), float(v)) for s, v in rows]
+    return out
+
+
+def _eval_rows(run_dir: Path) -> list[str]:
+    path = run_dir / "metrics" / "scalars" / "eval" / "reward.csv"
+    return path.read_text().splitlines() if path.is_file() else []
+
+
+@pytest.mark.slow
+def test_stopped_and_killed_run_resumes_to_the_metrics_of_its_twin(tmp_path):
+    twin = _start(TINY, tmp_path / "twin")  # alongside the first run: two cores
+    run_dir = tmp_path / "run"
+    # 1. SIGTERM once the first checkpoint exists: the loop ends its batch, saves, exits 143.
+    first = _start(TINY, run_dir)
+    _wait_for(lambda: latest_checkpoint_or_none(run_dir) is not None, first)
+    first.send_signal(signal.SIGTERM)
+    assert first.wait(timeout=120) == 128 + signal.SIGTERM
+    assert not (run_dir / "finished.json").exists()
+    stopped_at = _step_of(latest_checkpoint(run_dir))
+    # 2. Resume, then SIGKILL after it logged a frame past its last checkpoint: no clean save.
+    second = _start([f"resume={run_dir}"], tmp_path / "resume1")
+    _wait_for(lambda: len(_eval_rows(run_dir)) > stopped_at // 200 + 1, second)
+    second.kill()
+    second.wait(timeout=60)
+    assert _step_of(latest_checkpoint(run_dir)) < int(_eval_rows(run_dir)[-1].split(",")[0])
+    # 3. Resume again: the rows logged after the checkpoint are dropped, then re-logged once.
+    third = _start([f"resume={run_dir}"], tmp_path / "resume2")
+    assert third.wait(timeout=300) == 0, (tmp_path / "resume2.log").read_text()[-3000:]
+    assert twin.wait(timeout=300) == 0, (tmp_path / "twin.log").read_text()[-3000:]
+
+    ours, theirs = _metrics(run_dir), _metrics(tmp_path / "twin")
+    assert ours.keys() == theirs.keys()
+    for name in theirs:
+        steps = [s for s, _ in ours[name]]
+        assert steps == [s for s, _ in theirs[name]], name  # no duplicated or missing rows
+        for (_, a), (_, b) in zip(ours[name], theirs[name], strict=True):
+            assert math.isclose(a, b, rel_tol=1e-6, abs_tol=1e-9), (name, a, b)
+    print("eval/reward resumed:", ours["eval/reward"])
+    print("eval/reward twin:   ", theirs["eval/reward"])
+    assert (run_dir / "batch_rewards.csv").read_text() == (
+        tmp_path / "twin" / "batch_rewards.csv"
+    ).read_text()
+    finished = json.loads((run_dir / "finished.json").read_text())
+    twin_finished = json.loads((tmp_path / "twin" / "finished.json").read_text())
+    assert (finished["frames"], finished["updates"]) == (1000, 1000)
+    assert (twin_finished["frames"], twin_finished["updates"]) == (1000, 1000)
+    assert len(list(checkpoint_dir(run_dir).glob("checkpoint-*"))) <= 2
+
+
+def latest_checkpoint_or_none(run_dir: Path) -> Path | None:
+    try:
+        return latest_checkpoint(run_dir)
+    except ValueError:
+        return None
+
+
+def _step_of(path: Path) -> int:
+    return int(path.name.split("-")[-1])
+
+
+# --------------------------------------------------------------------------- errors
+
+
+SMALL = [*TINY[:1], "collector.total_frames=400", *TINY[2:-1], "checkpoint_every=200"]
+
+
+@pytest.fixture(scope="module")
+def checkpointed_run(tmp_path_factory) -> Path:
+    """A finished 400-frame Pendulum run with checkpoints at 200 and 400 frames."""
+    run_dir = tmp_path_factory.mktemp("checkpointed")
+    training.train(_compose(SMALL), run_dir)
+    return run_dir
+
+
+@pytest.fixture
+def run_copy(checkpointed_run, tmp_path) -> Path:
+    return Path(shutil.copytree(checkpointed_run, tmp_path / "run"))
+
+
+def test_resume_needs_an_existing_run_with_a_checkpoint(tmp_path):
+    with pytest.raises(ValueError, match="does not exist"):
+        training.train(_compose([*TINY, f"resume={tmp_path / 'nope'}"]), tmp_path)
+    with pytest.raises(ValueError, match="no complete checkpoint"):
+        training.train(_compose([*TINY, f"resume={tmp_path}"]), tmp_path)
+
+
+def test_resume_with_another_config_names_the_keys(run_copy):
+    cfg = _compose([*SMALL, "optim.batch_size=64", f"resume={run_copy}"])
+    with pytest.raises(ValueError, match="different config") as err:
+        resume_run_config(cfg, overrides=["optim.batch_size=64", f"resume={run_copy}"])
+    print(err.value)
+    assert "optim.batch_size: 32 in the checkpoint, 64 asked" in str(err.value)
+    with pytest.raises(ValueError, match="optim.batch_size: 32 in the checkpoint, 64 asked"):
+        training.train(cfg, run_copy)  # a config built in code is checked whole
+
+
+def test_resume_alone_or_restated_uses_the_saved_config(run_copy):
+    alone = resume_run_config(_compose([f"resume={run_copy}"]), overrides=[f"resume={run_copy}"])
+    assert alone.env.name == "Pendulum-v1" and alone.optim.batch_size == 32
+    assert alone.resume == str(run_copy)
+    longer = [*SMALL, "collector.total_frames=600", f"resume={run_copy}"]
+    restated = resume_run_config(_compose(longer), overrides=longer)
+    assert restated.collector.total_frames == 600  # extending a run is allowed
+
+
+def test_resume_extends_a_finished_run_in_place(run_copy):
+    cfg = _compose([*SMALL, f"resume={run_copy}", "collector.total_frames=600"])
+    progress = training.train(cfg, run_copy / "elsewhere")  # a config built in code
+    assert progress.frames == 600 and progress.eval_frames == [200, 400, 600]
+    evals = (run_copy / "metrics" / "scalars" / "eval" / "reward.csv").read_text().splitlines()
+    assert [line.split(",")[0] for line in evals] == ["200", "400", "600"]
+    assert json.loads((run_copy / "finished.json").read_text())["frames"] == 600
+
+
+def test_corrupt_checkpoint_is_an_error_not_a_fresh_start(run_copy):
+    latest = latest_checkpoint(run_copy)
+    payload = next(p for p in (latest / "components").rglob("*") if "progress" in str(p))
+    shutil.rmtree(payload) if payload.is_dir() else payload.unlink()
+    with pytest.raises(ValueError, match="cannot be restored") as err:
+        training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
+    print(err.value)
+    assert str(latest) in str(err.value)
+
+
+def test_half_written_checkpoint_is_never_resumed(run_copy):
+    latest = latest_checkpoint(run_copy)
+    (latest / "manifest.json").write_text('{"format": "torchrl.checkpoint", "compo')  # torn
+    assert latest_checkpoint(run_copy) != latest  # the one before it is resumed instead
+    for path in checkpoint_dir(run_copy).glob("checkpoint-*"):
+        (path / "manifest.json").unlink()
+    with pytest.raises(ValueError, match="no complete checkpoint"):
+        training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
+
+
+def test_truncate_metrics_drops_rows_after_the_frame(tmp_path):
+    scalars = tmp_path / "metrics" / "scalars" / "eval"
+    scalars.mkdir(parents=True)
+    (scalars / "reward.csv").write_text("200,-1.5\n400,-1.25\n600,-1.0\n")
+    (tmp_path / "batch_rewards.csv").write_text("frame,r0\r\n200,1\r\n600,2\r\n")
+    assert truncate_metrics(tmp_path, 400) == 2
+    assert (scalars / "reward.csv").read_text() == "200,-1.5\n400,-1.25\n"
+    assert (tmp_path / "batch_rewards.csv").read_bytes() == b"frame,r0\r\n200,1\r\n"
