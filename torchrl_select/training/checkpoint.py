@@ -347,7 +347,7 @@ class RunCheckpoints:
                 f"Checkpoint {str(path)!r} cannot be restored (corrupt, or written by "
                 f"other code or config): {err}"
             ) from err
-        frame = self.runner._last_step  # the checkpoint's frame, as RunCheckpointer read it
+        frame = int(Checkpoint.manifest(path)["metadata"]["step"])
         if not self.envs.apply():
             log.warning(
                 "Checkpoint at frame %d was taken mid-episode: the resumed run starts a new "
