@@ -1,5 +1,5 @@
 # @package _global_
-# A small real sweep for a 2-core machine (about 10 min with hydra/launcher=local_parallel):
+# A small real sweep for a 2-core machine (about 5 min idle with hydra/launcher=local_parallel):
 # DDPG (sota-like defaults) on Pendulum-v1, uniform vs top-k T=2, three seeds.
 #   python examples/ddpg_halfcheetah.py -m experiment=pendulum_study hydra/launcher=local_parallel
 # Its analysis is committed in docs/sweeps/pendulum_study/.
@@ -7,16 +7,19 @@ defaults:
   - override /env: pendulum
 
 collector:
-  total_frames: 20_000
-  init_random_frames: 2_000
+  total_frames: 8_000
+  init_random_frames: 1_000
   frames_per_batch: 200
 
 replay_buffer:
-  size: 20_000
+  size: 10_000
+
+optim:
+  batch_size: 128
 
 logger:
-  eval_iter: 2_000
-  eval_episodes: 5
+  eval_iter: 1_000
+  eval_episodes: 3
   progress_bar: false
 
 hydra:

@@ -1,0 +1,202 @@
+"""TD3 and SAC: presets with TorchRL's sota numbers, the delayed actor update, SAC's stochastic
+actor and learned temperature, and a tiny Pendulum run through examples/td3_halfcheetah.py.
+
+(SAC's script runs for real through the submitit_local sweep in tests/test_sweeps.py.)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import ProbabilisticActor
+
+import torchrl_select.training as training
+from torchrl_select.training.exploration import NoExploration
+
+ROOT = Path(__file__).resolve().parent.parent
+CONF = ROOT / "conf"
+TINY = [
+    "env=pendulum",
+    "collector.total_frames=400",
+    "collector.init_random_frames=200",
+    "collector.frames_per_batch=100",
+    "replay_buffer.size=1000",
+    "optim.batch_size=32",
+    "logger.eval_iter=200",
+    "logger.eval_episodes=1",
+    "logger.progress_bar=false",
+    "logger.plot=false",
+]
+
+
+def _compose(overrides: list[str]):
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return compose("config", overrides=overrides)
+
+
+def _filled(algo: str, *overrides: str):
+    """``setup`` for ``algo`` on tiny Pendulum, with 200 random transitions in the buffer."""
+    parts, _ = training.setup(_compose([f"algo={algo}", *TINY, "logger.backend=none", *overrides]))
+    with torch.no_grad():  # as in the collector: stored actions carry no autograd graph
+        data = parts.env.rollout(200, parts.policy, break_when_any_done=False)
+    parts.replay_buffer.extend(data.reshape(-1))
+    return parts
+
+
+def _moved(a: TensorDict, b: TensorDict) -> float:
+    pairs = zip(a.values(True, True), b.values(True, True), strict=True)
+    return sum((x - y).abs().sum().item() for x, y in pairs)
+
+
+def test_td3_preset_has_the_sota_numbers():
+    cfg = _compose(["algo=td3"])
+    assert cfg.algo._target_.endswith("learner.td3")
+    assert cfg.algo.policy_noise == 0.2 and cfg.algo.noise_clip == 0.5
+    assert cfg.algo.num_qvalue_nets == 2
+    assert cfg.optim.policy_update_delay == 2
+    assert cfg.optim.weight_decay == 0.0 and cfg.optim.adam_eps == 1e-4
+    assert cfg.optim.actor_lr == cfg.optim.critic_lr == 3e-4
+    assert cfg.optim.batch_size == 256 and cfg.optim.target_update_polyak == 0.995
+    assert cfg.exploration._target_.endswith("AdditiveGaussianModule")
+    assert cfg.exploration.std == 0.1 and cfg.exploration.sigma_end == 1.0
+    assert list(cfg.network.hidden_sizes) == [256, 256]
+
+
+def test_sac_preset_has_the_sota_numbers_and_no_exploration_module():
+    cfg = _compose(["algo=sac"])
+    assert cfg.algo._target_.endswith("learner.sac")
+    assert cfg.algo.alpha_init == 1.0 and cfg.algo.alpha_lr == 3e-4 and not cfg.algo.fixed_alpha
+    assert cfg.optim.weight_decay == 0.0 and cfg.optim.policy_update_delay == 1
+    assert cfg.network._target_.endswith("tanh_normal_mlp")
+    assert cfg.network.scale_lb == 0.1 and cfg.network.default_policy_scale == 1.0
+    assert cfg.exploration._target_.endswith("no_exploration")
+
+
+def test_command_line_and_experiment_win_over_the_algo_defaults():
+    cfg = _compose(["algo=td3", "optim.policy_update_delay=3", "exploration=ou"])
+    assert cfg.optim.policy_update_delay == 3
+    assert cfg.exploration._target_.endswith("OrnsteinUhlenbeckProcessModule")
+    cfg = _compose(["algo=td3", "experiment=seed_report"])
+    assert cfg.optim.critic_weight_decay == 1e-2 and cfg.optim.batch_size == 64
+    assert cfg.optim.policy_update_delay == 2  # seed_report does not touch it
+
+
+def test_td3_critic_step_leaves_actor_and_targets_alone():
+    parts = _filled("td3")
+    loss = parts.learner.loss_module
+    before = {
+        name: getattr(loss, name).clone()
+        for name in (
+            "actor_network_params",
+            "qvalue_network_params",
+            "target_actor_network_params",
+            "target_qvalue_network_params",
+        )
+    }
+    batch = parts.replay_buffer.sample()
+    out = parts.learner.update(batch, update_actor=False)
+    assert {"loss_actor", "loss_qvalue"} <= set(out.keys())
+    assert _moved(loss.qvalue_network_params, before["qvalue_network_params"]) > 0
+    for name in ("actor_network_params", "target_actor_network_params"):
+        assert _moved(getattr(loss, name), before[name]) == 0, name
+    assert _moved(loss.target_qvalue_network_params, before["target_qvalue_network_params"]) == 0
+
+    parts.learner.update(batch, update_actor=True)
+    for name in ("actor_network_params", "target_actor_network_params"):
+        assert _moved(getattr(loss, name), before[name]) > 0, name
+    assert _moved(loss.target_qvalue_network_params, before["target_qvalue_network_params"]) > 0
+    training.close(parts)
+
+
+def test_td3_twin_critics_are_initialised_apart():
+    parts = _filled("td3")
+    weights = next(iter(parts.learner.loss_module.qvalue_network_params.values(True, True)))
+    assert weights.shape[0] == 2
+    print(f"|critic0 - critic1| = {(weights[0] - weights[1]).abs().mean().item():.4f}")
+    assert not torch.allclose(weights[0], weights[1])
+    training.close(parts)
+
+
+def test_loop_updates_the_actor_every_policy_update_delay_steps(tmp_path):
+    cfg = _compose(["algo=td3", *TINY, "logger.backend=none", "optim.policy_update_delay=3"])
+    parts, device = training.setup(cfg)
+    flags = []
+    update = parts.learner.update
+
+    def spy(batch, update_actor=True):
+        assert not batch["action"].requires_grad  # collected under no_grad
+        flags.append(update_actor)
+        return update(batch, update_actor=update_actor)
+
+    parts.learner.update = spy
+    progress = training.run(cfg, parts, device, tmp_path)
+    training.close(parts)
+    assert progress.updates == len(flags) == 300
+    assert flags[:6] == [False, False, True, False, False, True]
+    assert sum(flags) == 100
+
+
+def test_sac_explores_by_sampling_and_evaluates_deterministically():
+    parts = _filled("sac")
+    assert isinstance(parts.actor, ProbabilisticActor)
+    assert isinstance(parts.noise, NoExploration)
+    td = parts.env.reset()
+    with set_exploration_type(ExplorationType.RANDOM):
+        sampled = torch.stack([parts.policy(td.clone())["action"] for _ in range(8)])
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        modes = torch.stack([parts.actor(td.clone())["action"] for _ in range(2)])
+    print(f"sampled action std {sampled.std().item():.3f}")
+    assert sampled.std().item() > 0 and torch.equal(modes[0], modes[1])
+    assert parts.env.action_spec.is_in(sampled[0]) and parts.env.action_spec.is_in(modes[0])
+    training.close(parts)
+
+
+def test_sac_learns_its_temperature():
+    parts = _filled("sac")
+    loss = parts.learner.loss_module
+    log_alpha = loss.log_alpha.detach().clone()
+    out = parts.learner.update(parts.replay_buffer.sample())
+    assert {"loss_actor", "loss_qvalue", "loss_alpha"} <= set(out.keys())
+    assert loss.log_alpha.item() != log_alpha.item()
+    training.close(parts)
+
+
+def test_sac_with_a_deterministic_actor_fails_naming_the_fix():
+    cfg = _compose(["algo=sac", "network=sota_mlp", *TINY])
+    with pytest.raises(ValueError, match="tanh_normal_mlp") as err:
+        training.setup(cfg)
+    print(err.value)
+
+
+def test_no_exploration_returns_the_action_unchanged():
+    td = TensorDict({"action": torch.randn(4, 1)}, [4])
+    module = NoExploration()
+    assert torch.equal(module(td.clone())["action"], td["action"])
+    module.step(100)  # the loop anneals every exploration module; this one has nothing to do
+
+
+@pytest.mark.slow
+def test_tiny_td3_pendulum_run_through_the_script(tmp_path):
+    run_dir = tmp_path / "run"
+    cmd = [sys.executable, str(ROOT / "examples" / "td3_halfcheetah.py"), *TINY]
+    cmd.append(f"hydra.run.dir={run_dir}")
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "- algo=td3" in (run_dir / ".hydra" / "overrides.yaml").read_text()
+    assert (run_dir / "td3_halfcheetah.log").is_file()  # the job is named after the script
+    scalars = run_dir / "metrics" / "scalars"
+    for name in ("eval/reward", "train/loss_actor", "train/loss_qvalue"):
+        assert (scalars / f"{name}.csv").is_file(), name
+    evals = [line.split(",") for line in (scalars / "eval" / "reward.csv").read_text().split()]
+    assert [int(step) for step, _ in evals] == [200, 400]
+    assert json.loads((run_dir / "finished.json").read_text())["updates"] == 300

@@ -1,0 +1,158 @@
+"""Sweeps: the seed-study preset, the launcher presets, and real tiny Pendulum sweeps through
+hydra-joblib-launcher and submitit_local, each followed by the analysis CLI.
+
+The Slurm preset can only be composed here (``--cfg hydra``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from hydra import compose, initialize_config_dir
+from hydra.errors import ConfigCompositionException
+
+import torchrl_select.training  # noqa: F401  (registers the config schema)
+from torchrl_select.analysis.cli import main as analyse
+
+ROOT = Path(__file__).resolve().parent.parent
+CONF = ROOT / "conf"
+EXAMPLES = ROOT / "examples"
+ARMS = ["uniform", "topk2", "topk3", "interval2", "interval3"]
+TINY = [
+    "env=pendulum",
+    "collector.total_frames=400",
+    "collector.init_random_frames=200",
+    "collector.frames_per_batch=100",
+    "replay_buffer.size=1000",
+    "optim.batch_size=32",
+    "logger.eval_iter=200",
+    "logger.eval_episodes=1",
+    "logger.progress_bar=false",
+    "logger.plot=false",
+]
+
+
+def _compose(overrides: list[str], hydra: bool = False):
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return compose("config", overrides=overrides, return_hydra_config=hydra)
+
+
+def _run(script: str, args: list[str], cwd: Path, timeout: int = 300):
+    cmd = [sys.executable, str(EXAMPLES / script), *args]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    return subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def _table(sweep: Path) -> list[dict[str, str]]:
+    with (sweep / "analysis" / "table.csv").open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_seed_study_sweeps_the_report_arms_and_five_seeds():
+    cfg = _compose(["experiment=seed_study"], hydra=True)
+    params = cfg.hydra.sweeper.params
+    assert params.sampler.split(",") == ARMS
+    assert params.seed.split(",") == ["0", "1", "2", "3", "4"]
+    assert cfg.hydra.sweep.dir.startswith("multirun/seed_study/")
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_each_seed_study_arm_is_ddpg_with_the_seed_report_settings(arm):
+    cfg = _compose(["experiment=seed_study", f"sampler={arm}"])
+    assert cfg.algo._target_.endswith("learner.ddpg")
+    assert cfg.network._target_.endswith("ddpg_paper")
+    assert cfg.optim.batch_size == 64 and cfg.replay_buffer.size == 500_000
+    assert cfg.collector.total_frames == 200_000 and cfg.collector.init_random_frames == 50_000
+    if arm == "uniform":
+        assert cfg.sampler._target_ == "torchrl.data.RandomSampler" and "T" not in cfg.sampler
+    else:
+        assert int(arm[-1]) == cfg.sampler.T
+
+
+def test_mixed_sampler_override_fails_naming_the_key():
+    with pytest.raises(ConfigCompositionException) as err:
+        _compose(["sampler=uniform", "sampler.T=2"])
+    message = f"{err.value} {err.value.__cause__}"
+    print(message)
+    assert "sampler.T" in message
+
+
+def test_mixed_sampler_sweep_fails_before_any_job(tmp_path):
+    sweep = tmp_path / "multirun"
+    out = _run(
+        "ddpg_halfcheetah.py",
+        ["-m", "sampler=uniform,topk", "sampler.T=2,3", *TINY, f"hydra.sweep.dir={sweep}"],
+        tmp_path,
+    )
+    assert out.returncode != 0
+    assert "sampler.T" in out.stderr, out.stderr[-2000:]
+    assert not any(sweep.glob("*/.hydra"))  # no job ran
+
+
+def test_local_parallel_preset_runs_two_single_thread_jobs():
+    cfg = _compose(["hydra/launcher=local_parallel"], hydra=True)
+    launcher = cfg.hydra.launcher
+    assert launcher._target_.endswith("JoblibLauncher")
+    assert launcher.n_jobs == 2 and launcher.backend == "loky"
+    assert cfg.threads == 1  # 2 jobs x 1 torch thread on a 2-core machine
+
+
+def test_slurm_preset_composes_with_the_keys_a_user_edits(tmp_path):
+    out = _run("ddpg_halfcheetah.py", ["hydra/launcher=slurm", "--cfg", "hydra"], tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    launcher = yaml.safe_load(out.stdout)["hydra"]["launcher"]
+    assert launcher["_target_"].endswith("SlurmLauncher")
+    for key in ("partition", "account", "qos", "timeout_min", "cpus_per_task", "mem_gb", "setup"):
+        assert key in launcher, key
+    assert launcher["cpus_per_task"] == 1 and launcher["timeout_min"] > 60
+
+
+@pytest.mark.slow
+def test_joblib_seed_study_sweep_then_analysis(tmp_path, capsys):
+    """The seed-study command, cut to two arms, one seed and tiny Pendulum runs."""
+    sweep = tmp_path / "multirun"
+    args = ["-m", "experiment=seed_study", "hydra/launcher=local_parallel"]
+    args += ["sampler=uniform,topk2", "seed=0", *TINY, f"hydra.sweep.dir={sweep}"]
+    out = _run("ddpg_halfcheetah.py", args, tmp_path)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "Joblib.Parallel(n_jobs=2" in out.stdout + out.stderr
+    for job in ("0", "1"):
+        assert (sweep / job / "finished.json").is_file(), job
+        assert (sweep / job / ".hydra" / "config.yaml").is_file(), job
+
+    assert analyse([str(sweep), "--reps", "500", "--curve-reps", "200"]) == 0
+    assert "2 runs in 2 group(s), 0 skipped" in capsys.readouterr().out
+    rows = {r["sampler"]: r for r in _table(sweep)}
+    assert set(rows) == {"uniform", "topk2"}
+    for row in rows.values():
+        assert row["n_seeds"] == "1" and row["last_frame"] == "400"
+        assert -2000.0 < float(row["final_iqm"]) < 0.0  # Pendulum returns are negative
+    assert (sweep / "analysis" / "summary.md").is_file()
+
+
+@pytest.mark.slow
+def test_submitit_local_sac_sweep_then_analysis(tmp_path, capsys):
+    """Two seeds of SAC through examples/sac_halfcheetah.py and submitit's local executor."""
+    sweep = tmp_path / "multirun"
+    args = ["-m", "hydra/launcher=submitit_local", "seed=0,1", *TINY, f"hydra.sweep.dir={sweep}"]
+    out = _run("sac_halfcheetah.py", args, tmp_path)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert (sweep / ".submitit").is_dir()
+    for job in ("0", "1"):
+        run = sweep / job
+        assert json.loads((run / "finished.json").read_text())["updates"] == 300, job
+        assert (run / "metrics" / "scalars" / "train" / "loss_alpha.csv").is_file(), job
+        assert "- algo=sac" in (run / ".hydra" / "overrides.yaml").read_text()
+
+    assert analyse([str(sweep), "--reps", "500", "--curve-reps", "200"]) == 0
+    assert "2 runs in 1 group(s), 0 skipped" in capsys.readouterr().out
+    (row,) = _table(sweep)
+    assert row["sampler"] == "uniform" and row["n_seeds"] == "2" and row["seeds"] == "0 1"
+    assert -2000.0 < float(row["final_iqm"]) < 0.0
