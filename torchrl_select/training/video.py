@@ -59,6 +59,7 @@ def render_policy(
     steps: int = 150,
     width: int = 320,
     height: int = 240,
+    camera: str | None = "track",
 ) -> tuple[np.ndarray, int]:
     """Rolls out the noise-free ``actor`` in a rendering copy of the task.
 
@@ -69,6 +70,9 @@ def render_policy(
         steps: frames to render (fewer if the episode ends). Defaults to ``150``.
         width: frame width in pixels. Defaults to ``320``.
         height: frame height in pixels. Defaults to ``240``.
+        camera: MuJoCo camera to film with; the Gymnasium MuJoCo models' ``track`` camera
+            follows the body (a model without it falls back to the default free view, which
+            stays put). Defaults to ``"track"``.
 
     Returns:
         ``(frames, fps)``: uint8 frames ``[T, H, W, 3]`` and the task's ``render_fps``.
@@ -76,8 +80,12 @@ def render_policy(
     if steps <= 0:
         raise ValueError(f"render_policy: steps must be > 0, got {steps}.")
     set_gl_defaults()
+    pixels = {"from_pixels": True, "pixels_only": False, "width": width, "height": height}
     with set_gym_backend(env_cfg.library):
-        base = GymEnv(env_cfg.name, from_pixels=True, pixels_only=False, width=width, height=height)
+        try:
+            base = GymEnv(env_cfg.name, camera_name=camera, **pixels)
+        except TypeError:  # a task that takes no camera_name (not MuJoCo)
+            base = GymEnv(env_cfg.name, **pixels)
     env = TransformedEnv(base, Compose(DoubleToFloat(), StepCounter(env_cfg.max_episode_steps)))
     try:
         env.set_seed(seed)
