@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 CONF = ROOT / "conf"
 EXAMPLES = ROOT / "examples"
 ARMS = ["uniform", "topk2", "topk3", "interval2", "interval3"]
+LAUNCHERS = sorted(p.stem for p in (CONF / "hydra" / "launcher").glob("*.yaml"))
 TINY = [
     "env=pendulum",
     "collector.total_frames=400",
@@ -94,6 +95,13 @@ def test_mixed_sampler_sweep_fails_before_any_job(tmp_path):
     assert out.returncode != 0
     assert "sampler.T" in out.stderr, out.stderr[-2000:]
     assert not any(sweep.glob("*/.hydra"))  # no job ran
+
+
+@pytest.mark.parametrize("launcher", LAUNCHERS)
+def test_every_launcher_preset_composes(launcher):
+    cfg = _compose([f"hydra/launcher={launcher}"], hydra=True)
+    assert cfg.hydra.launcher._target_.startswith("hydra_plugins.")
+    assert cfg.hydra.runtime.choices["hydra/launcher"] == launcher
 
 
 def test_local_parallel_preset_runs_two_single_thread_jobs():
