@@ -145,10 +145,31 @@ def resume_run_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -
         return resumed
     allowed = [o for o in overrides if _override_key(o) in RESUME_MAY_CHANGE]
     if len(allowed) < len(overrides):  # the command line restates a config: it must agree
-        _check_same_config(saved, OmegaConf.to_container(cfg, resolve=False), path)
+        requested = _requested(cfg, allowed)
+        _check_same_config(
+            {k: v for k, v in _flat(saved).items() if k in requested}, requested, path
+        )
     resumed = resume_config(cfg, path, overrides=allowed)
     resumed.resume = str(cfg.resume)
     return resumed
+
+
+def _requested(cfg: DictConfig, allowed: list[str]) -> dict[str, Any]:
+    """The flat keys the command line sets: ``cfg`` against the defaults it was composed from."""
+    asked = _flat(OmegaConf.to_container(cfg, resolve=False))
+    from hydra import compose
+    from hydra.core.hydra_config import HydraConfig
+
+    if not HydraConfig.initialized():  # overrides given in code: every key counts
+        return asked
+    defaults = _flat(
+        OmegaConf.to_container(compose(HydraConfig.get().job.config_name, allowed), resolve=False)
+    )
+    return {
+        k: asked.get(k, "<absent>")
+        for k in asked.keys() | defaults.keys()
+        if asked.get(k, "<absent>") != defaults.get(k, "<absent>")
+    }
 
 
 def _check_same_config(saved: dict, requested: dict, path: Path) -> None:
