@@ -52,10 +52,10 @@ def _compose(overrides: list[str]):
 
 def _start(args: list[str], hydra_dir: Path) -> subprocess.Popen:
     cmd = [sys.executable, str(SCRIPT), *args, f"hydra.run.dir={hydra_dir}"]
-    log = (hydra_dir.parent / f"{hydra_dir.name}.log").open("w")
-    return subprocess.Popen(
-        cmd, stdout=log, stderr=subprocess.STDOUT, env=ENV, cwd=hydra_dir.parent
-    )
+    with (hydra_dir.parent / f"{hydra_dir.name}.log").open("w") as log:  # the child keeps its fd
+        return subprocess.Popen(
+            cmd, stdout=log, stderr=subprocess.STDOUT, env=ENV, cwd=hydra_dir.parent
+        )
 
 
 def _wait_for(predicate, proc: subprocess.Popen, timeout: float = 240.0) -> None:

@@ -107,6 +107,11 @@ def strip(frames: np.ndarray, count: int = 6, gap: int = 4) -> np.ndarray:
 
     Returns:
         A uint8 image ``[H, count * W + (count - 1) * gap, 3]``.
+
+    Examples:
+        >>> import numpy as np
+        >>> strip(np.zeros((10, 2, 3, 3), dtype=np.uint8), count=4, gap=1).shape
+        (2, 15, 3)
     """
     if frames.ndim != 4 or frames.shape[0] == 0:
         raise ValueError(f"strip: expected frames [T, H, W, C] with T > 0, got {frames.shape}.")
