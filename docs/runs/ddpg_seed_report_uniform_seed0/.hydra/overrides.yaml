@@ -1,0 +1,4 @@
+- experiment=seed_report
+- sampler=uniform
+- seed=0
+- logger.progress_bar=false
