@@ -99,8 +99,9 @@ def test_stopped_and_killed_run_resumes_to_the_metrics_of_its_twin(tmp_path):
     second.kill()
     second.wait(timeout=60)
     assert _step_of(latest_checkpoint(run_dir)) < int(_eval_rows(run_dir)[-1].split(",")[0])
-    # 3. Resume again: the rows logged after the checkpoint are dropped, then re-logged once.
-    third = _start([f"resume={run_dir}"], tmp_path / "resume2")
+    # 3. Resume again, restating the command line: the rows logged after the checkpoint are
+    # dropped, then logged once more.
+    third = _start([*TINY, f"resume={run_dir}"], tmp_path / "resume2")
     assert third.wait(timeout=300) == 0, (tmp_path / "resume2.log").read_text()[-3000:]
     assert twin.wait(timeout=300) == 0, (tmp_path / "twin.log").read_text()[-3000:]
 
