@@ -1,0 +1,3 @@
+- sampler=uniform
+- seed=0
+- experiment=pendulum_study

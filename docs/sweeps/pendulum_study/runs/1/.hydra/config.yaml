@@ -1,0 +1,66 @@
+seed: 1
+device: auto
+threads: 1
+compile: false
+checkpoint_every: 100000
+resume: null
+env:
+  name: Pendulum-v1
+  library: gymnasium
+  max_episode_steps: 200
+collector:
+  total_frames: 8000
+  init_random_frames: 1000
+  frames_per_batch: 200
+replay_buffer:
+  size: 10000
+  storage: lazy_tensor
+  scratch_dir: null
+  prefetch: 0
+optim:
+  batch_size: 128
+  utd_ratio: 1.0
+  actor_lr: 0.0003
+  critic_lr: 0.0003
+  weight_decay: 0.0001
+  critic_weight_decay: null
+  gamma: 0.99
+  loss_function: l2
+  target_update_polyak: 0.995
+  policy_update_delay: 1
+  adam_eps: 1.0e-08
+  fused: true
+logger:
+  backend: csv
+  project_name: torchrl_select
+  exp_name: ddpg_${env.name}
+  mode: offline
+  eval_iter: 1000
+  eval_episodes: 3
+  progress_bar: false
+  plot: true
+  video: false
+sampler:
+  _target_: torchrl.data.RandomSampler
+exploration:
+  _target_: torchrl.modules.OrnsteinUhlenbeckProcessModule
+  _partial_: true
+  theta: 0.15
+  sigma: 0.2
+  mu: 0.0
+  dt: 0.01
+  eps_init: 1.0
+  eps_end: 0.1
+  annealing_num_steps: 1000000
+network:
+  _target_: torchrl_select.training.networks.sota_mlp
+  _partial_: true
+  hidden_sizes:
+  - 256
+  - 256
+  activation: relu
+algo:
+  _target_: torchrl_select.training.learner.ddpg
+  _partial_: true
+  delay_actor: true
+  delay_value: true

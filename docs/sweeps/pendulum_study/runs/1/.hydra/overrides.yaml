@@ -1,0 +1,3 @@
+- sampler=uniform
+- seed=1
+- experiment=pendulum_study

@@ -1,0 +1,3 @@
+- sampler=uniform
+- seed=2
+- experiment=pendulum_study

@@ -1,0 +1,3 @@
+- sampler=topk2
+- seed=0
+- experiment=pendulum_study

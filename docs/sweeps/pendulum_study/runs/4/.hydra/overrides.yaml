@@ -1,0 +1,3 @@
+- sampler=topk2
+- seed=1
+- experiment=pendulum_study
