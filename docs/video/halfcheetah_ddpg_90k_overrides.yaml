@@ -1,0 +1,4 @@
+- experiment=quick
+- logger.video=true
+- logger.progress_bar=false
+- checkpoint_every=10000
