@@ -45,6 +45,7 @@ from torch.optim import Optimizer
 from torchrl.checkpoint import (
     Checkpoint,
     CheckpointError,
+    CheckpointRotation,
     GlobalRNGState,
     RunCheckpointer,
     resume_config,
@@ -98,8 +99,7 @@ def latest_checkpoint(run_dir: str | Path) -> Path:
     if not run_dir.is_dir():
         raise ValueError(f"Config key 'resume': run directory {str(run_dir)!r} does not exist.")
     directory = run_dir if run_dir.name == CHECKPOINT_DIR else checkpoint_dir(run_dir)
-    runner = RunCheckpointer(Checkpoint(), directory=directory, interval=1)
-    latest = runner.rotation.latest()
+    latest = CheckpointRotation(directory, keep_last=KEEP_LAST).latest()  # complete ones only
     if latest is None:
         found = sorted(p.name for p in directory.glob("*")) if directory.is_dir() else []
         raise ValueError(
