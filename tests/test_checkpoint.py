@@ -5,6 +5,7 @@ metrics of its uninterrupted twin; resume refuses other configs and corrupt chec
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 import shutil
@@ -221,3 +222,16 @@ def test_truncate_metrics_drops_rows_after_the_frame(tmp_path):
     assert truncate_metrics(tmp_path, 400) == 2
     assert (scalars / "reward.csv").read_text() == "200,-1.5\n400,-1.25\n"
     assert (tmp_path / "batch_rewards.csv").read_bytes() == b"frame,r0\r\n200,1\r\n"
+
+
+def test_mid_episode_checkpoint_resumes_with_a_new_episode_and_says_so(tmp_path, caplog):
+    # 100-frame batches and 200-step episodes: the checkpoint at 300 frames is mid-episode.
+    mid = [*SMALL, "collector.frames_per_batch=100", "checkpoint_every=100"]
+    training.train(_compose([*mid, "collector.total_frames=300"]), tmp_path)
+    with caplog.at_level(logging.WARNING):
+        cfg = _compose([*mid, "collector.total_frames=400", f"resume={tmp_path}"])
+        progress = training.train(cfg, tmp_path)
+    assert "taken mid-episode" in caplog.text
+    assert progress.frames == 400
+    # The episode under way at 300 would have ended at 400; a fresh one began at 300 instead.
+    assert [step for step, _ in _metrics(tmp_path)["train/episode_length"]] == [200]
