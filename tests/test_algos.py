@@ -10,11 +10,10 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
+from _tiny import ROOT, TINY_PENDULUM, compose
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import ProbabilisticActor
@@ -22,30 +21,12 @@ from torchrl.modules import ProbabilisticActor
 import torchrl_select.training as training
 from torchrl_select.training.exploration import NoExploration
 
-ROOT = Path(__file__).resolve().parent.parent
-CONF = ROOT / "conf"
-TINY = [
-    "env=pendulum",
-    "collector.total_frames=400",
-    "collector.init_random_frames=200",
-    "collector.frames_per_batch=100",
-    "replay_buffer.size=1000",
-    "optim.batch_size=32",
-    "logger.eval_iter=200",
-    "logger.eval_episodes=1",
-    "logger.progress_bar=false",
-    "logger.plot=false",
-]
-
-
-def _compose(overrides: list[str]):
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        return compose("config", overrides=overrides)
-
 
 def _filled(algo: str, *overrides: str):
     """``setup`` for ``algo`` on tiny Pendulum, with 200 random transitions in the buffer."""
-    parts, _ = training.setup(_compose([f"algo={algo}", *TINY, "logger.backend=none", *overrides]))
+    parts, _ = training.setup(
+        compose([f"algo={algo}", *TINY_PENDULUM, "logger.backend=none", *overrides])
+    )
     with torch.no_grad():  # as in the collector: stored actions carry no autograd graph
         data = parts.env.rollout(200, parts.policy, break_when_any_done=False)
     parts.replay_buffer.extend(data.reshape(-1))
@@ -58,7 +39,7 @@ def _moved(a: TensorDict, b: TensorDict) -> float:
 
 
 def test_td3_preset_has_the_sota_numbers():
-    cfg = _compose(["algo=td3"])
+    cfg = compose(["algo=td3"])
     assert cfg.algo._target_.endswith("learner.td3")
     assert cfg.algo.policy_noise == 0.2 and cfg.algo.noise_clip == 0.5
     assert cfg.algo.num_qvalue_nets == 2
@@ -72,7 +53,7 @@ def test_td3_preset_has_the_sota_numbers():
 
 
 def test_sac_preset_has_the_sota_numbers_and_no_exploration_module():
-    cfg = _compose(["algo=sac"])
+    cfg = compose(["algo=sac"])
     assert cfg.algo._target_.endswith("learner.sac")
     assert cfg.algo.alpha_init == 1.0 and cfg.algo.alpha_lr == 3e-4 and not cfg.algo.fixed_alpha
     assert cfg.optim.weight_decay == 0.0 and cfg.optim.policy_update_delay == 1
@@ -82,10 +63,10 @@ def test_sac_preset_has_the_sota_numbers_and_no_exploration_module():
 
 
 def test_command_line_and_experiment_win_over_the_algo_defaults():
-    cfg = _compose(["algo=td3", "optim.policy_update_delay=3", "exploration=ou"])
+    cfg = compose(["algo=td3", "optim.policy_update_delay=3", "exploration=ou"])
     assert cfg.optim.policy_update_delay == 3
     assert cfg.exploration._target_.endswith("OrnsteinUhlenbeckProcessModule")
-    cfg = _compose(["algo=td3", "experiment=seed_report"])
+    cfg = compose(["algo=td3", "experiment=seed_report"])
     assert cfg.optim.critic_weight_decay == 1e-2 and cfg.optim.batch_size == 64
     assert cfg.optim.policy_update_delay == 2  # seed_report does not touch it
 
@@ -127,7 +108,9 @@ def test_td3_twin_critics_are_initialised_apart():
 
 
 def test_loop_updates_the_actor_every_policy_update_delay_steps(tmp_path):
-    cfg = _compose(["algo=td3", *TINY, "logger.backend=none", "optim.policy_update_delay=3"])
+    cfg = compose(
+        ["algo=td3", *TINY_PENDULUM, "logger.backend=none", "optim.policy_update_delay=3"]
+    )
     parts, device = training.setup(cfg)
     flags = []
     update = parts.learner.update
@@ -171,7 +154,7 @@ def test_sac_learns_its_temperature():
 
 
 def test_sac_with_a_deterministic_actor_fails_naming_the_fix():
-    cfg = _compose(["algo=sac", "network=sota_mlp", *TINY])
+    cfg = compose(["algo=sac", "network=sota_mlp", *TINY_PENDULUM])
     with pytest.raises(ValueError, match="tanh_normal_mlp") as err:
         training.setup(cfg)
     print(err.value)
@@ -187,7 +170,7 @@ def test_no_exploration_returns_the_action_unchanged():
 @pytest.mark.slow
 def test_tiny_td3_pendulum_run_through_the_script(tmp_path):
     run_dir = tmp_path / "run"
-    cmd = [sys.executable, str(ROOT / "examples" / "td3_halfcheetah.py"), *TINY]
+    cmd = [sys.executable, str(ROOT / "examples" / "td3_halfcheetah.py"), *TINY_PENDULUM]
     cmd.append(f"hydra.run.dir={run_dir}")
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)

@@ -15,34 +15,15 @@ from pathlib import Path
 
 import pytest
 import yaml
-from hydra import compose, initialize_config_dir
+from _tiny import CONF, ROOT, TINY_PENDULUM, compose
 from hydra.errors import ConfigCompositionException
 
 import torchrl_select.training  # noqa: F401  (registers the config schema)
 from torchrl_select.analysis.cli import main as analyse
 
-ROOT = Path(__file__).resolve().parent.parent
-CONF = ROOT / "conf"
 EXAMPLES = ROOT / "examples"
 ARMS = ["uniform", "topk2", "topk3", "interval2", "interval3"]
 LAUNCHERS = sorted(p.stem for p in (CONF / "hydra" / "launcher").glob("*.yaml"))
-TINY = [
-    "env=pendulum",
-    "collector.total_frames=400",
-    "collector.init_random_frames=200",
-    "collector.frames_per_batch=100",
-    "replay_buffer.size=1000",
-    "optim.batch_size=32",
-    "logger.eval_iter=200",
-    "logger.eval_episodes=1",
-    "logger.progress_bar=false",
-    "logger.plot=false",
-]
-
-
-def _compose(overrides: list[str], hydra: bool = False):
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        return compose("config", overrides=overrides, return_hydra_config=hydra)
 
 
 def _run(script: str, args: list[str], cwd: Path, timeout: int = 300):
@@ -57,7 +38,7 @@ def _table(sweep: Path) -> list[dict[str, str]]:
 
 
 def test_seed_study_sweeps_the_report_arms_and_five_seeds():
-    cfg = _compose(["experiment=seed_study"], hydra=True)
+    cfg = compose(["experiment=seed_study"], hydra=True)
     params = cfg.hydra.sweeper.params
     assert params.sampler.split(",") == ARMS
     assert params.seed.split(",") == ["0", "1", "2", "3", "4"]
@@ -66,7 +47,7 @@ def test_seed_study_sweeps_the_report_arms_and_five_seeds():
 
 @pytest.mark.parametrize("arm", ARMS)
 def test_each_seed_study_arm_is_ddpg_with_the_seed_report_settings(arm):
-    cfg = _compose(["experiment=seed_study", f"sampler={arm}"])
+    cfg = compose(["experiment=seed_study", f"sampler={arm}"])
     assert cfg.algo._target_.endswith("learner.ddpg")
     assert cfg.network._target_.endswith("ddpg_paper")
     assert cfg.optim.batch_size == 64 and cfg.replay_buffer.size == 500_000
@@ -79,7 +60,7 @@ def test_each_seed_study_arm_is_ddpg_with_the_seed_report_settings(arm):
 
 def test_mixed_sampler_override_fails_naming_the_key():
     with pytest.raises(ConfigCompositionException) as err:
-        _compose(["sampler=uniform", "sampler.T=2"])
+        compose(["sampler=uniform", "sampler.T=2"])
     message = f"{err.value} {err.value.__cause__}"
     print(message)
     assert "sampler.T" in message
@@ -89,7 +70,7 @@ def test_mixed_sampler_sweep_fails_before_any_job(tmp_path):
     sweep = tmp_path / "multirun"
     out = _run(
         "ddpg_halfcheetah.py",
-        ["-m", "sampler=uniform,topk", "sampler.T=2,3", *TINY, f"hydra.sweep.dir={sweep}"],
+        ["-m", "sampler=uniform,topk", "sampler.T=2,3", *TINY_PENDULUM, f"hydra.sweep.dir={sweep}"],
         tmp_path,
     )
     assert out.returncode != 0
@@ -99,13 +80,13 @@ def test_mixed_sampler_sweep_fails_before_any_job(tmp_path):
 
 @pytest.mark.parametrize("launcher", LAUNCHERS)
 def test_every_launcher_preset_composes(launcher):
-    cfg = _compose([f"hydra/launcher={launcher}"], hydra=True)
+    cfg = compose([f"hydra/launcher={launcher}"], hydra=True)
     assert cfg.hydra.launcher._target_.startswith("hydra_plugins.")
     assert cfg.hydra.runtime.choices["hydra/launcher"] == launcher
 
 
 def test_local_parallel_preset_runs_two_single_thread_jobs():
-    cfg = _compose(["hydra/launcher=local_parallel"], hydra=True)
+    cfg = compose(["hydra/launcher=local_parallel"], hydra=True)
     launcher = cfg.hydra.launcher
     assert launcher._target_.endswith("JoblibLauncher")
     assert launcher.n_jobs == 2 and launcher.backend == "loky"
@@ -127,7 +108,7 @@ def test_joblib_seed_study_sweep_then_analysis(tmp_path, capsys):
     """The seed-study command, cut to two arms, one seed and tiny Pendulum runs."""
     sweep = tmp_path / "multirun"
     args = ["-m", "experiment=seed_study", "hydra/launcher=local_parallel"]
-    args += ["sampler=uniform,topk2", "seed=0", *TINY, f"hydra.sweep.dir={sweep}"]
+    args += ["sampler=uniform,topk2", "seed=0", *TINY_PENDULUM, f"hydra.sweep.dir={sweep}"]
     out = _run("ddpg_halfcheetah.py", args, tmp_path)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "Joblib.Parallel(n_jobs=2" in out.stdout + out.stderr
@@ -149,7 +130,13 @@ def test_joblib_seed_study_sweep_then_analysis(tmp_path, capsys):
 def test_submitit_local_sac_sweep_then_analysis(tmp_path, capsys):
     """Two seeds of SAC through examples/sac_halfcheetah.py and submitit's local executor."""
     sweep = tmp_path / "multirun"
-    args = ["-m", "hydra/launcher=submitit_local", "seed=0,1", *TINY, f"hydra.sweep.dir={sweep}"]
+    args = [
+        "-m",
+        "hydra/launcher=submitit_local",
+        "seed=0,1",
+        *TINY_PENDULUM,
+        f"hydra.sweep.dir={sweep}",
+    ]
     out = _run("sac_halfcheetah.py", args, tmp_path)
     assert out.returncode == 0, out.stderr[-3000:]
     assert (sweep / ".submitit").is_dir()
