@@ -13,8 +13,9 @@ defaults:
 
 seed: 0
 device: auto          # auto: CUDA when present, else CPU
-threads: 1            # torch threads; 1 measured fastest on the 2-core CPU (benchmarks/bench_training.py)
-compile: false        # torch.compile the update step
+threads: 1            # torch threads. Measured (benchmarks/bench_training.py, 2-core CPU): 1 thread
+                      # 45 upd/s vs 2 threads 18 upd/s on a shared machine; quiet: 134 upd/s
+compile: false        # torch.compile the update step; measured no gain here (58 vs 134 upd/s)
 checkpoint_every: 100_000  # frames between checkpoints (<run dir>/checkpoints); 0: only on SIGTERM/Ctrl-C
 resume: null          # a run directory: continue that run in place from its latest checkpoint
 
