@@ -1,0 +1,9 @@
+- experiment=quick
+- sampler=topk
+- sampler.T=2
+- exploration=gaussian
+- collector.total_frames=50000
+- optim.batch_size=128
+- replay_buffer.size=50000
+- logger.eval_iter=10000
+- logger.progress_bar=false
