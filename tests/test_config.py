@@ -4,12 +4,10 @@ instantiates; presets carry the report's numbers; bad values fail before trainin
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 import torch
 import torchrl.trainers.algorithms.configs  # noqa: F401  (registers TorchRL's clashing groups)
-from hydra import compose, initialize_config_dir
+from _tiny import CONF, compose
 from hydra.errors import ConfigCompositionException, HydraException
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -20,7 +18,6 @@ from torchrl_select.training.env import make_env
 from torchrl_select.training.learner import Learner
 from torchrl_select.training.loop import setup
 
-CONF = Path(__file__).resolve().parent.parent / "conf"
 GROUPS = ("env", "sampler", "exploration", "network", "algo", "experiment")
 OPTIONS = [(g, p.stem) for g in GROUPS for p in sorted((CONF / g).glob("*.yaml"))]
 PENDULUM = [
@@ -29,11 +26,6 @@ PENDULUM = [
     "collector.init_random_frames=100",
     "collector.frames_per_batch=100",
 ]
-
-
-def _compose(overrides: list[str]):
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        return compose("config", overrides=overrides)
 
 
 def test_every_group_has_options():
@@ -48,7 +40,7 @@ def test_option_composes_and_instantiates(group, option):
         overrides += PENDULUM  # keep the build cheap; HalfCheetah is tested below
     else:
         overrides += [f"env={option}", "replay_buffer.size=1000", "collector.init_random_frames=0"]
-    cfg = _compose(overrides)
+    cfg = compose(overrides)
     training.validate(cfg)
     builders = instantiate_groups(cfg)
     parts = training.build(cfg, builders, torch.device("cpu"))
@@ -60,7 +52,7 @@ def test_option_composes_and_instantiates(group, option):
 
 
 def test_default_config_is_the_sota_like_setup():
-    cfg = _compose([])
+    cfg = compose([])
     assert cfg.env.name == "HalfCheetah-v5"
     assert cfg.optim.batch_size == 256 and cfg.optim.utd_ratio == 1.0
     assert list(cfg.network.hidden_sizes) == [256, 256]
@@ -90,7 +82,7 @@ def test_default_config_is_the_sota_like_setup():
 
 
 def test_seed_report_preset_has_the_report_numbers():
-    cfg = _compose(["experiment=seed_report", "sampler=topk", "sampler.T=2"])
+    cfg = compose(["experiment=seed_report", "sampler=topk", "sampler.T=2"])
     assert cfg.optim.batch_size == 64
     assert cfg.replay_buffer.size == 500_000
     assert cfg.collector.init_random_frames == 50_000  # 10 % of memory
@@ -105,7 +97,7 @@ def test_seed_report_preset_has_the_report_numbers():
 
 
 def test_quick_preset_is_halfcheetah():
-    cfg = _compose(["experiment=quick"])
+    cfg = compose(["experiment=quick"])
     assert cfg.env.name == "HalfCheetah-v5"
     assert cfg.collector.total_frames <= 50_000
 
@@ -131,7 +123,7 @@ def test_quick_preset_is_halfcheetah():
     ],
 )
 def test_bad_value_fails_naming_the_key(override, key):
-    cfg = _compose([override])
+    cfg = compose([override])
     with pytest.raises(ValueError, match=key.replace(".", r"\.")) as err:
         training.validate(cfg)
     print(err.value)
@@ -146,16 +138,16 @@ def test_bad_value_fails_naming_the_key(override, key):
         ("sampler.TT=2", "TT"),
     ],
 )
-def test_typo_or_wrong_type_fails_at_compose(override, key):
+def test_typo_or_wrong_type_fails_atcompose(override, key):
     with pytest.raises((ConfigCompositionException, HydraException, OmegaConfBaseException)) as err:
-        _compose(["sampler=topk", override])
+        compose(["sampler=topk", override])
     message = f"{err.value} {err.value.__cause__}"
     print(message)
     assert key in message
 
 
 def test_sampler_constructor_error_fires_before_any_env():
-    cfg = _compose(["sampler=topk", "sampler.T=0", *PENDULUM])
+    cfg = compose(["sampler=topk", "sampler.T=0", *PENDULUM])
     with pytest.raises(ValueError, match="sampler") as err:
         instantiate_groups(cfg)
     assert "T" in str(err.value)
@@ -163,7 +155,7 @@ def test_sampler_constructor_error_fires_before_any_env():
 
 
 def test_unknown_builder_key_names_the_group():
-    cfg = _compose(["+exploration.sigmaa=0.3", *PENDULUM])
+    cfg = compose(["+exploration.sigmaa=0.3", *PENDULUM])
     with pytest.raises(ValueError, match="exploration") as err:
         setup(cfg)
     assert "sigmaa" in str(err.value)
@@ -176,7 +168,7 @@ def test_bad_device_names_the_key():
 
 
 def test_halfcheetah_constructs_and_steps():
-    cfg = _compose([])
+    cfg = compose([])
     env = make_env(cfg.env, seed=0)
     rollout = env.rollout(5)
     assert rollout["observation"].shape == (5, 17)
@@ -187,7 +179,7 @@ def test_halfcheetah_constructs_and_steps():
 
 
 def test_memmap_storage_option(tmp_path):
-    cfg = _compose(
+    cfg = compose(
         [*PENDULUM, "replay_buffer.storage=lazy_memmap", f"replay_buffer.scratch_dir={tmp_path}"]
     )
     parts, _ = setup(cfg)
@@ -203,7 +195,7 @@ def test_memmap_storage_option(tmp_path):
 def test_optional_logger_backends(tmp_path, backend):
     from torchrl_select.training.records import make_logger
 
-    cfg = _compose([*PENDULUM, f"logger.backend={backend}", "logger.mode=offline"])
+    cfg = compose([*PENDULUM, f"logger.backend={backend}", "logger.mode=offline"])
     try:
         __import__(backend)
     except ImportError:

@@ -13,14 +13,12 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
+from _tiny import CONF, ROOT, compose
 
 import torchrl_select.training as training
 from torchrl_select.training.networks import PaperCritic
 from torchrl_select.training.records import BatchRewardWriter
 
-ROOT = Path(__file__).resolve().parent.parent
-CONF = ROOT / "conf"
 SCRIPT = ROOT / "examples" / "ddpg_halfcheetah.py"
 SAMPLERS = sorted(p.stem for p in (CONF / "sampler").glob("*.yaml"))
 EXPLORATIONS = sorted(p.stem for p in (CONF / "exploration").glob("*.yaml"))
@@ -41,11 +39,6 @@ TINY = [
     "logger.eval_episodes=1",
     "logger.progress_bar=false",
 ]
-
-
-def _compose(overrides: list[str]):
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        return compose("config", overrides=overrides)
 
 
 def _read_scalars(path: Path) -> list[tuple[int, float]]:
@@ -97,7 +90,7 @@ def test_tiny_pendulum_run_through_the_script(tmp_path, sampler, exploration, ne
 
 @pytest.mark.slow
 def test_backend_none_still_writes_batch_rewards_and_marker(tmp_path):
-    cfg = _compose([*TINY, "logger.backend=none", "logger.plot=false"])
+    cfg = compose([*TINY, "logger.backend=none", "logger.plot=false"])
     progress = training.train(cfg, tmp_path)
     assert progress.frames == 400 and progress.updates == 300
     assert not (tmp_path / "metrics").exists()
@@ -107,7 +100,7 @@ def test_backend_none_still_writes_batch_rewards_and_marker(tmp_path):
 
 
 def test_topk_batches_have_larger_rewards_than_the_buffer(tmp_path):
-    cfg = _compose([*TINY, "sampler=topk", "sampler.T=3", "logger.backend=none"])
+    cfg = compose([*TINY, "sampler=topk", "sampler.T=3", "logger.backend=none"])
     parts, _ = training.setup(cfg)
     data = parts.env.rollout(300, parts.policy, break_when_any_done=False)
     parts.replay_buffer.extend(data.reshape(-1))
@@ -121,7 +114,7 @@ def test_topk_batches_have_larger_rewards_than_the_buffer(tmp_path):
 
 
 def test_learner_update_moves_online_and_target_networks():
-    cfg = _compose([*TINY, "logger.backend=none"])
+    cfg = compose([*TINY, "logger.backend=none"])
     parts, _ = training.setup(cfg)
     data = parts.env.rollout(100, parts.policy, break_when_any_done=False)
     parts.replay_buffer.extend(data.reshape(-1))
@@ -140,7 +133,7 @@ def test_learner_update_moves_online_and_target_networks():
 
 
 def test_noise_is_stepped_by_name_and_eval_is_noise_free():
-    cfg = _compose([*TINY, "exploration=ou", "exploration.annealing_num_steps=100"])
+    cfg = compose([*TINY, "exploration=ou", "exploration.annealing_num_steps=100"])
     parts, _ = training.setup(cfg)
     eps0 = parts.noise.eps.item()
     parts.noise.step(50)
@@ -158,7 +151,7 @@ def test_paper_critic_joins_the_action_at_the_second_layer():
 
 
 def test_actor_respects_action_bounds():
-    cfg = _compose([*TINY, "network=ddpg_paper"])
+    cfg = compose([*TINY, "network=ddpg_paper"])
     parts, _ = training.setup(cfg)
     td = parts.env.reset().expand(64).clone()
     td["observation"] = torch.randn(64, 3) * 100
