@@ -100,6 +100,21 @@ def _adam(
     return torch.optim.Adam(groups, eps=optim.adam_eps, fused=optim.fused or None)
 
 
+def _learner(
+    loss_module: LossModule,
+    critic_params: TensorDictBase,
+    optim: DictConfig,
+    extra_groups: tuple[dict, ...] = (),
+    *,
+    compile: bool,
+) -> Learner:
+    """What every algorithm shares: the value estimator, SoftUpdate and the Adam groups."""
+    loss_module.make_value_estimator(gamma=optim.gamma)
+    target_updater = SoftUpdate(loss_module, eps=optim.target_update_polyak)
+    optimizer = _adam(loss_module, critic_params, optim, extra_groups)
+    return Learner(loss_module, optimizer, target_updater, compile=compile)
+
+
 def ddpg(
     actor: TensorDictModuleBase,
     critic: TensorDictModuleBase,
@@ -132,10 +147,7 @@ def ddpg(
         delay_actor=delay_actor,
         delay_value=delay_value,
     )
-    loss_module.make_value_estimator(gamma=optim.gamma)
-    target_updater = SoftUpdate(loss_module, eps=optim.target_update_polyak)
-    optimizer = _adam(loss_module, loss_module.value_network_params, optim)
-    return Learner(loss_module, optimizer, target_updater, compile=compile)
+    return _learner(loss_module, loss_module.value_network_params, optim, compile=compile)
 
 
 def td3(
@@ -178,10 +190,7 @@ def td3(
         delay_actor=True,
         delay_qvalue=True,
     )
-    loss_module.make_value_estimator(gamma=optim.gamma)
-    target_updater = SoftUpdate(loss_module, eps=optim.target_update_polyak)
-    optimizer = _adam(loss_module, loss_module.qvalue_network_params, optim)
-    return Learner(loss_module, optimizer, target_updater, compile=compile)
+    return _learner(loss_module, loss_module.qvalue_network_params, optim, compile=compile)
 
 
 def sac(
@@ -235,12 +244,10 @@ def sac(
         delay_actor=False,
         delay_qvalue=True,
     )
-    loss_module.make_value_estimator(gamma=optim.gamma)
-    target_updater = SoftUpdate(loss_module, eps=optim.target_update_polyak)
     alpha_group = (
         ()
         if fixed_alpha
         else ({"params": [loss_module.log_alpha], "lr": alpha_lr, "weight_decay": 0.0},)
     )
-    optimizer = _adam(loss_module, loss_module.qvalue_network_params, optim, alpha_group)
-    return Learner(loss_module, optimizer, target_updater, compile=compile)
+    critic_params = loss_module.qvalue_network_params
+    return _learner(loss_module, critic_params, optim, alpha_group, compile=compile)
