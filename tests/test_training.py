@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from _tiny import CONF, ROOT, compose
+from _tiny import CONF, ROOT, TINY_PENDULUM, compose
 
 import torchrl_select.training as training
 from torchrl_select.training.networks import PaperCritic
@@ -28,17 +28,7 @@ RUNS = [
     (SAMPLERS[i % len(SAMPLERS)], EXPLORATIONS[i % len(EXPLORATIONS)], NETWORKS[i % len(NETWORKS)])
     for i in range(max(len(SAMPLERS), len(EXPLORATIONS)))
 ]
-TINY = [
-    "env=pendulum",
-    "collector.total_frames=400",
-    "collector.init_random_frames=200",
-    "collector.frames_per_batch=100",
-    "replay_buffer.size=1000",
-    "optim.batch_size=32",
-    "logger.eval_iter=200",
-    "logger.eval_episodes=1",
-    "logger.progress_bar=false",
-]
+TINY = [o for o in TINY_PENDULUM if o != "logger.plot=false"]  # these runs draw the curve
 
 
 def _read_scalars(path: Path) -> list[tuple[int, float]]:
