@@ -16,6 +16,8 @@ device: auto          # auto: CUDA when present, else CPU
 threads: 1            # torch threads. Measured (benchmarks/bench_training.py, 2-core CPU): 1 thread
                       # 45 upd/s vs 2 threads 18 upd/s on a shared machine; quiet: 134 upd/s
 compile: false        # torch.compile the update step; measured no gain here (58 vs 134 upd/s)
+flush_denormal: true  # CPU: treat denormal floats as 0 (tiny Adam moments slow float math);
+                      # seed_report updates measured 7.0 vs 9.5 ms late in a 25k-frame run
 checkpoint_every: 100_000  # frames between checkpoints (<run dir>/checkpoints); 0: only on SIGTERM/Ctrl-C
 resume: null          # a run directory: continue that run in place from its latest checkpoint
 

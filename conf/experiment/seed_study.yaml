@@ -18,6 +18,6 @@ hydra:
   sweep:
     dir: multirun/seed_study/${now:%Y-%m-%d_%H-%M-%S}
   sweeper:
-    params:
-      sampler: uniform,topk2,topk3,interval2,interval3
+    params:                      # the first key varies slowest: every arm gets seed 0 first
       seed: 0,1,2,3,4
+      sampler: uniform,topk2,topk3,interval2,interval3

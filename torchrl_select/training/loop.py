@@ -65,6 +65,7 @@ def setup(cfg: DictConfig) -> tuple[Parts, torch.device]:
     """Validates ``cfg``, sets threads and seeds, and builds the run's parts."""
     validate(cfg)
     torch.set_num_threads(cfg.threads)
+    torch.set_flush_denormal(cfg.flush_denormal)
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     device = resolve_device(cfg.device)

@@ -117,6 +117,7 @@ class TrainConfig:
     device: str = "auto"
     threads: int = _num(1, POSITIVE)
     compile: bool = False
+    flush_denormal: bool = True
     checkpoint_every: int = _num(100_000, NON_NEGATIVE)  # frames; 0: only on SIGTERM/Ctrl-C
     resume: str | None = None  # a run directory to continue (training/checkpoint.py)
     env: EnvConfig = field(default_factory=EnvConfig)
