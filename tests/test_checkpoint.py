@@ -194,6 +194,38 @@ def test_resume_extends_a_finished_run_in_place(run_copy):
     assert json.loads((run_copy / "finished.json").read_text())["frames"] == 600
 
 
+def test_auto_resume_leaves_a_finished_run_alone(run_copy):
+    before = {p: p.stat().st_mtime_ns for p in run_copy.rglob("*") if p.is_file()}
+    done = json.loads((run_copy / "finished.json").read_text())
+    progress = training.train(_compose([*SMALL, "resume=auto"]), run_copy)
+    assert (progress.frames, progress.updates) == (done["frames"], done["updates"]) == (400, 400)
+    assert {p: p.stat().st_mtime_ns for p in run_copy.rglob("*") if p.is_file()} == before
+
+
+def test_auto_resume_continues_a_checkpointed_run(run_copy):
+    (run_copy / "finished.json").unlink()  # as if killed after its last checkpoint
+    progress = training.train(_compose([*SMALL, "resume=auto"]), run_copy)
+    assert progress.frames == 400 and progress.eval_frames == [200, 400]
+    evals = (run_copy / "metrics" / "scalars" / "eval" / "reward.csv").read_text().splitlines()
+    assert [line.split(",")[0] for line in evals] == ["200", "400"]  # logged once each
+    extended = training.train(
+        _compose([*SMALL, "resume=auto", "collector.total_frames=600"]), run_copy
+    )
+    assert extended.frames == 600 and extended.eval_frames == [200, 400, 600]
+
+
+def test_auto_resume_starts_afresh_without_a_checkpoint(tmp_path):
+    stale = tmp_path / "metrics" / "scalars" / "eval" / "reward.csv"
+    stale.parent.mkdir(parents=True)
+    stale.write_text("200,-1234.5\n")  # an earlier attempt, killed before any checkpoint
+    progress = training.train(_compose([*SMALL, "resume=auto", "checkpoint_every=0"]), tmp_path)
+    assert progress.frames == 400
+    evals = stale.read_text().splitlines()
+    assert [line.split(",")[0] for line in evals] == ["200", "400"]
+    assert "-1234.5" not in stale.read_text()
+    assert json.loads((tmp_path / "finished.json").read_text())["frames"] == 400
+
+
 def test_corrupt_checkpoint_is_an_error_not_a_fresh_start(run_copy):
     latest = latest_checkpoint(run_copy)
     payload = next(p for p in (latest / "components").rglob("*") if "progress" in str(p))

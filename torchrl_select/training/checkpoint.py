@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
 import logging
 import sys
 from collections.abc import Sequence
@@ -51,6 +52,8 @@ from torchrl.checkpoint import (
     resume_config,
 )
 from torchrl.envs import EnvBase, Transform, TransformedEnv
+
+from torchrl_select.training.records import FINISHED_FILE
 
 log = logging.getLogger(__name__)
 
@@ -108,6 +111,41 @@ def latest_checkpoint(run_dir: str | Path) -> Path:
             "frames and on SIGTERM/Ctrl-C."
         )
     return latest
+
+
+AUTO_RESUME = "auto"  #: ``resume=auto``: continue this run directory if it holds a checkpoint
+
+
+def auto_resume_decision(run_dir: str | Path, total_frames: int) -> str:
+    """What ``resume=auto`` does in ``run_dir``: ``"finished"``, ``"resume"`` or ``"fresh"``.
+
+    ``resume=auto`` makes a job idempotent, so a sweep relaunched into the same sweep directory
+    (after the session, the node or a Slurm requeue ended it) continues where it stopped: a run
+    whose ``finished.json`` covers ``total_frames`` is left as it is, one with a complete
+    checkpoint resumes from it, any other starts afresh.
+
+    Args:
+        run_dir: the job's run directory.
+        total_frames: the ``collector.total_frames`` asked for.
+
+    Examples:
+        >>> import tempfile
+        >>> auto_resume_decision(tempfile.mkdtemp(), 1000)
+        'fresh'
+    """
+    finished = Path(run_dir) / FINISHED_FILE
+    if finished.is_file():
+        try:
+            frames = json.loads(finished.read_text())["frames"]
+        except (ValueError, KeyError, TypeError) as err:
+            raise ValueError(f"resume=auto: unreadable {str(finished)!r} ({err}).") from err
+        if frames >= total_frames:
+            return "finished"
+    try:
+        latest_checkpoint(run_dir)
+    except ValueError:
+        return "fresh"
+    return "resume"
 
 
 def resume_run_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -> DictConfig:

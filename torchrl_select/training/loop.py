@@ -13,6 +13,8 @@ and remove per-update overhead (benchmarks/bench_training.py).
 
 from __future__ import annotations
 
+import json
+import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,9 +28,16 @@ from torchrl.checkpoint import StopOnSignal
 from tqdm import tqdm
 
 from torchrl_select.training.build import Parts, build, instantiate_groups, resolve_device
-from torchrl_select.training.checkpoint import RunCheckpoints, resume_run_config
+from torchrl_select.training.checkpoint import (
+    AUTO_RESUME,
+    RunCheckpoints,
+    auto_resume_decision,
+    resume_run_config,
+    truncate_metrics,
+)
 from torchrl_select.training.evaluation import evaluate
 from torchrl_select.training.records import (
+    FINISHED_FILE,
     BatchRewardWriter,
     make_logger,
     plot_curve,
@@ -38,6 +47,7 @@ from torchrl_select.training.schema import validate
 from torchrl_select.training.video import write_policy_video
 
 REWARD_KEY = ("next", "reward")
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -124,6 +134,15 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
         The final :class:`Progress`.
     """
     start = time.perf_counter()
+    if cfg.resume == AUTO_RESUME:
+        decision = auto_resume_decision(run_dir, cfg.collector.total_frames)
+        if decision == "finished":
+            log.info("resume=auto: %s is finished; nothing to do.", run_dir)
+            return _finished_progress(run_dir)
+        if decision == "fresh":
+            truncate_metrics(run_dir, 0)  # rows an earlier, uncheckpointed attempt logged
+        cfg = cfg.copy()
+        cfg.resume = str(run_dir) if decision == "resume" else None
     if cfg.resume:  # continue that run in place, with its saved config
         cfg = resume_run_config(cfg)
         run_dir = cfg.resume
@@ -140,6 +159,11 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
         write_policy_video(cfg, parts.actor, run_dir)  # logs, never raises
     write_finished(run_dir, progress.frames, progress.updates, time.perf_counter() - start)
     return progress
+
+
+def _finished_progress(run_dir: str | Path) -> Progress:
+    done = json.loads((Path(run_dir) / FINISHED_FILE).read_text())
+    return Progress(frames=done["frames"], updates=done["updates"])
 
 
 def close(parts: Parts) -> None:
