@@ -1,0 +1,132 @@
+"""docs/RESULTS.md generation and the export of finished runs, on FABRICATED run directories.
+
+The metrics are test fixtures with answers known by construction (arm leads per seed); nothing
+here is a result.
+"""
+
+import json
+
+import numpy as np
+import pytest
+from test_analysis import FRAMES, write_run
+
+from torchrl_select.analysis import analyse
+from torchrl_select.analysis.export import SMALL_FILES, export_runs
+from torchrl_select.analysis.export import main as export_main
+from torchrl_select.analysis.results import Claim, evaluate_claims, write_results
+from torchrl_select.analysis.results import main as results_main
+
+# arm -> lead over uniform in every seed's return; interval3 equals interval2 exactly
+LEADS = {"uniform": 0.0, "topk2": 500.0, "topk3": 200.0, "interval2": -300.0, "interval3": -300.0}
+
+
+def make_study(root, seeds=3, leads=LEADS):
+    """A seed_study-shaped sweep: one job per (seed, arm), batch |reward| scaled by the lead."""
+    root.mkdir(parents=True)
+    task = "    - experiment=seed_study\n    - hydra/launcher=local_parallel\n"
+    (root / "multirun.yaml").write_text(f"hydra:\n  overrides:\n    task:\n{task}")
+    rng = np.random.default_rng(0)
+    job = 0
+    for seed in range(seeds):
+        for arm, lead in leads.items():
+            returns = [100.0 * i + 10.0 * seed + lead * i for i in range(len(FRAMES))]
+            scale = 1.0 if arm == "uniform" else 2.0
+            batch = np.abs(rng.normal(0, scale, size=(len(FRAMES), 32)))
+            write_run(root / str(job), seed=seed, sampler=arm, returns=returns, batch=batch,
+                      extra_overrides=["experiment=seed_study"], env="halfcheetah",
+                      env_name="HalfCheetah-v5")  # fmt: skip
+            job += 1
+    return root
+
+
+def verdicts(tests):
+    return {(t.claim.higher, t.claim.lower, t.claim.metric): t.verdict for t in tests}
+
+
+def test_claims_verdicts_follow_the_fabricated_leads(tmp_path):
+    analysis = analyse(make_study(tmp_path / "seed_study"), reps=500, curve_reps=50)
+    found = verdicts(evaluate_claims(analysis, reps=500))
+    assert found[("topk2", "uniform", "auc")] == "holds"
+    assert found[("topk2", "uniform", "final")] == "holds"
+    assert found[("topk2", "topk3", "auc")] == "holds"
+    assert found[("interval2", "uniform", "auc")] == "reversed"
+    assert found[("interval2", "interval3", "auc")] == "no difference detected"
+    assert found[("topk2", "uniform", "batch_median")] == "holds"  # scale 2 against 1
+
+
+def test_overlapping_arms_are_undecided_and_one_seed_is_too_few(tmp_path):
+    leads = {"uniform": 0.0, "topk2": 0.5}  # seeds 10 apart, final lead 1.5: they overlap
+    analysis = analyse(make_study(tmp_path / "a", leads=leads), reps=500, curve_reps=50)
+    claim = Claim("t", "topk2", "uniform", "final")
+    (test,) = evaluate_claims(analysis, [claim], reps=500)
+    assert test.verdict == "undecided" and test.poi[1] < 0.5 < test.poi[2]
+    single = analyse(make_study(tmp_path / "b", seeds=1, leads=leads), reps=50, curve_reps=10)
+    (test,) = evaluate_claims(single, [claim], reps=50)
+    assert (test.n_higher, test.n_lower, test.verdict) == (1, 1, "too few seeds")
+
+
+def test_claims_are_tested_within_each_algorithm(tmp_path):
+    root = tmp_path / "algo_study"
+    root.mkdir()
+    (root / "multirun.yaml").write_text("hydra: {}\n")
+    job = 0
+    for algo, lead in (("td3", 100.0), ("sac", -100.0)):
+        for seed in range(3):
+            for arm in ("uniform", "topk2"):
+                returns = [seed + (lead if arm == "topk2" else 0.0) * i for i in range(4)]
+                write_run(root / str(job), seed=seed, sampler=arm, algo=algo, returns=returns)
+                job += 1
+    tests = evaluate_claims(analyse(root, reps=200, curve_reps=20), reps=200)
+    by_algo = {(t.context.split(",")[0], t.claim.metric): t.verdict for t in tests}
+    assert by_algo[("algo=td3", "final")] == "holds"
+    assert by_algo[("algo=sac", "final")] == "reversed"
+
+
+def test_results_md_is_regenerated_identically_with_the_discussion(tmp_path):
+    runs, out = tmp_path / "runs", tmp_path / "docs"
+    make_study(runs / "seed_study")
+    (runs / "notes").mkdir()  # no multirun.yaml: not a study
+    (out / "results").mkdir(parents=True)
+    (out / "results" / "discussion.md").write_text("## Discussion\n\nHand-written words.\n")
+    assert results_main(["--runs", str(runs), "--out", str(out), "--reps", "300"]) == 0
+    text = (out / "RESULTS.md").read_text()
+    assert "### seed_study" in text and "| holds |" in text and "| reversed |" in text
+    assert "python examples/ddpg_halfcheetah.py -m experiment=seed_study" in text
+    assert text.rstrip().endswith("Hand-written words.")
+    for name in ("learning_curves.png", "batch_reward_hist.png", "table.md", "summary.md"):
+        assert (out / "results" / "seed_study" / name).is_file()
+    write_results(runs, out, reps=300)
+    assert (out / "RESULTS.md").read_text() == text
+
+
+def test_results_without_any_finished_run_is_a_clear_error(tmp_path, capsys):
+    study = tmp_path / "runs" / "s"
+    write_run(study / "0", finished=False)
+    (study / "multirun.yaml").write_text("hydra: {}\n")
+    assert results_main(["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "o")]) == 1
+    assert "no study below" in capsys.readouterr().err
+
+
+def test_export_copies_small_files_of_finished_runs_only(tmp_path, capsys):
+    sweep = make_study(tmp_path / "multirun", seeds=1, leads={"uniform": 0.0, "topk2": 1.0})
+    (sweep / "0" / "checkpoints" / "checkpoint-1").mkdir(parents=True)
+    (sweep / "0" / "checkpoints" / "checkpoint-1" / "buffer.bin").write_bytes(b"x" * 1000)
+    (sweep / "1" / "finished.json").unlink()  # still running
+    target = tmp_path / "docs" / "runs" / "seed_study"
+    assert export_main([str(sweep), str(target)]) == 0
+    assert "not finished, left out" in capsys.readouterr().out
+    assert sorted(p.name for p in target.iterdir()) == ["0", "multirun.yaml"]
+    copied = sorted(p.name for p in (target / "0").iterdir())
+    assert copied == sorted([*set(SMALL_FILES) - {"learning_curve.png"}, "environment.json"])
+    env = json.loads((target / "0" / "environment.json").read_text())
+    assert env["packages"]["torchrl"] and env["cpu_count"] >= 1
+    assert export_runs(sweep, target) == ([], [sweep / "1"])  # nothing new to copy
+    (sweep / "0" / "finished.json").write_text('{"frames": 6000, "updates": 1}\n')  # extended
+    assert export_runs(sweep, target)[0] == [target / "0"]
+
+
+def test_export_of_a_missing_directory_fails_clearly(tmp_path, capsys):
+    assert export_main([str(tmp_path / "nope"), str(tmp_path / "t")]) == 1
+    assert "is not a directory" in capsys.readouterr().err
+    with pytest.raises(FileNotFoundError):
+        export_runs(tmp_path / "nope", tmp_path / "t")

@@ -1,0 +1,129 @@
+"""Copy the finished runs of a sweep, small files only, to where results are kept.
+
+    python -m torchrl_select.analysis.export multirun/seed_study/main docs/runs/seed_study
+
+Every finished run (one with ``finished.json``) is copied with the sweep's layout: its
+``.hydra/``, ``metrics/``, ``batch_rewards.csv``, ``finished.json`` and ``learning_curve.png``,
+never ``checkpoints/`` (they hold the replay buffer). The sweep's ``multirun.yaml`` comes along.
+Each copied run also gets ``environment.json``: the library versions, Python and CPU of the
+machine running the export, so run the export where the sweep ran. Unfinished runs are listed
+and left out; a run already copied is copied again only when its ``finished.json`` changed
+(e.g. an extended run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import sys
+from collections.abc import Sequence
+from importlib import metadata
+from pathlib import Path
+
+from .runs import find_run_dirs
+
+__all__ = ["SMALL_FILES", "environment", "export_runs", "main"]
+
+#: What a run directory contributes to the analysis (everything else stays behind).
+SMALL_FILES = (".hydra", "metrics", "batch_rewards.csv", "finished.json", "learning_curve.png")
+PACKAGES = ("torch", "torchrl", "tensordict", "gymnasium", "mujoco", "hydra-core", "numpy")
+FINISHED = "finished.json"
+ENVIRONMENT = "environment.json"
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def environment() -> dict[str, object]:
+    """The versions and machine facts written to ``environment.json``.
+
+    Examples:
+        >>> env = environment()
+        >>> sorted(env)
+        ['cpu', 'cpu_count', 'packages', 'platform', 'python']
+    """
+    packages = {}
+    for name in PACKAGES:
+        try:
+            packages[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            packages[name] = None
+    return {
+        "packages": packages,
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "cpu": _cpu_model(),
+        "cpu_count": os.cpu_count(),
+    }
+
+
+def export_runs(source: Path | str, target: Path | str) -> tuple[list[Path], list[Path]]:
+    """Copy the small files of every finished run below ``source`` to ``target``.
+
+    Args:
+        source: a Hydra sweep directory (or any tree of run directories).
+        target: where the runs go, with their paths relative to ``source``.
+
+    Returns:
+        ``(copied, unfinished)``: the run directories copied now (under ``target``) and the
+        unfinished ones left out (under ``source``).
+    """
+    source, target = Path(source), Path(target)
+    if not source.is_dir():
+        raise FileNotFoundError(f"{source} is not a directory.")
+    copied, unfinished = [], []
+    env = environment()
+    for run in find_run_dirs(source):
+        finished = run / FINISHED
+        if not finished.is_file():
+            unfinished.append(run)
+            continue
+        dest = target / run.relative_to(source)
+        if (dest / FINISHED).is_file() and (dest / FINISHED).read_bytes() == finished.read_bytes():
+            continue
+        dest.mkdir(parents=True, exist_ok=True)
+        for name in SMALL_FILES:
+            path = run / name
+            if path.is_dir():
+                shutil.copytree(path, dest / name, dirs_exist_ok=True)
+            elif path.is_file():
+                shutil.copy2(path, dest / name)
+        (dest / ENVIRONMENT).write_text(json.dumps(env, indent=1) + "\n")
+        copied.append(dest)
+    if (source / "multirun.yaml").is_file():
+        target.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(source / "multirun.yaml", target / "multirun.yaml")
+    return copied, unfinished
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line; returns the exit status."""
+    parser = argparse.ArgumentParser(
+        prog="python -m torchrl_select.analysis.export", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument("source", help="a Hydra sweep directory")
+    parser.add_argument("target", help="where the small files go (e.g. docs/runs/<study>)")
+    args = parser.parse_args(argv)
+    try:
+        copied, unfinished = export_runs(args.source, args.target)
+    except FileNotFoundError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    print(f"copied {len(copied)} finished run(s) to {args.target}")
+    for run in unfinished:
+        print(f"  not finished, left out: {run}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

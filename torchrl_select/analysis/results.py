@@ -1,0 +1,374 @@
+"""``docs/RESULTS.md`` from the committed study runs, in one command.
+
+    python -m torchrl_select.analysis.results            # docs/runs/<study>/ -> docs/RESULTS.md
+
+Each study directory below ``--runs`` (``seed_study``, ``algo_study``, …; see
+:mod:`.export`) is analysed by :func:`~.report.analyse` into ``<out>/results/<study>/``
+(curves, table, batch-|reward| histogram). On top of that, each of the report's claims
+(:data:`CLAIMS`) is tested wherever its two arms ran side by side: the probability that a
+seed of one arm scores above a seed of the other, with a stratified-bootstrap interval, over
+per-seed scores (the area under the learning curve for "learns faster", the final return, or
+the median batch |reward|). ``RESULTS.md`` is written from those numbers, followed by the
+hand-written ``<out>/results/discussion.md``, copied verbatim.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from . import stats
+from .report import Analysis, GroupSummary, NoUsableRunsError, analyse
+from .runs import _without_sampler
+from .tables import markdown_table, relative
+
+__all__ = ["CLAIMS", "Claim", "ClaimTest", "main", "evaluate_claims", "write_results"]
+
+METRICS = {
+    "auc": "area under the curve",
+    "final": "final return",
+    "batch_median": "median batch |reward|",
+}
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim of the method report: arm ``higher`` scores above arm ``lower`` on ``metric``.
+
+    ``expect="equal"`` claims no difference instead.
+    """
+
+    text: str
+    higher: str  # sampler choice (conf/sampler/<name>.yaml)
+    lower: str
+    metric: str  # a key of METRICS
+    expect: str = "higher"
+
+
+#: The report's claims (§4, Figs. 4-6), as comparisons between sampler presets.
+CLAIMS = (
+    Claim("top-k T=2 learns faster than uniform", "topk2", "uniform", "auc"),
+    Claim("top-k T=2 ends higher than uniform", "topk2", "uniform", "final"),
+    Claim("top-k T=3 learns slower than T=2", "topk2", "topk3", "auc"),
+    Claim("interval T=2 learns faster than uniform", "interval2", "uniform", "auc"),
+    Claim("interval T=2 learns slower than top-k T=2", "topk2", "interval2", "auc"),
+    Claim("interval T=2 and T=3 differ little", "interval2", "interval3", "auc", "equal"),
+    Claim("top-k T=2 removes small-|reward| transitions", "topk2", "uniform", "batch_median"),
+    Claim(
+        "interval T=2 removes small-|reward| transitions", "interval2", "uniform", "batch_median"
+    ),
+)
+
+
+@dataclass
+class ClaimTest:
+    """A claim tested in one context (the config the two arms share)."""
+
+    claim: Claim
+    context: str
+    n_higher: int
+    n_lower: int
+    frames: tuple[int, int] | None  # frame range compared (curve metrics)
+    poi: tuple[float, float, float] | None  # P(higher > lower) with its interval
+
+    @property
+    def verdict(self) -> str:
+        """``holds``, ``reversed``/``differs``, ``undecided`` or ``too few seeds``."""
+        if self.poi is None or min(self.n_higher, self.n_lower) < 2:
+            return "too few seeds"
+        _, low, high = self.poi
+        if self.claim.expect == "equal":
+            return "no difference detected" if low <= 0.5 <= high else "differs"
+        if low > 0.5:
+            return "holds"
+        return "reversed" if high < 0.5 else "undecided"
+
+
+def _common_grid(a: GroupSummary, b: GroupSummary) -> np.ndarray | None:
+    lo, hi = max(a.frames[0], b.frames[0]), min(a.frames[-1], b.frames[-1])
+    grid = np.union1d(a.frames, b.frames)
+    grid = grid[(grid >= lo) & (grid <= hi)]
+    return grid if grid.size else None
+
+
+def _curve_scores(s: GroupSummary, grid: np.ndarray, metric: str) -> np.ndarray:
+    rows = [np.interp(grid, s.frames, row) for row in s.matrix]
+    if metric == "final":
+        return np.array([row[-1] for row in rows])
+    return np.array([stats.normalised_auc(grid, row) for row in rows])
+
+
+def _batch_medians(s: GroupSummary) -> np.ndarray:
+    values = [r.batch_rewards.values for r in s.group.runs if r.batch_rewards is not None]
+    return np.array([np.median(np.abs(v[np.isfinite(v)])) for v in values])
+
+
+def _context(s: GroupSummary) -> str:
+    keys = [f"{k}={v}" for k, v in _without_sampler(s.group.key) if k != "experiment"]
+    return ", ".join(keys) or "-"
+
+
+def evaluate_claims(
+    analysis: Analysis,
+    claims: Sequence[Claim] = CLAIMS,
+    *,
+    reps: int = 10_000,
+    confidence: float = 0.95,
+    seed: int = 0,
+) -> list[ClaimTest]:
+    """Test every claim whose two arms share a context in ``analysis``.
+
+    Args:
+        analysis: the output of :func:`~.report.analyse` for one study.
+        claims: the claims. Defaults to :data:`CLAIMS`.
+        reps: bootstrap replicates. Defaults to ``10_000``.
+        confidence: interval size. Defaults to ``0.95``.
+        seed: bootstrap seed. Defaults to ``0``.
+
+    Returns:
+        One :class:`ClaimTest` per claim and context where both arms ran.
+    """
+    rng = np.random.default_rng(seed)
+    contexts: dict[tuple, dict[str, GroupSummary]] = {}
+    for s in analysis.summaries:
+        contexts.setdefault(_without_sampler(s.group.key), {})[s.group.sampler] = s
+    tests = []
+    for arms in contexts.values():
+        for claim in claims:
+            a, b = arms.get(claim.higher), arms.get(claim.lower)
+            if a is None or b is None:
+                continue
+            frames, x, y = None, None, None
+            if claim.metric == "batch_median":
+                x, y = _batch_medians(a), _batch_medians(b)
+            else:
+                grid = _common_grid(a, b)
+                if grid is not None:
+                    frames = (int(grid[0]), int(grid[-1]))
+                    x, y = (
+                        _curve_scores(a, grid, claim.metric),
+                        _curve_scores(b, grid, claim.metric),
+                    )
+            poi = None
+            if x is not None and x.size and y.size:
+                poi = stats.probability_of_improvement_ci(
+                    x, y, reps=reps, confidence=confidence, rng=rng
+                )
+            n_a, n_b = (0, 0) if x is None else (len(x), len(y))
+            tests.append(ClaimTest(claim, _context(a), n_a, n_b, frames, poi))
+    return tests
+
+
+def _fmt_poi(test: ClaimTest) -> str:
+    if test.poi is None:
+        return "-"
+    est, low, high = test.poi
+    return f"{est:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def claims_table(tests: Sequence[ClaimTest], confidence: float = 0.95) -> str:
+    """The claims as a markdown table."""
+    header = [
+        "claim",
+        "context",
+        "score per seed",
+        "seeds (A, B)",
+        f"P(A > B) [{confidence:.0%} CI]",
+        "verdict",
+    ]
+    rows = [
+        [
+            f"{t.claim.text} (A={t.claim.higher}, B={t.claim.lower})",
+            t.context,
+            METRICS[t.claim.metric]
+            + (f", frames {t.frames[0]:,}-{t.frames[1]:,}" if t.frames else ""),
+            f"{t.n_higher}, {t.n_lower}",
+            _fmt_poi(t),
+            t.verdict,
+        ]
+        for t in tests
+    ]
+    return markdown_table(header, rows)
+
+
+def _sweep_command(study_dir: Path) -> str | None:
+    path = study_dir / "multirun.yaml"
+    if not path.is_file():
+        return None
+    task = (
+        (yaml.safe_load(path.read_text()) or {}).get("hydra", {}).get("overrides", {}).get("task")
+    )
+    if not task:
+        return None
+    return "python examples/ddpg_halfcheetah.py -m " + " ".join(task)
+
+
+def _environments(analysis: Analysis) -> list[dict]:
+    seen = []
+    for s in analysis.summaries:
+        for r in s.group.runs:
+            path = r.path / "environment.json"
+            if path.is_file():
+                env = json.loads(path.read_text())
+                if env not in seen:
+                    seen.append(env)
+    return seen
+
+
+def _what_ran(studies: dict[str, Analysis], out: Path) -> list[str]:
+    header = ["study", "group", "seeds", "frames", "wall time per run (median)"]
+    rows = []
+    for name, analysis in studies.items():
+        for s in analysis.summaries:
+            walls = [r.finished.get("wall_time_s") for r in s.group.runs]
+            walls = [w for w in walls if isinstance(w, int | float)]
+            wall = f"{np.median(walls) / 60:.0f} min" if walls else "-"
+            seeds = ", ".join(sorted((str(r.seed) for r in s.group.runs), key=str))
+            rows.append([name, s.group.label, seeds, f"{int(s.frames[-1]):,}", wall])
+    lines = [markdown_table(header, rows), ""]
+    for name, analysis in studies.items():
+        command = _sweep_command(analysis.root)
+        if command:
+            lines += [f"{name}: `{command}`", ""]
+        lines += [
+            f"{name} skipped runs (unfinished or unusable): "
+            + (", ".join(f"`{relative(s.path, out)}`" for s in analysis.skipped) or "none"),
+            "",
+        ]
+    envs = [e for a in studies.values() for e in _environments(a)]
+    unique = [e for i, e in enumerate(envs) if e not in envs[:i]]
+    for env in unique:
+        pkgs = ", ".join(f"{k} {v}" for k, v in env["packages"].items() if v)
+        lines += [
+            f"Machine: {env['cpu']} ({env['cpu_count']} cores), {env['platform']}, "
+            f"Python {env['python']}; {pkgs}.",
+            "",
+        ]
+    return lines
+
+
+def write_results(
+    runs: Path | str = "docs/runs",
+    out: Path | str = "docs",
+    *,
+    reps: int = 10_000,
+    curve_reps: int = 2_000,
+    seed: int = 0,
+) -> Path:
+    """Analyse every study below ``runs`` and write ``<out>/RESULTS.md``.
+
+    Args:
+        runs: directory holding one directory per study. Defaults to ``"docs/runs"``.
+        out: where ``RESULTS.md`` and ``results/<study>/`` go. Defaults to ``"docs"``.
+        reps: bootstrap replicates for tables and claims. Defaults to ``10_000``.
+        curve_reps: bootstrap replicates for the curve bands. Defaults to ``2_000``.
+        seed: bootstrap seed. Defaults to ``0``.
+
+    Returns:
+        The path of ``RESULTS.md``.
+    """
+    runs, out = Path(runs), Path(out)
+    studies: dict[str, Analysis] = {}
+    for study in sorted(p for p in runs.iterdir() if (p / "multirun.yaml").is_file()):
+        try:
+            studies[study.name] = analyse(
+                study, out / "results" / study.name, reps=reps, curve_reps=curve_reps, seed=seed
+            )
+        except NoUsableRunsError as err:
+            print(f"skipped study {study.name}: {err}", file=sys.stderr)
+    if not studies:
+        raise NoUsableRunsError(f"no study below {runs} has a finished run")
+    lines = [
+        "# Results: data selection on HalfCheetah-v5",
+        "",
+        "<!-- Generated by `python -m torchrl_select.analysis.results` from the runs committed "
+        "under docs/runs/; edit docs/results/discussion.md, not this file. -->",
+        "",
+        "Generated by `python -m torchrl_select.analysis.results` from the run data committed "
+        f"under `{runs}/` (small files only: configs, metric CSVs, batch rewards). Every number "
+        "and figure below, except the rendered frames, is rebuilt by that command.",
+        "",
+        "## What ran",
+        "",
+        *_what_ran(studies, out),
+        "## The report's claims",
+        "",
+        "Each claim compares two arms that share everything else. P(A > B) is the probability "
+        "that a seed of arm A scores above a seed of arm B (ties count half), with a 95% "
+        "percentile interval from a stratified bootstrap over seeds. *holds*: the interval lies "
+        "above 0.5; *reversed*: below; *undecided*: it contains 0.5. For 'differ little', "
+        "*no difference detected* only means the interval contains 0.5. With few seeds the "
+        "interval is wide and undercovers: read it as rough.",
+        "",
+    ]
+    for name, analysis in studies.items():
+        lines += [
+            f"### {name}",
+            "",
+            claims_table(evaluate_claims(analysis, reps=reps, seed=seed)),
+            "",
+        ]
+    for name, analysis in studies.items():
+        rel = Path("results") / name
+        summary = (analysis.out / "table.md").read_text().strip()
+        lines += [
+            f"## {name}: learning curves and table",
+            "",
+            f"![learning curves]({rel}/learning_curves.png)",
+            "",
+            "IQM of the noise-free eval return (10 episodes) across seeds, with a 95% "
+            "stratified-bootstrap band.",
+            "",
+            summary,
+            "",
+        ]
+        if "batch_reward_hist" in analysis.files:
+            lines += [f"![batch |reward|]({rel}/batch_reward_hist.png)", ""]
+        lines += [f"Details and definitions: [{rel}/summary.md]({rel}/summary.md).", ""]
+    strip = out / "results" / "strip.png"
+    if strip.is_file():
+        lines += [
+            "## A trained cheetah",
+            "",
+            "![rendered frames](results/strip.png)",
+            "",
+            "Not regenerated by the command above (it needs the run's checkpoint, which is not "
+            "committed); how it was made is in docs/results/strip.md.",
+            "",
+        ]
+    discussion = out / "results" / "discussion.md"
+    if discussion.is_file():
+        lines += [discussion.read_text().rstrip(), ""]
+    path = out / "RESULTS.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line; returns the exit status."""
+    parser = argparse.ArgumentParser(
+        prog="python -m torchrl_select.analysis.results", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument("--runs", default="docs/runs", help="one directory per study")
+    parser.add_argument("--out", default="docs", help="where RESULTS.md and results/ go")
+    parser.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
+    parser.add_argument("--seed", type=int, default=0, help="bootstrap seed")
+    args = parser.parse_args(argv)
+    try:
+        path = write_results(args.runs, args.out, reps=args.reps, seed=args.seed)
+    except (FileNotFoundError, NoUsableRunsError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
