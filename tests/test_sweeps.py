@@ -151,3 +151,40 @@ def test_submitit_local_sac_sweep_then_analysis(tmp_path, capsys):
     (row,) = _table(sweep)
     assert row["sampler"] == "uniform" and row["n_seeds"] == "2" and row["seeds"] == "0 1"
     assert -2000.0 < float(row["final_iqm"]) < 0.0
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_algo_study_shares_the_seed_study_budget_and_keeps_each_algorithm(algo):
+    cfg = compose(["experiment=algo_study", f"algo={algo}", "sampler=topk2"], hydra=True)
+    study = compose(["experiment=seed_study"])
+    for key in ("collector", "replay_buffer"):
+        assert {k: v for k, v in cfg[key].items() if k not in ("storage", "scratch_dir")} == {
+            k: v for k, v in study[key].items() if k not in ("storage", "scratch_dir")
+        }
+    assert cfg.optim.batch_size == study.optim.batch_size == 64
+    assert cfg.algo._target_.endswith(f"learner.{algo}") and cfg.sampler.T == 2
+    expected = "tanh_normal_mlp" if algo == "sac" else "sota_mlp"  # the algorithm's own network
+    assert cfg.network._target_.endswith(expected)
+    params = cfg.hydra.sweeper.params
+    assert list(params) == ["seed", "algo", "sampler"]  # seeds vary slowest
+    assert params.algo.split(",") == ["td3", "sac"] and params.sampler.split(",") == [
+        "uniform",
+        "topk2",
+    ]
+
+
+@pytest.mark.slow
+def test_a_relaunched_sweep_with_resume_auto_continues_where_it_stopped(tmp_path):
+    sweep = tmp_path / "multirun"
+    args = ["-m", "seed=0,1", *TINY_PENDULUM, "checkpoint_every=200", "resume=auto"]
+    args.append(f"hydra.sweep.dir={sweep}")
+    first = _run("ddpg_halfcheetah.py", args, tmp_path)
+    assert first.returncode == 0, first.stderr[-3000:]
+    kept = (sweep / "0" / "finished.json").stat().st_mtime_ns
+    (sweep / "1" / "finished.json").unlink()  # as if job 1 was killed after its last checkpoint
+    evals = (sweep / "1" / "metrics" / "scalars" / "eval" / "reward.csv").read_text()
+    again = _run("ddpg_halfcheetah.py", args, tmp_path)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert (sweep / "0" / "finished.json").stat().st_mtime_ns == kept  # left alone
+    assert json.loads((sweep / "1" / "finished.json").read_text())["frames"] == 400
+    assert (sweep / "1" / "metrics" / "scalars" / "eval" / "reward.csv").read_text() == evals
