@@ -14,7 +14,8 @@ defaults:
 seed: 0
 device: auto          # auto: CUDA when present, else CPU
 threads: 1            # torch threads. Measured (benchmarks/bench_training.py, 2-core CPU): 1 thread
-                      # 45 upd/s vs 2 threads 18 upd/s on a shared machine; quiet: 134 upd/s
+                      # 45 upd/s vs 2 threads 18 upd/s on a shared machine; on an idle one
+                      # 2 threads won: 96 vs 73 upd/s (docs/BENCHMARKS.md). Sweeps: 1 per job.
 compile: false        # torch.compile the update step; measured no gain here (58 vs 134 upd/s)
 flush_denormal: true  # CPU: treat denormal floats as 0 (tiny Adam moments slow float math);
                       # seed_report updates measured 7.0 vs 9.5 ms late in a 25k-frame run
