@@ -226,10 +226,12 @@ def test_infrastructure_keys_do_not_split_groups_and_defaults_equal_explicit(tmp
     root = tmp_path / "runs"
     write_run(root / "a", seed=0, extra_overrides=["hydra/launcher=joblib", "device=cpu"])
     write_run(root / "b", seed=1, extra_overrides=["threads=2", "logger.eval_episodes=3"])
+    resumed = ["resume=auto", "checkpoint_every=50000", "flush_denormal=false"]
+    write_run(root / "c", seed=2, extra_overrides=resumed)  # a relaunched sweep's job
     runs, skipped = load_runs(root)
     assert not skipped
     (group,) = group_runs(runs)
-    assert len(group.runs) == 2 and group.label == "sampler=uniform" and group.is_uniform
+    assert len(group.runs) == 3 and group.label == "sampler=uniform" and group.is_uniform
     assert config_key({"sampler": "uniform"}, {}) == config_key(
         {"sampler": "uniform"}, {"sampler": "uniform"}
     )

@@ -202,12 +202,21 @@ def _sweep_command(study_dir: Path) -> str | None:
     path = study_dir / "multirun.yaml"
     if not path.is_file():
         return None
-    task = (
-        (yaml.safe_load(path.read_text()) or {}).get("hydra", {}).get("overrides", {}).get("task")
-    )
-    if not task:
+    overrides = (yaml.safe_load(path.read_text()) or {}).get("hydra", {}).get("overrides", {})
+    hydra = [o for o in overrides.get("hydra") or [] if o != "hydra.mode=MULTIRUN"]
+    task = overrides.get("task") or []
+    if not task and not hydra:
         return None
-    return "python examples/ddpg_halfcheetah.py -m " + " ".join(task)
+    return "python examples/ddpg_halfcheetah.py -m " + " ".join([*task, *hydra])
+
+
+def _eval_episodes(analysis: Analysis) -> str:
+    counts = {
+        r.config.get("logger", {}).get("eval_episodes")
+        for s in analysis.summaries
+        for r in s.group.runs
+    }
+    return "/".join(str(c) for c in sorted(counts, key=str))
 
 
 def _environments(analysis: Analysis) -> list[dict]:
@@ -323,8 +332,8 @@ def write_results(
             "",
             f"![learning curves]({rel}/learning_curves.png)",
             "",
-            "IQM of the noise-free eval return (10 episodes) across seeds, with a 95% "
-            "stratified-bootstrap band.",
+            f"IQM of the noise-free eval return ({_eval_episodes(analysis)} episodes per "
+            "evaluation) across seeds, with a 95% stratified-bootstrap band.",
             "",
             summary,
             "",

@@ -59,7 +59,8 @@ FINISHED_JSON = Path("finished.json")
 
 #: ``fnmatch`` patterns of keys that do not change what is learned: the seed (pooled) and
 #: infrastructure: Hydra itself and its launchers, the device, the logger, torch threads,
-#: ``torch.compile``, and where/how the replay buffer stores and prefetches rows.
+#: ``torch.compile``, denormal flushing, checkpointing and resuming, and where/how the replay
+#: buffer stores and prefetches rows.
 DEFAULT_IGNORED_KEYS: tuple[str, ...] = (
     "seed",
     "hydra",
@@ -71,6 +72,9 @@ DEFAULT_IGNORED_KEYS: tuple[str, ...] = (
     "logger.*",
     "threads",
     "compile",
+    "flush_denormal",
+    "checkpoint_every",
+    "resume",
     "replay_buffer.storage",
     "replay_buffer.scratch_dir",
     "replay_buffer.prefetch",
