@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -176,15 +177,19 @@ def test_algo_study_shares_the_seed_study_budget_and_keeps_each_algorithm(algo):
 @pytest.mark.slow
 def test_a_relaunched_sweep_with_resume_auto_continues_where_it_stopped(tmp_path):
     sweep = tmp_path / "multirun"
-    args = ["-m", "seed=0,1", *TINY_PENDULUM, "checkpoint_every=200", "resume=auto"]
-    args.append(f"hydra.sweep.dir={sweep}")
-    first = _run("ddpg_halfcheetah.py", args, tmp_path)
+    args = ["-m", "seed=0,1", *TINY_PENDULUM, "checkpoint_every=200", f"hydra.sweep.dir={sweep}"]
+    first = _run("ddpg_halfcheetah.py", args, tmp_path)  # launched without resume=auto
     assert first.returncode == 0, first.stderr[-3000:]
     kept = (sweep / "0" / "finished.json").stat().st_mtime_ns
-    (sweep / "1" / "finished.json").unlink()  # as if job 1 was killed after its last checkpoint
+    # as if job 1 was killed after its checkpoint at frame 200: its last rows are stale
+    (sweep / "1" / "finished.json").unlink()
+    *_, final = sorted((sweep / "1" / "checkpoints").glob("checkpoint-*"))
+    shutil.rmtree(final)
     evals = (sweep / "1" / "metrics" / "scalars" / "eval" / "reward.csv").read_text()
-    again = _run("ddpg_halfcheetah.py", args, tmp_path)
+    assert [line.split(",")[0] for line in evals.splitlines()] == ["200", "400"]
+    again = _run("ddpg_halfcheetah.py", [*args, "resume=auto"], tmp_path)
     assert again.returncode == 0, again.stderr[-3000:]
     assert (sweep / "0" / "finished.json").stat().st_mtime_ns == kept  # left alone
     assert json.loads((sweep / "1" / "finished.json").read_text())["frames"] == 400
+    # frames 200-400 trained again from the checkpoint, logged once, the same as the first time
     assert (sweep / "1" / "metrics" / "scalars" / "eval" / "reward.csv").read_text() == evals
