@@ -81,7 +81,8 @@ def time_block(rb: TensorDictReplayBuffer, calls: int) -> float:
     return (time.perf_counter() - start) / calls
 
 
-def bench(buffers: dict, rounds: int, calls: int) -> dict[str, tuple[float, float]]:
+def bench(buffers: dict, rounds: int, calls: int) -> dict[str, tuple[float, float, float, float]]:
+    """Per sampler: median block mean (s), and the per-round ratio's median, 25th and 75th pct."""
     names = list(buffers)
     means: dict[str, list[float]] = {name: [] for name in names}
     for _ in range(rounds):
@@ -89,13 +90,12 @@ def bench(buffers: dict, rounds: int, calls: int) -> dict[str, tuple[float, floa
         for name in names:
             means[name].append(time_block(buffers[name], calls))
     base = means["RandomSampler"]
-    return {
-        name: (
-            statistics.median(block_means),
-            statistics.median(m / b for m, b in zip(block_means, base, strict=True)),
-        )
-        for name, block_means in means.items()
-    }
+    out = {}
+    for name, block_means in means.items():
+        ratios = [m / b for m, b in zip(block_means, base, strict=True)]
+        q1, _, q3 = statistics.quantiles(ratios, n=4) if len(ratios) > 1 else ratios * 3
+        out[name] = (statistics.median(block_means), statistics.median(ratios), q1, q3)
+    return out
 
 
 def main() -> None:
@@ -113,7 +113,10 @@ def main() -> None:
         f"{args.calls} calls, {args.threads} thread(s); median block mean, ratio = median of "
         f"per-round ratios to RandomSampler"
     )
-    print("| storage | N | sampler | µs / rb.sample() | × RandomSampler |\n|---|---|---|---|---|")
+    print(
+        "| storage | N | sampler | µs / rb.sample() | × RandomSampler | per-round ratio IQR |\n"
+        "|---|---|---|---|---|---|"
+    )
     notes: dict[str, str] = {}
     with tempfile.TemporaryDirectory() as scratch:
         for kind in args.storages:
@@ -124,8 +127,13 @@ def main() -> None:
                     storage = LazyMemmapStorage(args.size, scratch_dir=f"{scratch}/{kind}{n}")
                 buffers, skipped = make_buffers(storage, args.size, n)
                 notes.update(skipped)
-                for name, (seconds, ratio) in bench(buffers, args.rounds, args.calls).items():
-                    print(f"| {kind} | {n} | {name} | {seconds * 1e6:.0f} | {ratio:.3f} |")
+                for name, (seconds, ratio, q1, q3) in bench(
+                    buffers, args.rounds, args.calls
+                ).items():
+                    print(
+                        f"| {kind} | {n} | {name} | {seconds * 1e6:.0f} | {ratio:.3f} "
+                        f"| {q1:.3f}–{q3:.3f} |"
+                    )
                 del buffers, storage
     for name, why in notes.items():
         print(f"skipped {name}: {why}")
