@@ -173,6 +173,14 @@ def _fmt_poi(test: ClaimTest) -> str:
     return f"{est:.2f} [{low:.2f}, {high:.2f}]"
 
 
+def _frames_text(test: ClaimTest) -> str:
+    if test.frames is None:
+        return ""
+    if test.claim.metric == "final":
+        return f" at frame {test.frames[1]:,}"
+    return f", frames {test.frames[0]:,}-{test.frames[1]:,}"
+
+
 def claims_table(tests: Sequence[ClaimTest], confidence: float = 0.95) -> str:
     """The claims as a markdown table."""
     header = [
@@ -187,8 +195,7 @@ def claims_table(tests: Sequence[ClaimTest], confidence: float = 0.95) -> str:
         [
             f"{t.claim.text} (A={t.claim.higher}, B={t.claim.lower})",
             t.context,
-            METRICS[t.claim.metric]
-            + (f", frames {t.frames[0]:,}-{t.frames[1]:,}" if t.frames else ""),
+            METRICS[t.claim.metric] + _frames_text(t),
             f"{t.n_higher}, {t.n_lower}",
             _fmt_poi(t),
             t.verdict,
