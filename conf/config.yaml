@@ -21,6 +21,7 @@ flush_denormal: true  # CPU: treat denormal floats as 0 (tiny Adam moments slow 
                       # seed_report updates measured 7.0 vs 9.5 ms late in a 25k-frame run
 checkpoint_every: 100_000  # frames between checkpoints (<run dir>/checkpoints); 0: only on SIGTERM/Ctrl-C
 resume: null          # a run directory: continue that run in place from its latest checkpoint
+                      # auto: this job's own directory if it has one (sweeps; README)
 
 collector:
   total_frames: 1_000_000        # includes the init_random_frames

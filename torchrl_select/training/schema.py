@@ -119,7 +119,7 @@ class TrainConfig:
     compile: bool = False
     flush_denormal: bool = True
     checkpoint_every: int = _num(100_000, NON_NEGATIVE)  # frames; 0: only on SIGTERM/Ctrl-C
-    resume: str | None = None  # a run directory to continue (training/checkpoint.py)
+    resume: str | None = None  # a run directory to continue, or 'auto' (training/checkpoint.py)
     env: EnvConfig = field(default_factory=EnvConfig)
     collector: CollectorConfig = field(default_factory=CollectorConfig)
     replay_buffer: ReplayBufferConfig = field(default_factory=ReplayBufferConfig)
