@@ -1,0 +1,5 @@
+- seed=1
+- sampler=uniform
+- experiment=seed_study
+- logger.progress_bar=False
+- checkpoint_every=50000
