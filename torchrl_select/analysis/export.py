@@ -23,14 +23,19 @@ from collections.abc import Sequence
 from importlib import metadata
 from pathlib import Path
 
-from .runs import find_run_dirs
+from .runs import BATCH_REWARDS_CSV, FINISHED_JSON, find_run_dirs
 
 __all__ = ["SMALL_FILES", "environment", "export_runs", "main"]
 
 #: What a run directory contributes to the analysis (everything else stays behind).
-SMALL_FILES = (".hydra", "metrics", "batch_rewards.csv", "finished.json", "learning_curve.png")
+SMALL_FILES = (
+    ".hydra",
+    "metrics",
+    str(BATCH_REWARDS_CSV),
+    str(FINISHED_JSON),
+    "learning_curve.png",
+)
 PACKAGES = ("torch", "torchrl", "tensordict", "gymnasium", "mujoco", "hydra-core", "numpy")
-FINISHED = "finished.json"
 ENVIRONMENT = "environment.json"
 
 
@@ -84,12 +89,14 @@ def export_runs(source: Path | str, target: Path | str) -> tuple[list[Path], lis
     copied, unfinished = [], []
     env = environment()
     for run in find_run_dirs(source):
-        finished = run / FINISHED
+        finished = run / FINISHED_JSON
         if not finished.is_file():
             unfinished.append(run)
             continue
         dest = target / run.relative_to(source)
-        if (dest / FINISHED).is_file() and (dest / FINISHED).read_bytes() == finished.read_bytes():
+        if (dest / FINISHED_JSON).is_file() and (
+            dest / FINISHED_JSON
+        ).read_bytes() == finished.read_bytes():
             continue
         dest.mkdir(parents=True, exist_ok=True)
         for name in SMALL_FILES:

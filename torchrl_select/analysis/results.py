@@ -26,7 +26,7 @@ import yaml
 
 from . import stats
 from .report import Analysis, GroupSummary, NoUsableRunsError, analyse
-from .runs import _without_sampler
+from .runs import without_sampler
 from .tables import markdown_table, relative
 
 __all__ = ["CLAIMS", "Claim", "ClaimTest", "main", "evaluate_claims", "write_results"]
@@ -111,7 +111,7 @@ def _batch_medians(s: GroupSummary) -> np.ndarray:
 
 
 def _context(s: GroupSummary) -> str:
-    keys = [f"{k}={v}" for k, v in _without_sampler(s.group.key) if k != "experiment"]
+    keys = [f"{k}={v}" for k, v in without_sampler(s.group.key) if k != "experiment"]
     return ", ".join(keys) or "-"
 
 
@@ -138,7 +138,7 @@ def evaluate_claims(
     rng = np.random.default_rng(seed)
     contexts: dict[tuple, dict[str, GroupSummary]] = {}
     for s in analysis.summaries:
-        contexts.setdefault(_without_sampler(s.group.key), {})[s.group.sampler] = s
+        contexts.setdefault(without_sampler(s.group.key), {})[s.group.sampler] = s
     tests = []
     for arms in contexts.values():
         for claim in claims:
@@ -226,14 +226,14 @@ def _eval_episodes(analysis: Analysis) -> str:
     return "/".join(str(c) for c in sorted(counts, key=str))
 
 
-def _environments(analysis: Analysis) -> list[dict]:
-    seen = []
-    for s in analysis.summaries:
-        for r in s.group.runs:
-            path = r.path / "environment.json"
-            if path.is_file():
-                env = json.loads(path.read_text())
-                if env not in seen:
+def _environments(studies: dict[str, Analysis]) -> list[dict]:
+    """The distinct ``environment.json`` contents of every run, in order of appearance."""
+    seen: list[dict] = []
+    for analysis in studies.values():
+        for s in analysis.summaries:
+            for r in s.group.runs:
+                path = r.path / "environment.json"
+                if path.is_file() and (env := json.loads(path.read_text())) not in seen:
                     seen.append(env)
     return seen
 
@@ -258,9 +258,7 @@ def _what_ran(studies: dict[str, Analysis], out: Path) -> list[str]:
             + (", ".join(f"`{relative(s.path, out)}`" for s in analysis.skipped) or "none"),
             "",
         ]
-    envs = [e for a in studies.values() for e in _environments(a)]
-    unique = [e for i, e in enumerate(envs) if e not in envs[:i]]
-    for env in unique:
+    for env in _environments(studies):
         pkgs = ", ".join(f"{k} {v}" for k, v in env["packages"].items() if v)
         lines += [
             f"Machine: {env['cpu']} ({env['cpu_count']} cores), {env['platform']}, "

@@ -51,6 +51,7 @@ __all__ = [
     "read_batch_rewards",
     "read_eval_curve",
     "uniform_reference",
+    "without_sampler",
 ]
 
 EVAL_REWARD_CSV = Path("metrics", "scalars", "eval", "reward.csv")
@@ -393,7 +394,8 @@ def group_runs(runs: list[Run], ignored: tuple[str, ...] = DEFAULT_IGNORED_KEYS)
     return groups
 
 
-def _without_sampler(key: tuple[tuple[str, str], ...]) -> tuple[tuple[str, str], ...]:
+def without_sampler(key: tuple[tuple[str, str], ...]) -> tuple[tuple[str, str], ...]:
+    """A group key minus its sampler keys: what two arms of one comparison share."""
     return tuple((k, v) for k, v in key if k != "sampler" and not k.startswith("sampler."))
 
 
@@ -410,6 +412,6 @@ def uniform_reference(group: Group, groups: list[Group]) -> Group | None:
     Returns:
         The reference group, or ``None`` if there is none (or several).
     """
-    rest = _without_sampler(group.key)
-    matches = [g for g in groups if g.is_uniform and _without_sampler(g.key) == rest]
+    rest = without_sampler(group.key)
+    matches = [g for g in groups if g.is_uniform and without_sampler(g.key) == rest]
     return matches[0] if len(matches) == 1 else None
