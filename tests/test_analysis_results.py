@@ -52,6 +52,7 @@ def test_claims_verdicts_follow_the_fabricated_leads(tmp_path):
     assert found[("interval2", "uniform", "auc")] == "reversed"
     assert found[("interval2", "interval3", "auc")] == "no difference detected"
     assert found[("topk2", "uniform", "batch_median")] == "holds"  # scale 2 against 1
+    assert found[("interval2", "uniform", "batch_median")] == "holds"
 
 
 def test_overlapping_arms_are_undecided_and_one_seed_is_too_few(tmp_path):

@@ -70,7 +70,8 @@ def test_tiny_pendulum_run_through_the_script(tmp_path, sampler, exploration, ne
     with (run_dir / "batch_rewards.csv").open() as f:
         rows = list(csv.reader(f))
     assert rows[0] == ["frame", *(f"r{i}" for i in range(32))]
-    assert [int(r[0]) for r in rows[1:]] == [200, 400]
+    per_eval = 2 if sampler.startswith("interval") else 1  # interval: a selected + a uniform one
+    assert [int(r[0]) for r in rows[1:]] == [200] * per_eval + [400] * per_eval
     assert all(float(v) >= 0 for r in rows[1:] for v in r[1:])
     assert (run_dir / "learning_curve.png").stat().st_size > 1000
     finished = json.loads((run_dir / "finished.json").read_text())
@@ -87,6 +88,23 @@ def test_backend_none_still_writes_batch_rewards_and_marker(tmp_path):
     assert (tmp_path / "batch_rewards.csv").is_file()
     assert (tmp_path / "finished.json").is_file()
     assert progress.updates_per_s > 0 and progress.split["update"] > 0
+
+
+@pytest.mark.slow
+def test_interval_run_records_a_whole_cycle_of_batches(tmp_path):
+    cycle = ["sampler.selected_batches=2", "sampler.uniform_batches=1", "sampler.T=8"]
+    cfg = compose([*TINY, "sampler=interval", *cycle, "logger.backend=none", "logger.plot=false"])
+    training.train(cfg, tmp_path)
+    with (tmp_path / "batch_rewards.csv").open() as f:
+        rows = [[float(v) for v in row] for row in list(csv.reader(f))[1:]]
+    assert [int(r[0]) for r in rows] == [200] * 3 + [400] * 3
+    for at in (0, 3):
+        batches = torch.tensor([r[1:] for r in rows[at : at + 3]])
+        # A top-32 of 256 candidates lies above ~7/8 of the buffer: its smallest |reward| is
+        # above a uniform batch's median, which a uniform batch's own smallest never is.
+        lowest_median = batches.median(dim=1).values.min()
+        selected = batches.min(dim=1).values >= lowest_median
+        assert selected.sum().item() == 2, batches.sort(dim=1).values[:, ::8]
 
 
 def test_topk_batches_have_larger_rewards_than_the_buffer(tmp_path):

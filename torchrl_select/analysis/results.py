@@ -61,10 +61,8 @@ CLAIMS = (
     Claim("interval T=2 learns slower than top-k T=2", "topk2", "interval2", "auc"),
     Claim("interval T=2 and T=3 differ little", "interval2", "interval3", "auc", "equal"),
     Claim("top-k T=2 removes small-|reward| transitions", "topk2", "uniform", "batch_median"),
+    Claim("interval T=2 removes small-|reward| samples", "interval2", "uniform", "batch_median"),
 )
-# No batch-|reward| claim for interval selection: a run records the last batch of each block
-# of 1000 updates, and with 1:1 turns (selected first) that batch is always a uniform one, so
-# an interval run's batch_rewards.csv holds uniform batches after its random phase.
 
 
 @dataclass

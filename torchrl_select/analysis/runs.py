@@ -8,8 +8,9 @@ by ``torchrl_select.training``):
 - ``.hydra/config.yaml``, ``.hydra/hydra.yaml`` (``hydra.runtime.choices``, e.g. ``sampler: topk``),
   ``.hydra/overrides.yaml`` (a YAML list like ``- sampler=topk``, ``- sampler.T=2``, ``- seed=1``);
 - ``metrics/scalars/eval/reward.csv``: ``step,value`` lines, no header; step = collected frames;
-- ``batch_rewards.csv``: header ``frame,r0,...,r{N-1}``, one row per evaluation, the |reward| of one
-  sampled training batch;
+- ``batch_rewards.csv``: header ``frame,r0,...,r{N-1}``, then one row per recorded training batch
+  (the |reward| of its N items); each evaluation records one batch, or one whole cycle of an
+  interval sampler's pattern (several rows with the same frame);
 - ``finished.json``: written last, only when the run completed.
 
 A run is *usable* when ``finished.json`` parses and the eval curve has at least one finite point;
@@ -88,10 +89,10 @@ class RunSkipped(Exception):
 
 @dataclass
 class BatchRewards:
-    """The |reward| of one sampled training batch per evaluation (``batch_rewards.csv``)."""
+    """The |reward| of the recorded training batches (``batch_rewards.csv``)."""
 
-    frames: np.ndarray  # (n_evals,)
-    values: np.ndarray  # (n_evals, batch_size)
+    frames: np.ndarray  # (n_batches,), an evaluation's frame count, repeated per batch it records
+    values: np.ndarray  # (n_batches, batch_size)
 
 
 @dataclass
@@ -288,13 +289,13 @@ def read_eval_curve(path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def read_batch_rewards(path: Path) -> BatchRewards:
-    """Read ``batch_rewards.csv`` (header ``frame,r0,...``; one row per evaluation).
+    """Read ``batch_rewards.csv`` (header ``frame,r0,...``; one row per recorded batch).
 
     Args:
         path: the csv file.
 
     Returns:
-        The frames and the ``(n_evals, batch_size)`` |reward| values.
+        The frames and the ``(n_batches, batch_size)`` |reward| values.
 
     Raises:
         ValueError: if the file is missing, empty or malformed.

@@ -248,8 +248,9 @@ def summary_markdown(analysis: Analysis, table_md: str, batch_md: str | None, op
             "",
             "![batch reward histogram](batch_reward_hist.png)",
             "",
-            "Every row of every seed's `batch_rewards.csv` (one sampled training batch per "
-            "evaluation) pooled per group; densities over shared bins.",
+            "Every row of every seed's `batch_rewards.csv` (the training batches drawn before each "
+            "evaluation: one, or an interval sampler's whole cycle) pooled per group; densities "
+            "over shared bins.",
             "",
             batch_md,
             "",

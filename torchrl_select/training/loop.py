@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import logging
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,8 +26,10 @@ from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 from torchrl._utils import timeit
 from torchrl.checkpoint import StopOnSignal
+from torchrl.data.replay_buffers.samplers import Sampler
 from tqdm import tqdm
 
+from torchrl_select.interval import IntervalSampler
 from torchrl_select.training.build import Parts, build, instantiate_groups, resolve_device
 from torchrl_select.training.checkpoint import (
     AUTO_RESUME,
@@ -102,17 +105,38 @@ def _episode_metrics(data: TensorDictBase) -> dict[str, float]:
     }
 
 
+def batches_per_record(sampler: Sampler) -> int:
+    """How many consecutive batches one ``batch_rewards.csv`` record holds: a whole cycle.
+
+    An :class:`~torchrl_select.IntervalSampler` alternates selected and uniform batches, so a
+    single batch would always come from the same phase of its pattern; its record holds one
+    whole period (``selected_batches + uniform_batches`` batches). Other samplers: one batch.
+    """
+    if isinstance(sampler, IntervalSampler):
+        return sampler.selected_batches + sampler.uniform_batches
+    return 1
+
+
 def _learn(
-    parts: Parts, num_updates: int, device: torch.device, *, done: int = 0, delay: int = 1
-) -> tuple[dict, TensorDictBase]:
-    """``num_updates`` sample+update steps; returns the mean losses and the last batch.
+    parts: Parts,
+    num_updates: int,
+    device: torch.device,
+    *,
+    done: int = 0,
+    delay: int = 1,
+    keep_last: int = 1,
+) -> tuple[dict, list[TensorDictBase]]:
+    """``num_updates`` sample+update steps; returns the mean losses and the last ``keep_last``
+    batches, in the order drawn.
 
     The actor and the targets move on every ``delay``-th update, counting the ``done`` before.
     """
-    keys, acc, batch = None, None, None
+    keys, acc = None, None
+    last_batches: deque[TensorDictBase] = deque(maxlen=keep_last)
     for i in range(num_updates):
         with timeit("sample"):
             batch = parts.replay_buffer.sample().to(device)
+        last_batches.append(batch)
         with timeit("update"):
             losses = parts.learner.update(batch, update_actor=(done + i + 1) % delay == 0)
         if keys is None:
@@ -120,7 +144,7 @@ def _learn(
             acc = torch.zeros(len(keys))
         acc += torch.stack([losses[k] for k in keys]).cpu()
     means = (acc / num_updates).tolist()
-    return {f"train/{k}": v for k, v in zip(keys, means, strict=True)}, batch
+    return {f"train/{k}": v for k, v in zip(keys, means, strict=True)}, list(last_batches)
 
 
 def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
@@ -208,7 +232,8 @@ def run(
         unit="frame",
     )
     keep = stored_keys(cfg, parts)  # leaner rows: faster sampling, less memory
-    last_batch = None
+    record_batches = batches_per_record(parts.replay_buffer.sampler)
+    last_batches: list[TensorDictBase] = []
     timeit.erase()
 
     collector_iter = iter(parts.collector)
@@ -225,12 +250,13 @@ def run(
 
         if progress.frames >= c.init_random_frames:
             learning = True
-            loss_metrics, last_batch = _learn(
+            loss_metrics, last_batches = _learn(
                 parts,
                 updates_per_batch,
                 device,
                 done=progress.updates,
                 delay=cfg.optim.policy_update_delay,
+                keep_last=record_batches,
             )
             progress.updates += updates_per_batch
             metrics.update(loss_metrics)
@@ -250,8 +276,10 @@ def run(
             progress.eval_frames.append(progress.frames)
             progress.eval_returns.append(eval_return)
             metrics["eval/reward"] = eval_return
-            batch = last_batch if last_batch is not None else parts.replay_buffer.sample()
-            batch_log.write(progress.frames, batch[REWARD_KEY])
+            # Before learning starts, draw what the sampler would hand out now.
+            recorded = last_batches or [parts.replay_buffer.sample() for _ in range(record_batches)]
+            for batch in recorded:
+                batch_log.write(progress.frames, batch[REWARD_KEY])
 
         splits = timeit.todict(percall=False)
         timeit.erase()

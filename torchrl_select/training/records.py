@@ -2,7 +2,9 @@
 
 * ``metrics/scalars/<name>.csv`` — TorchRL's ``CSVLogger(exp_name="metrics")``, ``step,value``
   lines, the step being the collected frame count (other backends write elsewhere);
-* ``batch_rewards.csv`` — ``frame,r0,...,r{N-1}``: |reward| of one sampled batch per evaluation;
+* ``batch_rewards.csv`` — ``frame,r0,...,r{N-1}``: |reward| of the batches drawn just before each
+  evaluation, one row per batch (the last batch, or the last whole cycle of an
+  ``IntervalSampler``: see ``loop.batches_per_record``);
 * ``learning_curve.png`` — eval return against frames;
 * ``finished.json`` — written last, only by a completed run.
 """
@@ -56,7 +58,7 @@ def make_logger(logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig) ->
 
 
 class BatchRewardWriter:
-    """Appends ``frame,r0,...,r{N-1}`` rows (|reward| of one batch) to ``batch_rewards.csv``.
+    """Appends ``frame,r0,...,r{N-1}`` rows (|reward| of one batch each) to ``batch_rewards.csv``.
 
     Args:
         run_dir: the run directory.
