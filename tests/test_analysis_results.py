@@ -5,6 +5,7 @@ here is a result.
 """
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ from torchrl_select.analysis.results import main as results_main
 LEADS = {"uniform": 0.0, "topk2": 500.0, "topk3": 200.0, "interval2": -300.0, "interval3": -300.0}
 
 
-def make_study(root, seeds=3, leads=LEADS):
+def make_study(root, seeds=5, leads=LEADS):
     """A seed_study-shaped sweep: one job per (seed, arm), batch |reward| scaled by the lead."""
     root.mkdir(parents=True)
     task = "    - experiment=seed_study\n    - hydra/launcher=local_parallel\n"
@@ -64,6 +65,21 @@ def test_overlapping_arms_are_undecided_and_one_seed_is_too_few(tmp_path):
     single = analyse(make_study(tmp_path / "b", seeds=1, leads=leads), reps=50, curve_reps=10)
     (test,) = evaluate_claims(single, [claim], reps=50)
     assert (test.n_higher, test.n_lower, test.verdict) == (1, 1, "too few seeds")
+
+
+@pytest.mark.parametrize(("seeds", "verdict"), [(2, "too few seeds"), (3, "holds"), (4, "holds")])
+def test_a_complete_separation_needs_enough_seeds_to_hold(tmp_path, seeds, verdict):
+    # topk2 beats uniform on every seed, so every bootstrap replicate gives P = 1; only the
+    # rank test sees that 2 seeds a side cannot rule out chance (p = 1/6; 3 a side: 1/20).
+    leads = {"uniform": 0.0, "topk2": 500.0}
+    analysis = analyse(
+        make_study(tmp_path / "s", seeds=seeds, leads=leads), reps=200, curve_reps=20
+    )
+    claim = Claim("t", "topk2", "uniform", "auc")
+    (test,) = evaluate_claims(analysis, [claim], reps=200)
+    assert test.poi == (1.0, 1.0, 1.0)
+    assert test.p_value == pytest.approx(1 / math.comb(2 * seeds, seeds))
+    assert test.verdict == verdict
 
 
 def test_claims_are_tested_within_each_algorithm(tmp_path):

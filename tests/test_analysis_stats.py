@@ -1,5 +1,7 @@
 """The sweep statistics on synthetic draws whose answer is known (no runs involved)."""
 
+import math
+
 import numpy as np
 import pytest
 from scipy import stats as sps
@@ -11,6 +13,8 @@ from torchrl_select.analysis.stats import (
     normalised_auc,
     probability_of_improvement,
     probability_of_improvement_ci,
+    probability_of_improvement_test,
+    smallest_p_value,
     stratified_bootstrap_ci,
 )
 
@@ -145,6 +149,43 @@ def test_probability_of_improvement_matches_mann_whitney_u():
     x, y = rng.integers(0, 5, size=9).astype(float), rng.integers(0, 5, size=7).astype(float)
     u = sps.mannwhitneyu(x, y, alternative="greater").statistic
     assert probability_of_improvement(x, y) == pytest.approx(u / (9 * 7))
+
+
+@pytest.mark.parametrize(("n", "m"), [(2, 2), (3, 3), (5, 5), (4, 6)])
+def test_rank_test_of_a_complete_separation_is_one_split_in_all(n, m):
+    low, high = np.arange(m, dtype=float), 10.0 + np.arange(n)
+    p = probability_of_improvement_test(high, low)
+    assert p == pytest.approx(smallest_p_value(n, m)) == pytest.approx(1 / math.comb(n + m, n))
+    assert probability_of_improvement_test(high, low, alternative="less") == pytest.approx(1.0)
+    two_sided = probability_of_improvement_test(high, low, alternative="two-sided")
+    assert two_sided == pytest.approx(smallest_p_value(n, m, "two-sided"))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_rank_test_matches_exact_mann_whitney_without_ties(seed):
+    rng = np.random.default_rng(seed)
+    x, y = rng.normal(0.5, 1, size=6), rng.normal(0, 1, size=5)
+    for alternative in ("greater", "less", "two-sided"):
+        expected = sps.mannwhitneyu(x, y, alternative=alternative, method="exact").pvalue
+        assert probability_of_improvement_test(x, y, alternative=alternative) == pytest.approx(
+            expected
+        )
+
+
+def test_rank_test_under_the_null_rejects_at_its_level():
+    rng = np.random.default_rng(0)
+    p = [
+        probability_of_improvement_test(rng.normal(size=5), rng.normal(size=5)) for _ in range(400)
+    ]
+    # Exact test, discrete statistic: P(p < 0.05) <= 0.05; binomial sd at 400 draws is ~0.011.
+    assert np.mean(np.array(p) < 0.05) < 0.08
+
+
+def test_rank_test_rejects_bad_input():
+    with pytest.raises(ValueError, match="at least 2 scores"):
+        probability_of_improvement_test([1.0], [0.0, 1.0])
+    with pytest.raises(ValueError, match="alternative"):
+        probability_of_improvement_test([1.0, 2.0], [0.0, 1.0], alternative="bigger")
 
 
 def test_probability_of_improvement_averages_over_tasks():

@@ -6,10 +6,10 @@ Each study directory below ``--runs`` (``seed_study``, ``algo_study``, …; see
 :mod:`.export`) is analysed by :func:`~.report.analyse` into ``<out>/results/<study>/``
 (curves, table, batch-|reward| histogram). On top of that, each of the report's claims
 (:data:`CLAIMS`) is tested wherever its two arms ran side by side: the probability that a
-seed of one arm scores above a seed of the other, with a stratified-bootstrap interval, over
-per-seed scores (the area under the learning curve for "learns faster", the final return, or
-the median batch |reward|). ``RESULTS.md`` is written from those numbers, followed by the
-hand-written ``<out>/results/discussion.md``, copied verbatim.
+seed of one arm scores above a seed of the other, with a stratified-bootstrap interval and an
+exact permutation (rank) test, over per-seed scores (the area under the learning curve for
+"learns faster", the final return, or the median batch |reward|). ``RESULTS.md`` is written
+from those numbers, followed by the hand-written ``<out>/results/discussion.md``, copied verbatim.
 """
 
 from __future__ import annotations
@@ -75,18 +75,49 @@ class ClaimTest:
     n_lower: int
     frames: tuple[int, int] | None  # frame range compared (curve metrics)
     poi: tuple[float, float, float] | None  # P(higher > lower) with its interval
+    # Permutation-test p-values of P(higher > lower) = 0.5 against "greater" and "less".
+    p_greater: float | None = None
+    p_less: float | None = None
+    level: float = 0.05
+
+    @property
+    def p_value(self) -> float | None:
+        """The test's p-value for the claim's own alternative (two-sided for ``equal``)."""
+        if self.p_greater is None or self.p_less is None:
+            return None
+        if self.claim.expect == "equal":
+            return min(1.0, 2 * min(self.p_greater, self.p_less))
+        return self.p_greater
 
     @property
     def verdict(self) -> str:
-        """``holds``, ``reversed``/``differs``, ``undecided`` or ``too few seeds``."""
-        if self.poi is None or min(self.n_higher, self.n_lower) < 2:
+        """``holds``, ``reversed``/``differs``, ``undecided`` or ``too few seeds``.
+
+        A direction is claimed only when the interval of P(A > B) excludes 0.5 *and* the rank
+        test rejects 0.5 (``p <= level``; the test is exact, so its size stays within
+        ``level``). *too few seeds*: no outcome of this many seeds could pass the test (2 seeds
+        against 2: the smallest one-sided p-value is 1/6; 3 against 3: 1/20, only a complete
+        separation passes).
+        """
+        alternative = "two-sided" if self.claim.expect == "equal" else "greater"
+        if (
+            self.poi is None
+            or self.p_greater is None
+            or not self._rejects(stats.smallest_p_value(self.n_higher, self.n_lower, alternative))
+        ):
             return "too few seeds"
         _, low, high = self.poi
         if self.claim.expect == "equal":
-            return "no difference detected" if low <= 0.5 <= high else "differs"
-        if low > 0.5:
+            differs = not low <= 0.5 <= high and self._rejects(self.p_value)
+            return "differs" if differs else "no difference detected"
+        if low > 0.5 and self._rejects(self.p_greater):
             return "holds"
-        return "reversed" if high < 0.5 else "undecided"
+        if high < 0.5 and self._rejects(self.p_less):
+            return "reversed"
+        return "undecided"
+
+    def _rejects(self, p: float) -> bool:
+        return p <= self.level * (1 + 1e-9)  # 1/20 must pass at 0.05 despite rounding
 
 
 def _common_grid(a: GroupSummary, b: GroupSummary) -> np.ndarray | None:
@@ -154,13 +185,30 @@ def evaluate_claims(
                         _curve_scores(a, grid, claim.metric),
                         _curve_scores(b, grid, claim.metric),
                     )
-            poi = None
+            poi, p_greater, p_less = None, None, None
             if x is not None and x.size and y.size:
                 poi = stats.probability_of_improvement_ci(
                     x, y, reps=reps, confidence=confidence, rng=rng
                 )
+            if poi is not None and min(x.size, y.size) >= 2:
+                p_greater, p_less = (
+                    stats.probability_of_improvement_test(x, y, alternative=alt, rng=rng)
+                    for alt in ("greater", "less")
+                )
             n_a, n_b = (0, 0) if x is None else (len(x), len(y))
-            tests.append(ClaimTest(claim, _context(a), n_a, n_b, frames, poi))
+            tests.append(
+                ClaimTest(
+                    claim,
+                    _context(a),
+                    n_a,
+                    n_b,
+                    frames,
+                    poi,
+                    p_greater,
+                    p_less,
+                    1 - confidence,
+                )
+            )
     return tests
 
 
@@ -187,6 +235,7 @@ def claims_table(tests: Sequence[ClaimTest], confidence: float = 0.95) -> str:
         "score per seed",
         "seeds (A, B)",
         f"P(A > B) [{confidence:.0%} CI]",
+        "rank test p",
         "verdict",
     ]
     rows = [
@@ -196,6 +245,7 @@ def claims_table(tests: Sequence[ClaimTest], confidence: float = 0.95) -> str:
             METRICS[t.claim.metric] + _frames_text(t),
             f"{t.n_higher}, {t.n_lower}",
             _fmt_poi(t),
+            "-" if t.p_value is None else f"{t.p_value:.3f}",
             t.verdict,
         ]
         for t in tests
@@ -314,10 +364,15 @@ def write_results(
         "",
         "Each claim compares two arms that share everything else. P(A > B) is the probability "
         "that a seed of arm A scores above a seed of arm B (ties count half), with a 95% "
-        "percentile interval from a stratified bootstrap over seeds. *holds*: the interval lies "
-        "above 0.5; *reversed*: below; *undecided*: it contains 0.5. For 'differ little', "
-        "*no difference detected* only means the interval contains 0.5. With few seeds the "
-        "interval is wide and undercovers: read it as rough.",
+        "percentile interval from a stratified bootstrap over seeds. The rank test is the exact "
+        "permutation test of P(A > B) = 0.5 (one-sided in the claim's direction; two-sided for "
+        "'differ little'). *holds*: the interval lies above 0.5 and p ≤ 0.05; *reversed*: the "
+        "interval lies below 0.5 and the opposite one-sided p ≤ 0.05; *undecided*: neither. "
+        "*too few seeds*: no outcome of this many seeds could give p ≤ 0.05 (2 seeds against "
+        "2: the smallest p is 1/6; 3 against 3: 1/20, so only a complete separation passes), "
+        "although the bootstrap interval can already look tight: when every seed of A beats "
+        "every seed of B, every replicate gives 1. For "
+        "'differ little', *no difference detected* does not show that the arms are equal.",
         "",
     ]
     for name, analysis in studies.items():

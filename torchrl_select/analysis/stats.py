@@ -9,7 +9,12 @@ These follow rliable (Agarwal et al., 2021, "Deep RL at the Edge of the Statisti
   takes the **percentile** interval of the replicates (rliable's default ``method="percentile"``);
 - the **probability of improvement** ``P(X > Y)`` is the Mann-Whitney U statistic over all seed
   pairs divided by ``n·m`` (ties count one half), averaged over tasks, with an independent
-  stratified bootstrap of both groups for its interval.
+  stratified bootstrap of both groups for its interval;
+- the **rank test** of ``P(X > Y) = 0.5`` (:func:`probability_of_improvement_test`) is the exact
+  permutation test of that statistic (``scipy.stats.permutation_test``), i.e. a Mann-Whitney test
+  that stays exact with ties. It is what keeps a verdict honest with few seeds: with 2 seeds per
+  arm a complete separation has ``p = 1/6``, although every bootstrap replicate then gives
+  ``P(X > Y) = 1`` and the percentile interval collapses to ``[1, 1]``.
 
 Why not import ``rliable``: on numpy 2 it only imports with ``arch<8`` and ``pandas<3`` pinned, i.e.
 two heavy dependencies (and a pin that will age) for what is a few lines of numpy. Everything here
@@ -23,6 +28,7 @@ Curve alignment (:func:`align_curves`) and the per-run summaries (:func:`normali
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -34,6 +40,8 @@ __all__ = [
     "normalised_auc",
     "probability_of_improvement",
     "probability_of_improvement_ci",
+    "probability_of_improvement_test",
+    "smallest_p_value",
     "stratified_bootstrap_ci",
 ]
 
@@ -319,3 +327,75 @@ def frames_to_threshold(frames: np.ndarray, values: np.ndarray, threshold: float
     """
     hits = np.flatnonzero(np.asarray(values) >= threshold)
     return int(np.asarray(frames)[hits[0]]) if hits.size else None
+
+
+def _poi_along(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
+    x, y = np.moveaxis(x, axis, -1), np.moveaxis(y, axis, -1)
+    diff = x[..., :, None] - y[..., None, :]
+    return (diff > 0).mean(axis=(-2, -1)) + 0.5 * (diff == 0).mean(axis=(-2, -1))
+
+
+def probability_of_improvement_test(
+    x: np.ndarray | Sequence[float],
+    y: np.ndarray | Sequence[float],
+    *,
+    alternative: str = "greater",
+    max_exact: int = 100_000,
+    rng: np.random.Generator | int | None = None,
+) -> float:
+    """p-value of the permutation test of ``P(X > Y) = 0.5`` against ``alternative``.
+
+    Under the null hypothesis the ``n + m`` scores are exchangeable, so every split of them into
+    groups of ``n`` and ``m`` is equally likely; the p-value is the share of splits whose
+    ``P(X > Y)`` is at least as extreme as the observed one. All splits are enumerated when there
+    are at most ``max_exact`` of them (exact), else ``max_exact`` random ones are drawn.
+
+    Args:
+        x: ``(n,)`` scores of the candidate (one task), ``n >= 2``.
+        y: ``(m,)`` scores of the reference, ``m >= 2``.
+        alternative: ``"greater"`` (X tends to score higher), ``"less"`` or ``"two-sided"``.
+            Defaults to ``"greater"``.
+        max_exact: the largest number of splits enumerated. Defaults to ``100_000``.
+        rng: a numpy ``Generator`` or a seed, used only when not enumerating. Defaults to ``None``.
+
+    Returns:
+        The p-value, in ``(0, 1]``.
+
+    Examples:
+        >>> round(probability_of_improvement_test([5.0, 6.0], [1.0, 2.0]), 4)  # 1 of 6 splits
+        0.1667
+        >>> round(probability_of_improvement_test([5.0, 6.0, 7.0], [1.0, 2.0, 3.0]), 4)
+        0.05
+    """
+    xa, ya = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if xa.ndim != 1 or ya.ndim != 1 or xa.size < 2 or ya.size < 2:
+        raise ValueError(
+            f"x and y must be 1-D with at least 2 scores each, got {xa.shape} and {ya.shape}."
+        )
+    if alternative not in ("greater", "less", "two-sided"):
+        raise ValueError(f"alternative must be greater, less or two-sided, got {alternative!r}.")
+    from scipy.stats import permutation_test  # only the claims need scipy
+
+    splits = math.comb(xa.size + ya.size, xa.size)
+    result = permutation_test(
+        (xa, ya),
+        _poi_along,
+        permutation_type="independent",
+        vectorized=True,
+        n_resamples=np.inf if splits <= max_exact else max_exact,
+        alternative=alternative,
+        rng=np.random.default_rng(rng),
+    )
+    return float(result.pvalue)
+
+
+def smallest_p_value(n: int, m: int, alternative: str = "greater") -> float:
+    """The smallest p-value :func:`probability_of_improvement_test` can give with ``n`` and ``m``
+    scores: one split in ``C(n + m, n)`` (two for ``"two-sided"``). When it is not below the
+    test's level, no outcome of that many seeds can decide the question.
+
+    Examples:
+        >>> smallest_p_value(2, 2), smallest_p_value(3, 3), round(smallest_p_value(5, 5), 4)
+        (0.16666666666666666, 0.05, 0.004)
+    """
+    return (2.0 if alternative == "two-sided" else 1.0) / math.comb(n + m, n)

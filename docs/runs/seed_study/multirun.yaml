@@ -130,10 +130,11 @@ hydra:
     - experiment=seed_study
     - logger.progress_bar=false
     - checkpoint_every=50000
+    - resume=auto
   job:
     name: ddpg_halfcheetah
     chdir: null
-    override_dirname: checkpoint_every=50000,experiment=seed_study,logger.progress_bar=false
+    override_dirname: checkpoint_every=50000,experiment=seed_study,logger.progress_bar=false,resume=auto
     id: ???
     num: ???
     config_name: config
@@ -182,7 +183,7 @@ threads: 1
 compile: false
 flush_denormal: true
 checkpoint_every: 50000
-resume: null
+resume: auto
 env:
   name: HalfCheetah-v5
   library: gymnasium
