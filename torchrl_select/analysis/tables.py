@@ -277,7 +277,10 @@ def summary_markdown(analysis: Analysis, table_md: str, batch_md: str | None, op
         "- Frames to threshold: first grid frame where the IQM curve reaches the threshold. "
         f"Default thresholds by environment: {opts['thresholds']} (`--threshold` overrides).",
         "- P(improvement): P(X > Y) + P(X = Y)/2 over all seed pairs of the group's (X) and the "
-        "matching uniform group's (Y) returns at the earlier of their last grid frames.",
+        "matching uniform group's (Y) returns at the earlier of their last grid frames. Its "
+        "interval is a stratified bootstrap, which collapses to [1, 1] whenever every seed of X "
+        "beats every seed of Y, however few they are: the claims in RESULTS.md add an exact "
+        "permutation test for that reason.",
         "- Groups: config-group choices plus overrides, minus the seed and keys matching "
         f"{list(opts['ignored'])}.",
         "",
