@@ -112,8 +112,13 @@ def test_results_md_is_regenerated_identically_with_the_discussion(tmp_path):
     assert text.rstrip().endswith("Hand-written words.")
     for name in ("learning_curves.png", "batch_reward_hist.png", "table.md", "summary.md"):
         assert (out / "results" / "seed_study" / name).is_file()
+    assert "## A trained cheetah" not in text  # no rendered frames yet
     write_results(runs, out, reps=300)
     assert (out / "RESULTS.md").read_text() == text
+    (out / "results" / "stages.png").write_bytes(b"")  # the renders are linked when present
+    text = write_results(runs, out, reps=300).read_text()
+    assert "![the policy during training](results/stages.png)" in text
+    assert "results/strip.png" not in text
 
 
 def test_results_without_any_finished_run_is_a_clear_error(tmp_path, capsys):
