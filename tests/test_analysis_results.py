@@ -62,6 +62,7 @@ def test_overlapping_arms_are_undecided_and_one_seed_is_too_few(tmp_path):
     claim = Claim("t", "topk2", "uniform", "final")
     (test,) = evaluate_claims(analysis, [claim], reps=500)
     assert test.verdict == "undecided" and test.poi[1] < 0.5 < test.poi[2]
+    assert test.same_seed_wins == (5, 5)  # seed by seed, topk2 is always ahead
     single = analyse(make_study(tmp_path / "b", seeds=1, leads=leads), reps=50, curve_reps=10)
     (test,) = evaluate_claims(single, [claim], reps=50)
     assert (test.n_higher, test.n_lower, test.verdict) == (1, 1, "too few seeds")

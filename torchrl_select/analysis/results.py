@@ -79,6 +79,7 @@ class ClaimTest:
     p_greater: float | None = None
     p_less: float | None = None
     level: float = 0.05
+    same_seed_wins: tuple[int, int] | None = None  # (A above B, seeds both arms ran)
 
     @property
     def p_value(self) -> float | None:
@@ -127,16 +128,38 @@ def _common_grid(a: GroupSummary, b: GroupSummary) -> np.ndarray | None:
     return grid if grid.size else None
 
 
-def _curve_scores(s: GroupSummary, grid: np.ndarray, metric: str) -> np.ndarray:
-    rows = [np.interp(grid, s.frames, row) for row in s.matrix]
-    if metric == "final":
-        return np.array([row[-1] for row in rows])
-    return np.array([stats.normalised_auc(grid, row) for row in rows])
+Scores = list[tuple[str | None, float]]  # (seed, score), one per run
 
 
-def _batch_medians(s: GroupSummary) -> np.ndarray:
-    values = [r.batch_rewards.values for r in s.group.runs if r.batch_rewards is not None]
-    return np.array([np.median(np.abs(v[np.isfinite(v)])) for v in values])
+def _curve_scores(s: GroupSummary, grid: np.ndarray, metric: str) -> Scores:
+    """Each run's final return or area under the curve on ``grid``."""
+    scores = []
+    for run, row in zip(s.group.runs, s.matrix, strict=True):
+        row = np.interp(grid, s.frames, row)
+        value = row[-1] if metric == "final" else stats.normalised_auc(grid, row)
+        scores.append((run.seed, float(value)))
+    return scores
+
+
+def _batch_medians(s: GroupSummary) -> Scores:
+    """Each run's median of every recorded batch |reward|."""
+    scores = []
+    for run in s.group.runs:
+        if run.batch_rewards is not None:
+            v = run.batch_rewards.values
+            scores.append((run.seed, float(np.median(np.abs(v[np.isfinite(v)])))))
+    return scores
+
+
+def _same_seed_wins(a: Scores, b: Scores) -> tuple[int, int]:
+    """``(seeds where A scored above B, seeds both ran)``, over seeds run once in each arm.
+
+    A seed fixes the networks' initial weights and the random phase, so two arms of one seed
+    start learning from the same buffer.
+    """
+    once_a, once_b = ({s: v for s, v in x if [t for t, _ in x].count(s) == 1} for x in (a, b))
+    shared = [seed for seed in once_a if seed is not None and seed in once_b]
+    return sum(once_a[seed] > once_b[seed] for seed in shared), len(shared)
 
 
 def _context(s: GroupSummary) -> str:
@@ -174,17 +197,21 @@ def evaluate_claims(
             a, b = arms.get(claim.higher), arms.get(claim.lower)
             if a is None or b is None:
                 continue
-            frames, x, y = None, None, None
+            frames, by_seed = None, None
             if claim.metric == "batch_median":
-                x, y = _batch_medians(a), _batch_medians(b)
+                by_seed = _batch_medians(a), _batch_medians(b)
             else:
                 grid = _common_grid(a, b)
                 if grid is not None:
                     frames = (int(grid[0]), int(grid[-1]))
-                    x, y = (
+                    by_seed = (
                         _curve_scores(a, grid, claim.metric),
                         _curve_scores(b, grid, claim.metric),
                     )
+            x, y, wins = None, None, None
+            if by_seed is not None:
+                x, y = (np.array([v for _, v in scores]) for scores in by_seed)
+                wins = _same_seed_wins(*by_seed)
             poi, p_greater, p_less = None, None, None
             if x is not None and x.size and y.size:
                 poi = stats.probability_of_improvement_ci(
@@ -207,6 +234,7 @@ def evaluate_claims(
                     p_greater,
                     p_less,
                     1 - confidence,
+                    wins,
                 )
             )
     return tests
@@ -236,6 +264,7 @@ def claims_table(tests: Sequence[ClaimTest], confidence: float = 0.95) -> str:
         "seeds (A, B)",
         f"P(A > B) [{confidence:.0%} CI]",
         "rank test p",
+        "same seed: A > B",
         "verdict",
     ]
     rows = [
@@ -246,6 +275,7 @@ def claims_table(tests: Sequence[ClaimTest], confidence: float = 0.95) -> str:
             f"{t.n_higher}, {t.n_lower}",
             _fmt_poi(t),
             "-" if t.p_value is None else f"{t.p_value:.3f}",
+            "-" if not t.same_seed_wins else "{}/{}".format(*t.same_seed_wins),
             t.verdict,
         ]
         for t in tests
@@ -371,7 +401,10 @@ def write_results(
         "*too few seeds*: no outcome of this many seeds could give p ≤ 0.05 (2 seeds against "
         "2: the smallest p is 1/6; 3 against 3: 1/20, so only a complete separation passes), "
         "although the bootstrap interval can already look tight: when every seed of A beats "
-        "every seed of B, every replicate gives 1. For "
+        "every seed of B, every replicate gives 1. *same seed*: in how many of the seeds both "
+        "arms ran A scored above B; a seed fixes the networks' initial weights and the random "
+        "phase, so both arms start learning from the same buffer (shown for reading, not part of "
+        "the verdict). For "
         "'differ little', *no difference detected* does not show that the arms are equal.",
         "",
     ]
