@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -157,9 +158,14 @@ def _same_seed_wins(a: Scores, b: Scores) -> tuple[int, int]:
     A seed fixes the networks' initial weights and the random phase, so two arms of one seed
     start learning from the same buffer.
     """
-    once_a, once_b = ({s: v for s, v in x if [t for t, _ in x].count(s) == 1} for x in (a, b))
-    shared = [seed for seed in once_a if seed is not None and seed in once_b]
+    once_a, once_b = _run_once(a), _run_once(b)
+    shared = [seed for seed in once_a if seed in once_b]
     return sum(once_a[seed] > once_b[seed] for seed in shared), len(shared)
+
+
+def _run_once(scores: Scores) -> dict[str, float]:
+    counts = Counter(seed for seed, _ in scores)
+    return {seed: v for seed, v in scores if seed is not None and counts[seed] == 1}
 
 
 def _context(s: GroupSummary) -> str:
