@@ -88,10 +88,14 @@ class IntervalSampler(TopKRewardSampler):
     requires_shared_state = True
 
     @property
+    def period(self) -> int:
+        """Batches in one turn of the pattern: ``selected_batches + uniform_batches``."""
+        return self.selected_batches + self.uniform_batches
+
+    @property
     def next_is_selected(self) -> bool:
         """Whether the next batch drawn is a top-k batch."""
-        period = self.selected_batches + self.uniform_batches
-        return self.batches_drawn % period < self.selected_batches
+        return self.batches_drawn % self.period < self.selected_batches
 
     def sample(self, storage: Storage, batch_size: int) -> tuple[Index, dict]:
         filled = len(storage)

@@ -330,9 +330,8 @@ def frames_to_threshold(frames: np.ndarray, values: np.ndarray, threshold: float
 
 
 def _poi_along(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
-    x, y = np.moveaxis(x, axis, -1), np.moveaxis(y, axis, -1)
-    diff = x[..., :, None] - y[..., None, :]
-    return (diff > 0).mean(axis=(-2, -1)) + 0.5 * (diff == 0).mean(axis=(-2, -1))
+    """:func:`_poi` of one task, runs along ``axis`` (scipy's vectorised-statistic shape)."""
+    return _poi(np.moveaxis(x, axis, -1)[..., None], np.moveaxis(y, axis, -1)[..., None])
 
 
 def probability_of_improvement_test(

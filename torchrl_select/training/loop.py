@@ -110,11 +110,9 @@ def batches_per_record(sampler: Sampler) -> int:
 
     An :class:`~torchrl_select.IntervalSampler` alternates selected and uniform batches, so a
     single batch would always come from the same phase of its pattern; its record holds one
-    whole period (``selected_batches + uniform_batches`` batches). Other samplers: one batch.
+    whole :attr:`~torchrl_select.IntervalSampler.period`. Other samplers: one batch.
     """
-    if isinstance(sampler, IntervalSampler):
-        return sampler.selected_batches + sampler.uniform_batches
-    return 1
+    return sampler.period if isinstance(sampler, IntervalSampler) else 1
 
 
 def _learn(
