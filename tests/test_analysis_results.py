@@ -153,3 +153,15 @@ def test_export_of_a_missing_directory_fails_clearly(tmp_path, capsys):
     assert "is not a directory" in capsys.readouterr().err
     with pytest.raises(FileNotFoundError):
         export_runs(tmp_path / "nope", tmp_path / "t")
+
+
+def test_results_md_names_each_machine_with_its_number_of_runs(tmp_path):
+    runs, out = tmp_path / "runs", tmp_path / "docs"
+    study = make_study(runs / "seed_study", seeds=2, leads={"uniform": 0.0, "topk2": 1.0})
+    for job in range(4):
+        env = {"cpu": "cpu A" if job < 3 else "cpu B", "cpu_count": 2, "platform": "p",
+               "python": "3.11", "packages": {"torchrl": "0.15.0"}}  # fmt: skip
+        (study / str(job) / "environment.json").write_text(json.dumps(env))
+    text = write_results(runs, out, reps=100).read_text()
+    assert "Machine of 3 runs: cpu A (2 cores)" in text
+    assert "Machine of 1 run: cpu B (2 cores)" in text

@@ -310,16 +310,23 @@ def _eval_episodes(analysis: Analysis) -> str:
     return "/".join(str(c) for c in sorted(counts, key=str))
 
 
-def _environments(studies: dict[str, Analysis]) -> list[dict]:
-    """The distinct ``environment.json`` contents of every run, in order of appearance."""
+def _environments(studies: dict[str, Analysis]) -> list[tuple[dict, int]]:
+    """The distinct ``environment.json`` contents, in order of appearance, with run counts."""
     seen: list[dict] = []
+    counts: list[int] = []
     for analysis in studies.values():
         for s in analysis.summaries:
             for r in s.group.runs:
                 path = r.path / "environment.json"
-                if path.is_file() and (env := json.loads(path.read_text())) not in seen:
+                if not path.is_file():
+                    continue
+                env = json.loads(path.read_text())
+                if env in seen:
+                    counts[seen.index(env)] += 1
+                else:
                     seen.append(env)
-    return seen
+                    counts.append(1)
+    return list(zip(seen, counts, strict=True))
 
 
 def _what_ran(studies: dict[str, Analysis], out: Path) -> list[str]:
@@ -342,10 +349,11 @@ def _what_ran(studies: dict[str, Analysis], out: Path) -> list[str]:
             + (", ".join(f"`{relative(s.path, out)}`" for s in analysis.skipped) or "none"),
             "",
         ]
-    for env in _environments(studies):
+    for env, n_runs in _environments(studies):
         pkgs = ", ".join(f"{k} {v}" for k, v in env["packages"].items() if v)
         lines += [
-            f"Machine: {env['cpu']} ({env['cpu_count']} cores), {env['platform']}, "
+            f"Machine of {n_runs} run{'s' * (n_runs != 1)}: {env['cpu']} "
+            f"({env['cpu_count']} cores), {env['platform']}, "
             f"Python {env['python']}; {pkgs}.",
             "",
         ]
