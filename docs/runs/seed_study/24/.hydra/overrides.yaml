@@ -1,0 +1,6 @@
+- seed=4
+- sampler=interval3
+- experiment=seed_study
+- logger.progress_bar=False
+- checkpoint_every=50000
+- resume=auto
