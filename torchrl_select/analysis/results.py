@@ -312,21 +312,15 @@ def _eval_episodes(analysis: Analysis) -> str:
 
 def _environments(studies: dict[str, Analysis]) -> list[tuple[dict, int]]:
     """The distinct ``environment.json`` contents, in order of appearance, with run counts."""
-    seen: list[dict] = []
-    counts: list[int] = []
-    for analysis in studies.values():
-        for s in analysis.summaries:
-            for r in s.group.runs:
-                path = r.path / "environment.json"
-                if not path.is_file():
-                    continue
-                env = json.loads(path.read_text())
-                if env in seen:
-                    counts[seen.index(env)] += 1
-                else:
-                    seen.append(env)
-                    counts.append(1)
-    return list(zip(seen, counts, strict=True))
+    paths = (
+        r.path / "environment.json"
+        for analysis in studies.values()
+        for s in analysis.summaries
+        for r in s.group.runs
+    )
+    # Dicts are not hashable: count their JSON text (export writes every file the same way).
+    counts = Counter(json.dumps(json.loads(p.read_text())) for p in paths if p.is_file())
+    return [(json.loads(env), n) for env, n in counts.items()]
 
 
 def _what_ran(studies: dict[str, Analysis], out: Path) -> list[str]:
