@@ -168,6 +168,7 @@ def test_algo_study_shares_the_seed_study_budget_and_keeps_each_algorithm(algo):
     assert cfg.network._target_.endswith(expected)
     params = cfg.hydra.sweeper.params
     assert list(params) == ["seed", "algo", "sampler"]  # seeds vary slowest
+    assert params.seed.split(",") == ["0", "1", "2", "3", "4"]
     assert params.algo.split(",") == ["td3", "sac"] and params.sampler.split(",") == [
         "uniform",
         "topk2",

@@ -1,9 +1,12 @@
 # @package _global_
 # Does top-k selection carry over to other off-policy losses? TD3 and SAC, uniform vs top-k
-# T=2, three seeds, on the frame budget and replay settings of seed_study (200,000 frames of
+# T=2, five seeds, on the frame budget and replay settings of seed_study (200,000 frames of
 # which 50,000 random, batch 64, memory 500,000, one update per frame, 10 noise-free episodes
 # every 10,000 frames). Networks, learning rates, noise and target rates are each algorithm's
 # own TorchRL sota defaults (conf/algo/{td3,sac}.yaml): only the replay side is shared.
+# Planned with seeds 0-2 (the issue's minimum). Seeds 3 and 4 were added on 2026-12-16, after
+# seeds 0-1 had finished and before any of seed 2: the total is fixed at five, whatever the
+# results, and docs/results/discussion.md reports the three-seed verdicts as the planned ones.
 #   python examples/ddpg_halfcheetah.py -m experiment=algo_study hydra/launcher=local_parallel
 collector:
   total_frames: 200_000
@@ -26,6 +29,6 @@ hydra:
     dir: multirun/algo_study/${now:%Y-%m-%d_%H-%M-%S}
   sweeper:
     params:                      # the first key varies slowest
-      seed: 0,1,2
+      seed: 0,1,2,3,4
       algo: td3,sac
       sampler: uniform,topk2
