@@ -21,7 +21,7 @@ hydra:
     _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
     max_batch_size: null
     params:
-      seed: 0,1,2
+      seed: 0,1,2,3,4
       algo: td3,sac
       sampler: uniform,topk2
   help:

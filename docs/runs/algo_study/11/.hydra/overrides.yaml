@@ -1,0 +1,7 @@
+- seed=2
+- algo=sac
+- sampler=topk2
+- experiment=algo_study
+- logger.progress_bar=False
+- checkpoint_every=50000
+- resume=auto
