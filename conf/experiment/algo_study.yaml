@@ -4,9 +4,10 @@
 # which 50,000 random, batch 64, memory 500,000, one update per frame, 10 noise-free episodes
 # every 10,000 frames). Networks, learning rates, noise and target rates are each algorithm's
 # own TorchRL sota defaults (conf/algo/{td3,sac}.yaml): only the replay side is shared.
-# Planned with seeds 0-2 (the issue's minimum). Seeds 3 and 4 were added on 2026-12-16, after
-# seeds 0-1 had finished and before any of seed 2: the total is fixed at five, whatever the
-# results, and docs/results/discussion.md reports the three-seed verdicts as the planned ones.
+# Planned with seeds 0-2 (the issue's minimum). Seeds 3 and 4 were added on 2026-12-16, when
+# jobs 0-5 had finished (TD3 seeds 0-1, SAC seed 0) and before any result of jobs 6-11: the
+# total is fixed at five, whatever the results, and docs/results/discussion.md reports the
+# three-seed verdicts as the planned ones.
 #   python examples/ddpg_halfcheetah.py -m experiment=algo_study hydra/launcher=local_parallel
 collector:
   total_frames: 200_000
