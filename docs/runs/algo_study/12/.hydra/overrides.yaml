@@ -1,0 +1,7 @@
+- seed=3
+- algo=td3
+- sampler=uniform
+- experiment=algo_study
+- logger.progress_bar=False
+- checkpoint_every=50000
+- resume=auto

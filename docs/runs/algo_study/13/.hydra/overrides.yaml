@@ -1,0 +1,7 @@
+- seed=3
+- algo=td3
+- sampler=topk2
+- experiment=algo_study
+- logger.progress_bar=False
+- checkpoint_every=50000
+- resume=auto
