@@ -74,6 +74,11 @@ def write_run(
         pairs = zip(frames, batch, strict=True)
         rows += [f"{f}," + ",".join(f"{v:.6g}" for v in row) for f, row in pairs]
         (run_dir / "batch_rewards.csv").write_text("\n".join(rows) + "\n")
+    start = {"time": "2026-01-01T00:00:00+00:00", "event": "start", "frame": 0, "host": "h"}
+    lines = [start]
+    if finished:
+        lines.append({**start, "event": "finished", "frame": frames[-1]})
+    (run_dir / "attempts.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
     if finished:
         payload = {"frames": frames[-1], "updates": frames[-1], "wall_time_s": 1.0}
         (run_dir / "finished.json").write_text(json.dumps(payload) + "\n")

@@ -127,6 +127,18 @@ def test_stopped_and_killed_run_resumes_to_the_metrics_of_its_twin(tmp_path):
     assert (finished["frames"], finished["updates"]) == (1000, 1000)
     assert (twin_finished["frames"], twin_finished["updates"]) == (1000, 1000)
     assert len(list(checkpoint_dir(run_dir).glob("checkpoint-*"))) <= 2
+    # attempts.jsonl lists every leg: started, stopped by SIGTERM, resumed twice (the kill
+    # leaves no line of its own), finished.
+    attempts = [json.loads(line) for line in (run_dir / "attempts.jsonl").read_text().splitlines()]
+    events = [(a["event"], a["frame"]) for a in attempts]
+    assert events == [
+        ("start", 0),
+        ("stopped", stopped_at),
+        ("resume", stopped_at),
+        ("resume", killed_at),
+        ("finished", 1000),
+    ], events
+    assert attempts[1]["signal"] == "SIGTERM" and all(a["host"] for a in attempts)
 
 
 def latest_checkpoint_or_none(run_dir: Path) -> Path | None:

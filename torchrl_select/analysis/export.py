@@ -3,7 +3,8 @@
     python -m torchrl_select.analysis.export multirun/seed_study/main docs/runs/seed_study
 
 Every finished run (one with ``finished.json``) is copied with the sweep's layout: its
-``.hydra/``, ``metrics/``, ``batch_rewards.csv``, ``finished.json`` and ``learning_curve.png``,
+``.hydra/``, ``metrics/``, ``batch_rewards.csv``, ``finished.json``, ``attempts.jsonl`` and
+``learning_curve.png``,
 never ``checkpoints/`` (they hold the replay buffer). The sweep's ``multirun.yaml`` comes along.
 Each copied run also gets ``environment.json``: the library versions, Python and CPU of the
 machine running the export, so run the export where the sweep ran. Unfinished runs are listed
@@ -23,7 +24,7 @@ from collections.abc import Sequence
 from importlib import metadata
 from pathlib import Path
 
-from .runs import BATCH_REWARDS_CSV, FINISHED_JSON, find_run_dirs
+from .runs import ATTEMPTS_JSONL, BATCH_REWARDS_CSV, FINISHED_JSON, find_run_dirs
 
 __all__ = ["SMALL_FILES", "environment", "export_runs", "main"]
 
@@ -33,6 +34,7 @@ SMALL_FILES = (
     "metrics",
     str(BATCH_REWARDS_CSV),
     str(FINISHED_JSON),
+    str(ATTEMPTS_JSONL),
     "learning_curve.png",
 )
 PACKAGES = ("torch", "torchrl", "tensordict", "gymnasium", "mujoco", "hydra-core", "numpy")

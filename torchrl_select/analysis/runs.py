@@ -58,6 +58,7 @@ __all__ = [
 EVAL_REWARD_CSV = Path("metrics", "scalars", "eval", "reward.csv")
 BATCH_REWARDS_CSV = Path("batch_rewards.csv")
 FINISHED_JSON = Path("finished.json")
+ATTEMPTS_JSONL = Path("attempts.jsonl")  # every start and resume (training/records.py)
 
 #: ``fnmatch`` patterns of keys that do not change what is learned: the seed (pooled) and
 #: infrastructure: Hydra itself and its launchers, the device, the logger, torch threads,

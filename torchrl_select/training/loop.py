@@ -42,6 +42,7 @@ from torchrl_select.training.evaluation import evaluate
 from torchrl_select.training.records import (
     FINISHED_FILE,
     BatchRewardWriter,
+    log_attempt,
     make_logger,
     plot_curve,
     write_finished,
@@ -173,13 +174,16 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
         progress = run(cfg, parts, device, run_dir, stop=stop)
         close(parts)
     if progress.stopped_by is not None:
+        log_attempt(run_dir, "stopped", progress.frames, signal=progress.stopped_by)
         return progress
     if cfg.logger.plot and progress.eval_frames:
         title = f"{cfg.env.name} · {OmegaConf.select(cfg, 'sampler._target_')} · seed {cfg.seed}"
         plot_curve(run_dir, progress.eval_frames, progress.eval_returns, title)
     if cfg.logger.video:
         write_policy_video(cfg, parts.actor, run_dir)  # logs, never raises
-    write_finished(run_dir, progress.frames, progress.updates, time.perf_counter() - start)
+    wall_time_s = time.perf_counter() - start
+    log_attempt(run_dir, "finished", progress.frames, wall_time_s=round(wall_time_s, 3))
+    write_finished(run_dir, progress.frames, progress.updates, wall_time_s)
     return progress
 
 
@@ -220,6 +224,7 @@ def run(
     progress = Progress()
     checkpoints = RunCheckpoints(cfg, parts, progress, logger, run_dir)
     resumed = checkpoints.restore()  # no-op unless cfg.resume
+    log_attempt(run_dir, "resume" if resumed else "start", progress.frames)
     batch_log = BatchRewardWriter(run_dir, cfg.optim.batch_size, append=resumed)
     c = cfg.collector
     updates_per_batch = int(c.frames_per_batch * cfg.optim.utd_ratio)

@@ -6,6 +6,8 @@
   evaluation, one row per batch (the last batch, or the last whole cycle of an
   ``IntervalSampler``: see ``loop.batches_per_record``);
 * ``learning_curve.png`` — eval return against frames;
+* ``attempts.jsonl`` — one JSON line per start, resume and end of the run (UTC time, host,
+  process, frame, and how it ended), so a study can list every job's starts and resumes;
 * ``finished.json`` — written last, only by a completed run.
 """
 
@@ -13,7 +15,11 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import platform
+import subprocess
 from collections.abc import Sequence
+from datetime import datetime, timezone
 from pathlib import Path
 
 import torch
@@ -23,6 +29,7 @@ from torchrl.record.loggers import Logger, get_logger
 METRICS_EXP_NAME = "metrics"
 BATCH_REWARDS_FILE = "batch_rewards.csv"
 FINISHED_FILE = "finished.json"
+ATTEMPTS_FILE = "attempts.jsonl"
 CURVE_FILE = "learning_curve.png"
 
 
@@ -110,4 +117,49 @@ def write_finished(run_dir: str | Path, frames: int, updates: int, wall_time_s: 
     path = Path(run_dir) / FINISHED_FILE
     payload = {"frames": frames, "updates": updates, "wall_time_s": round(wall_time_s, 3)}
     path.write_text(json.dumps(payload) + "\n")
+    return path
+
+
+def code_commit() -> str | None:
+    """The git commit of this package's checkout (with ``+dirty`` when edited), else ``None``."""
+    here = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True
+        )
+        dirty = subprocess.run(
+            ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no", "."],
+            capture_output=True,
+            text=True,
+        )
+    except OSError:  # no git on this machine
+        return None
+    if head.returncode != 0:  # an installed wheel, not a checkout
+        return None
+    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+
+
+def log_attempt(run_dir: str | Path, event: str, frame: int, **details: object) -> Path:
+    """Appends one line to ``attempts.jsonl``: ``event`` (``start``, ``resume``, ``stopped``,
+    ``finished``) at collected ``frame``, with the UTC time, host, process id and the git
+    commit of the training code.
+
+    Examples:
+        >>> import json, tempfile
+        >>> path = log_attempt(tempfile.mkdtemp(), "start", 0)
+        >>> sorted(json.loads(path.read_text()))
+        ['code', 'event', 'frame', 'host', 'pid', 'time']
+    """
+    path = Path(run_dir) / ATTEMPTS_FILE
+    line = {
+        "time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "event": event,
+        "frame": frame,
+        "host": platform.node(),
+        "pid": os.getpid(),
+        "code": code_commit(),
+        **details,
+    }
+    with path.open("a") as f:
+        f.write(json.dumps(line) + "\n")
     return path
