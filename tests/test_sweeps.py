@@ -46,6 +46,33 @@ def test_seed_study_sweeps_the_report_arms_and_five_seeds():
     assert cfg.hydra.sweep.dir.startswith("multirun/seed_study/")
 
 
+CONFIRM_ARMS = ["uniform", "topk2"]
+
+
+def test_confirm_study_sweeps_two_arms_over_34_fresh_seeds_one_seed_at_a_time():
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    cfg = compose(["experiment=confirm_study"], hydra=True)
+    sweeper = cfg.hydra.sweeper
+    parser = OverridesParser.create()
+    (seeds,) = parser.parse_overrides([f"seed={sweeper.params.seed}"])
+    assert list(seeds.sweep_iterator()) == list(range(100, 134))  # none of the pilot's 0-4
+    assert sweeper.params.sampler.split(",") == CONFIRM_ARMS
+    assert list(sweeper.params) == ["seed", "sampler"]  # seed slowest: job n = seed 100 + n // 2
+    assert sweeper.max_batch_size == 2  # both arms of a seed side by side, seeds in turn
+    assert cfg.hydra.sweep.dir == "multirun/confirm_study/main"
+
+
+@pytest.mark.parametrize("arm", CONFIRM_ARMS)
+@pytest.mark.parametrize("seed", [100, 133])
+def test_confirm_study_jobs_are_seed_study_jobs(arm, seed):
+    # The pre-registration fixes the seed_study settings exactly: only arms, seeds and the
+    # sweep directory may differ.
+    job = [f"sampler={arm}", f"seed={seed}"]
+    confirm = compose(["experiment=confirm_study", *job])
+    assert confirm == compose(["experiment=seed_study", *job])
+
+
 @pytest.mark.parametrize("arm", ARMS)
 def test_each_seed_study_arm_is_ddpg_with_the_seed_report_settings(arm):
     cfg = compose(["experiment=seed_study", f"sampler={arm}"])
