@@ -1,0 +1,372 @@
+"""The confirmatory study's pre-registered analysis: one rank test, one interim look.
+
+A study directory that holds a ``PREREGISTRATION.md`` is confirmatory. Its ``design.yaml``
+states the pre-registered figures in a form code can read (the arms, the seeds in the order
+they run, the interim size, the two significance levels, the assumed effect); the text of the
+pre-registration is what they implement. :func:`confirmatory_section` writes the study's
+section of ``docs/RESULTS.md`` at the stage the runs have reached, and never more:
+
+* before the interim look only the progress (the pre-registration forbids peeking);
+* at the interim look (the first ``interim_seeds`` seeds finished in both arms) the interim
+  test, and, if it stopped the study, the verdict;
+* with every seed finished the final test, the verdict, the curves and the table.
+
+Examples:
+    >>> design = Design(seeds=tuple(range(100, 134)), interim_seeds=17)
+    >>> design.stage({"uniform": set(range(100, 110)), "topk2": set(range(100, 111))})
+    10
+    >>> round(simulate_design(design, n=8, poi=0.5, replicates=2000, rng=0)["reject"], 2) < 0.1
+    True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+from scipy import stats
+
+from . import plots
+from .report import summarise_group
+from .runs import Group, Run, load_runs
+from .stats import frames_to_threshold, normalised_auc
+from .tables import markdown_table
+
+__all__ = [
+    "Comparison",
+    "Design",
+    "compare",
+    "confirmatory_section",
+    "is_confirmatory",
+    "rank_test",
+    "simulate_design",
+]
+
+PREREGISTRATION = "PREREGISTRATION.md"
+DESIGN = "design.yaml"
+PERMUTATIONS = 100_000  # the pre-registered resamples when scores tie
+
+
+@dataclass(frozen=True)
+class Design:
+    """The pre-registered design (``design.yaml``). Defaults are the confirm_study's."""
+
+    higher: str = "topk2"  # arm A: the sampler preset claimed to learn faster
+    lower: str = "uniform"  # arm B
+    seeds: tuple[int, ...] = tuple(range(100, 134))  # in the order the jobs run
+    interim_seeds: int = 17
+    interim_p: float = 0.0056  # stop for efficacy below this at the interim look
+    final_alpha: float = 0.045
+    assumed_poi: float = 0.68  # P(A > B) the study was sized for
+    area_frames: tuple[int, int] = (10_000, 200_000)
+    threshold: float = 4800.0  # secondary: frames to this return
+
+    @classmethod
+    def load(cls, path: Path | str) -> Design:
+        """Reads ``design.yaml``; an unknown key is an error naming the allowed ones."""
+        raw = yaml.safe_load(Path(path).read_text()) or {}
+        allowed = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(raw) - allowed)
+        if unknown:
+            raise ValueError(f"{path}: unknown key(s) {unknown}; allowed: {sorted(allowed)}.")
+        if isinstance(raw.get("seeds"), dict):  # {start: 100, stop: 134}
+            raw["seeds"] = range(raw["seeds"]["start"], raw["seeds"]["stop"])
+        for key in ("seeds", "area_frames"):
+            if key in raw:
+                raw[key] = tuple(raw[key])
+        return cls(**raw)
+
+    @property
+    def arms(self) -> tuple[str, str]:
+        return self.higher, self.lower
+
+    def stage(self, finished: dict[str, set[int]]) -> int:
+        """How many seeds, counted in run order from the first, have finished in both arms."""
+        done = 0
+        for seed in self.seeds:
+            if all(seed in finished.get(arm, set()) for arm in self.arms):
+                done += 1
+            else:
+                break
+        return done
+
+
+def is_confirmatory(study_dir: Path | str) -> bool:
+    """Whether ``study_dir`` is a pre-registered study (it holds ``PREREGISTRATION.md``)."""
+    return (Path(study_dir) / PREREGISTRATION).is_file()
+
+
+# --------------------------------------------------------------------------- the test
+
+
+def rank_test(a: np.ndarray, b: np.ndarray) -> float:
+    """One-sided Mann-Whitney p of ``a`` above ``b``: exact, or a permutation test on ties."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    tied = len(np.unique(np.concatenate([a, b]))) < len(a) + len(b)
+    method = stats.PermutationMethod(n_resamples=PERMUTATIONS, rng=0) if tied else "exact"
+    return float(stats.mannwhitneyu(a, b, alternative="greater", method=method).pvalue)
+
+
+@dataclass
+class Comparison:
+    """A against B on one score (higher is better): the test and its effect sizes."""
+
+    n: tuple[int, int]
+    mean_difference: float
+    difference_ci: tuple[float, float]  # 95 %, Welch
+    welch_p: float  # one-sided, A above B
+    poi: float  # P(A > B), ties count half
+    poi_ci: tuple[float, float]  # 95 % percentile bootstrap, resampling each arm
+    rank_p: float  # the pre-registered test's p
+
+
+def _poi(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    u = stats.mannwhitneyu(a, b, axis=axis, method="asymptotic").statistic
+    return u / (a.shape[axis] * b.shape[axis])
+
+
+def compare(a: np.ndarray, b: np.ndarray, *, reps: int = 10_000, seed: int = 0) -> Comparison:
+    """The pre-registered figures of A (``a``) against B (``b``), one score per seed."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    welch = stats.ttest_ind(a, b, equal_var=False)
+    ci = welch.confidence_interval(0.95)
+    one_sided = stats.ttest_ind(a, b, equal_var=False, alternative="greater").pvalue
+    boot = stats.bootstrap(
+        (a, b), _poi, n_resamples=reps, method="percentile", vectorized=True, rng=seed
+    ).confidence_interval
+    return Comparison(
+        n=(len(a), len(b)),
+        mean_difference=float(a.mean() - b.mean()),
+        difference_ci=(float(ci.low), float(ci.high)),
+        welch_p=float(one_sided),
+        poi=float(_poi(a, b)),
+        poi_ci=(float(boot.low), float(boot.high)),
+        rank_p=rank_test(a, b),
+    )
+
+
+def simulate_design(
+    design: Design,
+    n: int,
+    poi: float,
+    *,
+    spread_ratio: float = 1.0,
+    replicates: int = 20_000,
+    rng: np.random.Generator | int | None = None,
+) -> dict[str, float]:
+    """Rejection rates of the design at ``n`` seeds per arm, by simulation.
+
+    Both arms are normal, A's spread ``spread_ratio`` times B's, A shifted so that
+    P(A > B) = ``poi``. The interim look uses the first ``n // 2`` seeds; the futility rule is
+    non-binding and ignored, except in ``reject_if_futility_binding``.
+    """
+    rng = np.random.default_rng(rng)
+    b = rng.normal(0.0, 1.0, size=(replicates, n))
+    shift = np.hypot(spread_ratio, 1.0) * stats.norm.ppf(poi)
+    a = rng.normal(shift, spread_ratio, size=(replicates, n))
+    half = n // 2
+
+    def p(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return stats.mannwhitneyu(x, y, alternative="greater", method="exact", axis=1).pvalue
+
+    interim = p(a[:, :half], b[:, :half]) < design.interim_p
+    final = p(a, b) <= design.final_alpha
+    futile = a[:, :half].mean(1) - b[:, :half].mean(1) <= 0
+    return {
+        "reject": float(np.mean(interim | final)),
+        "stop_at_interim": float(np.mean(interim)),
+        "reject_if_futility_binding": float(np.mean(interim | (final & ~futile))),
+    }
+
+
+# --------------------------------------------------------------------------- the scores
+
+
+def _area(run: Run, frames: tuple[int, int]) -> float:
+    keep = (run.frames >= frames[0]) & (run.frames <= frames[1])
+    got = run.frames[keep]
+    if len(got) < 2 or got[0] != frames[0] or got[-1] != frames[1]:
+        raise ValueError(f"{run.path}: eval frames do not cover {frames[0]:,}-{frames[1]:,}.")
+    return normalised_auc(got, run.returns[keep])
+
+
+def _frames_to(run: Run, threshold: float) -> float:
+    """First eval frame at ``threshold``; never reached: +inf (censored, ties below all)."""
+    reached = frames_to_threshold(run.frames, run.returns, threshold)
+    return float("inf") if reached is None else float(reached)
+
+
+def _scores(runs: dict[str, dict[int, Run]], seeds: list[int], design: Design) -> dict:
+    out = {}
+    for arm in design.arms:
+        chosen = [runs[arm][s] for s in seeds]
+        out[arm] = {
+            "area": np.array([_area(r, design.area_frames) for r in chosen]),
+            "return": np.array(
+                [np.interp(design.area_frames[1], r.frames, r.returns) for r in chosen]
+            ),  # fmt: skip
+            "frames_to": np.array([_frames_to(r, design.threshold) for r in chosen]),
+        }
+    return out
+
+
+def _by_arm(study_dir: Path, design: Design) -> tuple[dict[str, dict[int, Run]], int]:
+    runs, skipped = load_runs(study_dir)
+    by_arm: dict[str, dict[int, Run]] = {arm: {} for arm in design.arms}
+    for run in runs:
+        arm, seed = run.overrides.get("sampler"), int(run.overrides.get("seed", -1))
+        if arm in by_arm and seed in design.seeds:
+            by_arm[arm][seed] = run
+    return by_arm, len(skipped)
+
+
+# --------------------------------------------------------------------------- the section
+
+
+def _fmt_p(p: float) -> str:
+    if p < 0.001:
+        return f"{p:.1e}"
+    return f"{p:.4f}" if p < 0.01 else f"{p:.3f}"
+
+
+def _table(scores: dict, design: Design, reps: int, seed: int) -> str:
+    a, b = (scores[arm] for arm in design.arms)
+    rows = []
+    for name, key in (
+        ("area under the curve (primary)", "area"),
+        ("return at the budget", "return"),
+    ):
+        c = compare(a[key], b[key], reps=reps, seed=seed)
+        rows.append([
+            name, f"{np.median(a[key]):.0f} / {np.median(b[key]):.0f}",
+            f"{c.mean_difference:+.0f} [{c.difference_ci[0]:+.0f}, {c.difference_ci[1]:+.0f}]",
+            f"{c.poi:.2f} [{c.poi_ci[0]:.2f}, {c.poi_ci[1]:.2f}]",
+            _fmt_p(c.rank_p), _fmt_p(c.welch_p),
+        ])  # fmt: skip
+    fa, fb = a["frames_to"], b["frames_to"]
+    fastest = -fa, -fb  # fewer frames is better; +inf (never reached) ties below all
+    poi = float(_poi(*fastest))
+    rows.append([
+        f"frames to {design.threshold:g} (reached: {np.isfinite(fa).sum()}/{len(fa)}, "
+        f"{np.isfinite(fb).sum()}/{len(fb)})",
+        " / ".join(f"{np.median(f):,.0f}" if np.isfinite(np.median(f)) else "not reached"
+                   for f in (fa, fb)),
+        "- (censored)", f"{poi:.2f}", _fmt_p(rank_test(*fastest)), "-",
+    ])  # fmt: skip
+    header = ["score", f"median {design.higher} / {design.lower}",
+              "mean difference [95% CI, Welch]", "P(A > B) [95% bootstrap CI]",
+              "rank test p (one-sided)", "Welch t p (one-sided)"]  # fmt: skip
+    return markdown_table(header, rows)
+
+
+def _curves(runs: dict[str, dict[int, Run]], seeds: list[int], design: Design, out: Path) -> Path:
+    bands = []
+    for arm in design.arms:
+        group = Group(key=(("sampler", arm),), runs=[runs[arm][s] for s in seeds], label=arm)
+        s = summarise_group(group, design.threshold, reps=200, curve_reps=2_000, rng=0)
+        iqm, low, high = s.curve
+        bands.append(plots.CurveBand(arm, s.frames, iqm, low, high, len(seeds)))
+    out.mkdir(parents=True, exist_ok=True)
+    return plots.plot_learning_curves(bands, out / "learning_curves.png",
+                                      thresholds={"": design.threshold})  # fmt: skip
+
+
+def _reruns(study_dir: Path) -> list[str]:
+    text = (study_dir / "RUNS.md").read_text() if (study_dir / "RUNS.md").is_file() else ""
+    section = text.partition("## Reruns")[2].split("\n## ")[0].strip()
+    return [f"Reruns (from [RUNS.md](runs/{study_dir.name}/RUNS.md)): {section or '(none)'}", ""]
+
+
+def confirmatory_section(
+    study_dir: Path | str, out: Path | str, *, reps: int = 10_000, seed: int = 0
+) -> list[str]:
+    """The markdown lines of a pre-registered study's section, at the stage its runs reached.
+
+    Args:
+        study_dir: the study's committed runs, with ``PREREGISTRATION.md`` and ``design.yaml``.
+        out: where its figures go (``docs/results/<study>``).
+        reps: bootstrap replicates. Defaults to ``10_000``.
+        seed: bootstrap seed. Defaults to ``0``.
+    """
+    study_dir, out = Path(study_dir), Path(out)
+    design = Design.load(study_dir / DESIGN)
+    runs, n_skipped = _by_arm(study_dir, design)
+    k = design.stage({arm: set(r) for arm, r in runs.items()})
+    n_jobs = sum(len(r) for r in runs.values())
+    prereg = f"{study_dir.name}/{PREREGISTRATION}"
+    lines = [
+        f"## Confirmatory study: does {design.higher} learn faster than {design.lower}?", "",
+        f"Pre-registered in [{PREREGISTRATION}](runs/{prereg}) before its first job: DDPG, "
+        f"{len(design.seeds)} seeds per arm ({design.seeds[0]}–{design.seeds[-1]}), primary "
+        f"score the area under the eval curve (frames {design.area_frames[0]:,}–"
+        f"{design.area_frames[1]:,}), one-sided rank test, one interim look at "
+        f"{design.interim_seeds} seeds (stop if p < {design.interim_p}), final α = "
+        f"{design.final_alpha}.", "",
+        f"Progress: {n_jobs} of {2 * len(design.seeds)} jobs finished; seeds finished in both "
+        f"arms, counted in run order: {k}"
+        + (f"; {n_skipped} run(s) unusable." if n_skipped else "."),
+        "",
+    ]  # fmt: skip
+    if k < design.interim_seeds:
+        lines += [
+            f"**No verdict yet.** The interim look comes once seeds {design.seeds[0]}–"
+            f"{design.seeds[design.interim_seeds - 1]} are finished in both arms. Until then the "
+            "pre-registration allows no effect size or p-value of this study, so none is shown.",
+            "",
+            *_reruns(study_dir),
+        ]
+        return lines
+    first = list(design.seeds[: design.interim_seeds])
+    interim = compare(*(_scores(runs, first, design)[arm]["area"] for arm in design.arms),
+                      reps=reps, seed=seed)  # fmt: skip
+    stopped = interim.rank_p < design.interim_p
+    futile = interim.mean_difference <= 0
+    lines += [
+        f"**Interim look** ({design.interim_seeds} against {design.interim_seeds}, area): rank "
+        f"p = {_fmt_p(interim.rank_p)} against the boundary {design.interim_p}, P(A > B) = "
+        f"{interim.poi:.2f}, mean difference {interim.mean_difference:+.0f}: "
+        + ("**stopped for efficacy**." if stopped else "not stopped for efficacy")
+        + ("" if stopped else (
+            "; the futility rule (mean difference ≤ 0, non-binding) was met." if futile
+            else "; the futility rule (mean difference ≤ 0) was not met.")),
+        "",
+    ]  # fmt: skip
+    if not stopped and k < len(design.seeds):
+        lines += [
+            f"**No verdict yet.** The final test comes with all {len(design.seeds)} seeds; until "
+            "then nothing more of this study is computed.", "", *_reruns(study_dir),
+        ]  # fmt: skip
+        return lines
+    tested = first if stopped else list(design.seeds)
+    scores = _scores(runs, tested, design)
+    a, b = (scores[arm]["area"] for arm in design.arms)
+    p = rank_test(a, b)
+    holds = stopped or p <= design.final_alpha
+    level = design.interim_p if stopped else design.final_alpha
+    c = compare(a, b, reps=reps, seed=seed)
+    power = simulate_design(design, len(design.seeds), design.assumed_poi, rng=0)["reject"]
+    claim = f"{design.higher} learns faster than {design.lower}"
+    verdict = (
+        f"**Verdict: {'holds' if holds else 'not shown'}.** "
+        + (f"{claim}: " if holds else f"The pre-registered test does not show that {claim}: ")
+        + f"rank test p = {_fmt_p(p)} ({'<' if stopped else '≤'} {level} needed), P(A > B) = "
+        f"{c.poi:.2f} [{c.poi_ci[0]:.2f}, {c.poi_ci[1]:.2f}], mean difference in area "
+        f"{c.mean_difference:+.0f} [{c.difference_ci[0]:+.0f}, {c.difference_ci[1]:+.0f}], "
+        f"{len(tested)} seeds per arm."
+    )
+    if not holds and c.mean_difference < 0:
+        verdict += " The estimate points the other way; that is an effect size, not a verdict."
+    figure = _curves(runs, tested, design, out)
+    lines += [
+        verdict, "",
+        f"![confirmatory learning curves](results/{out.name}/{figure.name})", "",
+        "IQM of the eval return across seeds with 95 % stratified-bootstrap bands.", "",
+        _table(scores, design, reps, seed), "",
+        f"The design's power for the assumed effect (P(A > B) = {design.assumed_poi}) at "
+        f"{len(design.seeds)} seeds per arm, with the interim look: {power:.2f} (simulated).",
+        "", *_reruns(study_dir),
+    ]  # fmt: skip
+    return lines
