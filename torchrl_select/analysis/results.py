@@ -2,14 +2,17 @@
 
     python -m torchrl_select.analysis.results            # docs/runs/<study>/ -> docs/RESULTS.md
 
-Each study directory below ``--runs`` (``seed_study``, ``algo_study``, …; see
+A pre-registered study (one holding ``PREREGISTRATION.md``, e.g. ``confirm_study``) gets
+only its own section at the top, from :mod:`.confirm`, at the stage its runs have reached.
+Every other study directory below ``--runs`` (``seed_study``, ``algo_study``, …; see
 :mod:`.export`) is analysed by :func:`~.report.analyse` into ``<out>/results/<study>/``
 (curves, table, batch-|reward| histogram). On top of that, each of the report's claims
 (:data:`CLAIMS`) is tested wherever its two arms ran side by side: the probability that a
 seed of one arm scores above a seed of the other, with a stratified-bootstrap interval and an
 exact permutation (rank) test, over per-seed scores (the area under the learning curve for
-"learns faster", the final return, or the median batch |reward|). ``RESULTS.md`` is written
-from those numbers, followed by the hand-written ``<out>/results/discussion.md``, copied verbatim.
+"learns faster", the return at the last shared frame, or the median batch |reward|).
+``RESULTS.md`` is written from those numbers, followed by the hand-written
+``<out>/results/discussion.md``, copied verbatim.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import numpy as np
 import yaml
 
 from . import stats
+from .confirm import confirmatory_section, is_confirmatory
 from .report import Analysis, GroupSummary, NoUsableRunsError, analyse
 from .runs import without_sampler
 from .tables import markdown_table, relative
@@ -34,7 +38,7 @@ __all__ = ["CLAIMS", "Claim", "ClaimTest", "main", "evaluate_claims", "write_res
 
 METRICS = {
     "auc": "area under the curve",
-    "final": "final return",
+    "final": "return",  # at the last shared frame: a learning-speed measure at a fixed budget
     "batch_median": "median batch |reward|",
 }
 
@@ -56,13 +60,13 @@ class Claim:
 #: The report's claims (§4, Figs. 4-6), as comparisons between sampler presets.
 CLAIMS = (
     Claim("top-k T=2 learns faster than uniform", "topk2", "uniform", "auc"),
-    Claim("top-k T=2 ends higher than uniform", "topk2", "uniform", "final"),
+    Claim("top-k T=2 has a higher return at the budget", "topk2", "uniform", "final"),
     Claim("top-k T=3 learns slower than T=2", "topk2", "topk3", "auc"),
     Claim("interval T=2 learns faster than uniform", "interval2", "uniform", "auc"),
     Claim("interval T=2 learns slower than top-k T=2", "topk2", "interval2", "auc"),
     Claim("interval T=2 and T=3 differ little", "interval2", "interval3", "auc", "equal"),
-    Claim("top-k T=2 removes small-|reward| transitions", "topk2", "uniform", "batch_median"),
-    Claim("interval T=2 removes small-|reward| samples", "interval2", "uniform", "batch_median"),
+    Claim("top-k T=2 shifts batches to larger |reward|", "topk2", "uniform", "batch_median"),
+    Claim("interval T=2 shifts batches to larger |reward|", "interval2", "uniform", "batch_median"),
 )
 
 
@@ -376,14 +380,20 @@ def write_results(
     """
     runs, out = Path(runs), Path(out)
     studies: dict[str, Analysis] = {}
+    confirmatory: list[str] = []
     for study in sorted(p for p in runs.iterdir() if (p / "multirun.yaml").is_file()):
+        if is_confirmatory(study):  # its own pre-registered analysis, nothing else
+            confirmatory += confirmatory_section(
+                study, out / "results" / study.name, reps=reps, seed=seed
+            )
+            continue
         try:
             studies[study.name] = analyse(
                 study, out / "results" / study.name, reps=reps, curve_reps=curve_reps, seed=seed
             )
         except NoUsableRunsError as err:
             print(f"skipped study {study.name}: {err}", file=sys.stderr)
-    if not studies:
+    if not studies and not confirmatory:
         raise NoUsableRunsError(f"no study below {runs} has a finished run")
     lines = [
         "# Results: data selection on HalfCheetah-v5",
@@ -395,6 +405,7 @@ def write_results(
         f"under `{runs}/` (small files only: configs, metric CSVs, batch rewards). Every number "
         "and figure below, except the rendered frames, is rebuilt by that command.",
         "",
+        *confirmatory,
         "## What ran",
         "",
         *_what_ran(studies, out),
