@@ -120,11 +120,14 @@ def test_quick_preset_is_halfcheetah():
         ("collector.init_random_frames=2000000", "collector.init_random_frames"),
         ("+optim.momentum=0.9", "optim.momentum"),
         ("+verbose=true", "verbose"),
+        ("seed=-1", "seed' must be in \\[0, 4294957295\\]"),
+        ("seed=4294957296", "seed' must be in"),
+        ("optim.utd_ratio=0.0001", "utd_ratio' \\(0.0001\\) gives 0 updates per collector batch"),
     ],
 )
 def test_bad_value_fails_naming_the_key(override, key):
     cfg = compose([override])
-    with pytest.raises(ValueError, match=key.replace(".", r"\.")) as err:
+    with pytest.raises(ValueError, match=key if "\\" in key else key.replace(".", r"\.")) as err:
         training.validate(cfg)
     print(err.value)
 

@@ -393,3 +393,96 @@ def test_interval_phase_does_not_advance_on_a_failed_batch():
     with pytest.raises(ValueError):
         rb.sample()
     assert sampler.batches_drawn == 0
+
+
+def int_rewards(values: list[int], dtype: torch.dtype) -> TensorDict:
+    n = len(values)
+    return TensorDict(
+        observation=torch.arange(n, dtype=torch.float32).reshape(n, 1),
+        next=TensorDict(reward=torch.tensor(values, dtype=dtype).reshape(n, 1), batch_size=[n]),
+        batch_size=[n],
+    )
+
+
+@pytest.mark.parametrize("storage", ["tensor", "memmap", "list"])
+@pytest.mark.parametrize("dtype", [torch.int8, torch.int64])
+def test_integer_minimum_reward_has_the_largest_magnitude(dtype, storage):
+    # abs() of int8 -128 (int64's minimum) wraps to itself, which would rank it lowest.
+    smallest = torch.iinfo(dtype).min
+    data = int_rewards([smallest, *range(1, 10)], dtype)
+    rb = filled_buffer(TopKRewardSampler(T=8), data, storage=storage, batch_size=4)
+    kept = sum(bool((rb.sample()["next", "reward"] == smallest).any()) for _ in range(100))
+    # 32 candidates from 10 rows include row 0 with probability 1 - 0.9**32 = 0.966.
+    print(f"{dtype}: the minimum was kept in {kept} of 100 batches (expected about 97)")
+    assert kept >= 88
+
+
+def test_bool_rewards_are_refused_with_their_dtype():
+    data = TensorDict(next=TensorDict(reward=torch.ones(10, 1, dtype=torch.bool), batch_size=[10]),
+                      batch_size=[10])  # fmt: skip
+    rb = filled_buffer(TopKRewardSampler(), data, batch_size=4)
+    with pytest.raises(TypeError, match=r"ranks real numbers.*stored as torch.bool"):
+        rb.sample()
+
+
+def test_too_many_candidates_fail_before_allocating():
+    rb = filled_buffer(TopKRewardSampler(T=10**6), transitions(100), batch_size=256)
+    with pytest.raises(ValueError, match=r"256,000,000 candidates per batch; at most 16,777,216"):
+        rb.sample()
+    with pytest.raises(ValueError, match=r"T must be at most 16,777,216"):
+        TopKRewardSampler(T=2**25)
+
+
+def test_interval_state_with_another_pattern_is_refused(tmp_path):
+    rb = filled_buffer(IntervalSampler(selected_batches=1, uniform_batches=1), transitions(50),
+                       batch_size=4)  # fmt: skip
+    rb.sample()
+    rb.dumps(tmp_path / "rb")
+    other = IntervalSampler(selected_batches=5, uniform_batches=1)
+    with pytest.raises(ValueError, match=r"saved with pattern .*'selected_batches': 1.* but this "
+                                         r"sampler has .*'selected_batches': 5"):  # fmt: skip
+        other.load_state_dict(rb.sampler.state_dict())
+    with pytest.raises(ValueError, match="saved with pattern"):
+        TensorDictReplayBuffer(storage=LazyTensorStorage(50), sampler=other).loads(tmp_path / "rb")
+    assert other.batches_drawn == 0
+    old_state = {"batches_drawn": 3}  # written before the pattern was saved: position only
+    other.load_state_dict(old_state)
+    assert other.batches_drawn == 3
+
+
+def test_interval_sampler_composes_a_topk_sampler_and_shows_all_its_options():
+    sampler = IntervalSampler(T=3, check_finite=False, return_info=True)
+    assert not isinstance(sampler, TopKRewardSampler)
+    assert isinstance(sampler.selector, TopKRewardSampler) and sampler.selector.T == 3
+    assert (sampler.T, sampler.selection_key, sampler.period) == (3, ("next", "reward"), 2)
+    assert "check_finite=False, return_info=True" in repr(sampler)
+
+
+@pytest.mark.parametrize("prefetch", [2, 4])
+def test_interval_share_of_selected_batches_is_exact_under_prefetch(prefetch):
+    # Handed-out order may differ from production order (see IntervalSampler's docstring), but
+    # the first M handed-out batches are among the first M + prefetch produced ones.
+    sampler = IntervalSampler(T=2, return_info=True)
+    rb = filled_buffer(sampler, transitions(1000), batch_size=16, prefetch=prefetch)
+    handed = [bool(rb.sample()["selected"][0]) for _ in range(400)]
+    out_of_pattern = sum(s != (i % 2 == 0) for i, s in enumerate(handed))
+    print(f"prefetch={prefetch}: {sum(handed)} of 400 selected, {out_of_pattern} out of pattern")
+    assert abs(sum(handed) - 200) <= prefetch + 1
+
+
+def test_training_keeps_the_key_a_sampler_selects_on():
+    from types import SimpleNamespace
+
+    from torchrl_select.training.loop import batches_per_record, stored_keys
+
+    def parts(sampler):
+        loss = SimpleNamespace(in_keys=["observation", ("next", "observation")])
+        return SimpleNamespace(learner=SimpleNamespace(loss_module=loss),
+                               replay_buffer=SimpleNamespace(sampler=sampler))  # fmt: skip
+
+    assert "td_error" in stored_keys(parts(TopKSampler(key="td_error")))
+    assert stored_keys(parts(RandomSampler())) == [
+        "observation", ("next", "observation"), ("next", "reward")
+    ]  # fmt: skip
+    assert batches_per_record(IntervalSampler(selected_batches=2, uniform_batches=3)) == 5
+    assert batches_per_record(RandomSampler()) == batches_per_record(TopKRewardSampler()) == 1

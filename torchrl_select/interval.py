@@ -9,6 +9,7 @@ from typing import Any
 
 import torch
 from tensordict import NestedKey
+from torchrl.data.replay_buffers.samplers import Sampler
 from torchrl.data.replay_buffers.storages import Storage
 
 from torchrl_select.topk import (
@@ -19,20 +20,31 @@ from torchrl_select.topk import (
     draw_uniform,
 )
 
+STATE_FILE = "interval_sampler.json"
 
-class IntervalSampler(TopKRewardSampler):
+
+class IntervalSampler(Sampler):
     """Alternates top-|reward| batches with uniform batches (the report's interval data selection).
 
     The pattern is ``selected_batches`` batches drawn as :class:`TopKRewardSampler` does, then
     ``uniform_batches`` batches drawn as :class:`~torchrl.data.RandomSampler` does, repeating
     (report §2.2, Fig. 4). The defaults make them take turns one by one.
 
+    The selected batches come from a :class:`TopKRewardSampler` it holds (:attr:`selector`);
+    the sampler is composed, not derived, so it is not itself a ``TopKRewardSampler``.
+
     The position in the pattern is sampler state: it is saved by ``rb.state_dict()`` and
-    ``rb.dumps()``, restored by ``rb.load_state_dict()`` and ``rb.loads()`` (so a resumed run
-    continues the exact pattern), and reset by ``rb.empty()``. The pattern counts the batches the
-    sampler *produces*: with ``prefetch > 0`` the buffer samples ahead in worker threads, so the
-    pattern runs over produced batches in order of production, which is also the order in which
-    they are handed out.
+    ``rb.dumps()`` together with the pattern, restored by ``rb.load_state_dict()`` and
+    ``rb.loads()`` (so a resumed run continues the exact pattern; a state saved with another
+    pattern is refused), and reset by ``rb.empty()``.
+
+    With ``prefetch > 0`` the buffer samples ahead in worker threads. The pattern still counts
+    the batches the sampler *produces*, so over any stretch of produced batches the share of
+    selected ones is exact; but threads may hand batches out in another order than they were
+    produced, so some positions of the handed-out stream break the pattern (in the tests, 1 %
+    of 400 batches at ``prefetch=2`` and 7 % at ``prefetch=4``), and two identically seeded
+    buffers need not hand out the same indices (which thread draws from the generator first is
+    up to the scheduler). For a reproducible stream, use ``prefetch=0``.
 
     Args:
         T (int, optional): candidates drawn per kept transition in a selected batch.
@@ -78,7 +90,7 @@ class IntervalSampler(TopKRewardSampler):
         check_finite: bool = True,
         return_info: bool = False,
     ) -> None:
-        super().__init__(
+        self.selector = TopKRewardSampler(
             T, reward_key=reward_key, check_finite=check_finite, return_info=return_info
         )
         self.selected_batches = check_positive_int(selected_batches, "selected_batches")
@@ -86,6 +98,27 @@ class IntervalSampler(TopKRewardSampler):
         self.batches_drawn = 0
 
     requires_shared_state = True
+
+    @property
+    def T(self) -> int:
+        return self.selector.T
+
+    @property
+    def reward_key(self) -> NestedKey:
+        return self.selector.key
+
+    @property
+    def selection_key(self) -> NestedKey:
+        """The stored entry this sampler reads: a training loop must keep it in the buffer."""
+        return self.selector.key
+
+    @property
+    def check_finite(self) -> bool:
+        return self.selector.check_finite
+
+    @property
+    def return_info(self) -> bool:
+        return self.selector.return_info
 
     @property
     def period(self) -> int:
@@ -103,7 +136,7 @@ class IntervalSampler(TopKRewardSampler):
             raise RuntimeError(EMPTY_STORAGE_ERROR)
         selected = self.next_is_selected
         if selected:
-            index, info = super().sample(storage, batch_size)
+            index, info = self.selector.sample(storage, batch_size)
         else:
             index, info = draw_uniform(storage, batch_size, filled), {}
         self.batches_drawn += 1
@@ -116,22 +149,37 @@ class IntervalSampler(TopKRewardSampler):
         self.batches_drawn = 0
 
     def state_dict(self) -> dict[str, Any]:
-        return {"batches_drawn": self.batches_drawn}
+        return {
+            "batches_drawn": self.batches_drawn,
+            "selected_batches": self.selected_batches,
+            "uniform_batches": self.uniform_batches,
+        }
 
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        # A state without the pattern keys was written before they were saved: position only.
+        saved = {k: state_dict.get(k, getattr(self, k)) for k in ("selected_batches",
+                                                                   "uniform_batches")}  # fmt: skip
+        ours = {"selected_batches": self.selected_batches, "uniform_batches": self.uniform_batches}
+        if saved != ours:
+            raise ValueError(
+                f"IntervalSampler state was saved with pattern {saved}, but this sampler has "
+                f"{ours}: its position ({state_dict['batches_drawn']} batches drawn) would mean "
+                "another phase here. Build the sampler with the saved pattern."
+            )
         self.batches_drawn = int(state_dict["batches_drawn"])
 
     def dumps(self, path) -> None:
         path = Path(path)
         path.mkdir(parents=True, exist_ok=True)
-        (path / "interval_sampler.json").write_text(json.dumps(self.state_dict()))
+        (path / STATE_FILE).write_text(json.dumps(self.state_dict()))
 
     def loads(self, path) -> None:
-        self.load_state_dict(json.loads((Path(path) / "interval_sampler.json").read_text()))
+        self.load_state_dict(json.loads((Path(path) / STATE_FILE).read_text()))
 
     def __repr__(self) -> str:
         return (
-            f"{type(self).__name__}(T={self.T}, reward_key={self.key!r}, "
+            f"{type(self).__name__}(T={self.T}, reward_key={self.reward_key!r}, "
             f"selected_batches={self.selected_batches}, uniform_batches={self.uniform_batches}, "
+            f"check_finite={self.check_finite}, return_info={self.return_info}, "
             f"batches_drawn={self.batches_drawn})"
         )

@@ -15,6 +15,9 @@ from torchrl_select._keys import gather_column, normalize_key, stored_column
 
 # The message TorchRL's own samplers raise on an empty storage, so that callers see one error.
 EMPTY_STORAGE_ERROR = "Cannot sample from an empty storage."
+#: At most this many candidates (``T * batch_size``) per batch: 2**24 int64 indices and their
+#: scores take about 200 MB; far beyond that the allocator fails without a message.
+MAX_CANDIDATES = 2**24
 
 Index = torch.Tensor | tuple[torch.Tensor, ...]
 
@@ -92,6 +95,7 @@ class TopKSampler(Sampler):
     """
 
     requires_shared_state = False
+    period = 1  #: batches in one cycle of the sampler's pattern (a training loop records one)
 
     def __init__(
         self,
@@ -103,10 +107,19 @@ class TopKSampler(Sampler):
         return_info: bool = False,
     ) -> None:
         self.T = check_positive_int(T, "T")
+        if self.T > MAX_CANDIDATES:
+            raise ValueError(
+                f"T must be at most {MAX_CANDIDATES:,} (candidates per batch), got {T}."
+            )
         self.key = normalize_key(key)
         self.absolute = bool(absolute)
         self.check_finite = bool(check_finite)
         self.return_info = bool(return_info)
+
+    @property
+    def selection_key(self) -> NestedKey:
+        """The stored entry this sampler reads: a training loop must keep it in the buffer."""
+        return self.key
 
     def sample(self, storage: Storage, batch_size: int) -> tuple[Index, dict]:
         filled = len(storage)
@@ -114,6 +127,12 @@ class TopKSampler(Sampler):
             raise RuntimeError(EMPTY_STORAGE_ERROR)
         if self.T == 1:
             return draw_uniform(storage, batch_size, filled), {}
+        if batch_size * self.T > MAX_CANDIDATES:
+            raise ValueError(
+                f"{type(self).__name__}(T={self.T}) at batch_size={batch_size} would draw "
+                f"{batch_size * self.T:,} candidates per batch; at most {MAX_CANDIDATES:,} "
+                f"(T * batch_size) are allowed. Lower T or the batch size."
+            )
         candidates = draw_uniform(storage, batch_size * self.T, filled)
         values = self._candidate_values(storage, candidates)
         if self.absolute:
@@ -151,11 +170,25 @@ class TopKSampler(Sampler):
                 f"on that key instead."
             )
         if column is None:
-            return values.reshape(-1)
-        if storage.ndim == 1 and column.is_contiguous():
+            values = values.reshape(-1)
+        elif storage.ndim == 1 and column.is_contiguous():
             # index_select on the flat view costs half of advanced indexing on [max_size, 1].
-            return column.view(-1).index_select(0, candidates)
-        return column[candidates].reshape(-1)
+            values = column.view(-1).index_select(0, candidates)
+        else:
+            values = column[candidates].reshape(-1)
+        return self._rankable(values)
+
+    def _rankable(self, values: torch.Tensor) -> torch.Tensor:
+        """``values`` as scores: bool and complex refused; integers as float64 for ``abs()``."""
+        if values.dtype == torch.bool or values.is_complex():
+            raise TypeError(
+                f"{type(self).__name__} ranks real numbers, but {self.key!r} is stored as "
+                f"{values.dtype}. Store it as a float (or integer) tensor."
+            )
+        if self.absolute and not values.is_floating_point():
+            # abs() wraps at the integer minimum (int8 -128 stays -128): rank in float64.
+            return values.to(torch.float64)
+        return values
 
     def _raise_non_finite(self, values: torch.Tensor) -> None:
         bad = values[~torch.isfinite(values)].unique().tolist()

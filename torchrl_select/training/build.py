@@ -24,8 +24,7 @@ from torchrl.envs import EnvBase
 from torchrl_select.training.data import make_collector, make_replay_buffer
 from torchrl_select.training.env import make_env
 from torchrl_select.training.learner import Learner
-
-EVAL_SEED_OFFSET = 10_000
+from torchrl_select.training.schema import EVAL_SEED_OFFSET
 
 
 def resolve_device(name: str) -> torch.device:

@@ -29,7 +29,6 @@ from torchrl.checkpoint import StopOnSignal
 from torchrl.data.replay_buffers.samplers import Sampler
 from tqdm import tqdm
 
-from torchrl_select.interval import IntervalSampler
 from torchrl_select.training.build import Parts, build, instantiate_groups, resolve_device
 from torchrl_select.training.checkpoint import (
     AUTO_RESUME,
@@ -87,12 +86,13 @@ def setup(cfg: DictConfig) -> tuple[Parts, torch.device]:
     return build(cfg, builders, device), device
 
 
-def stored_keys(cfg: DictConfig, parts: Parts) -> list:
-    """Keys kept in the replay buffer: what the loss reads plus the sampler's reward key."""
+def stored_keys(parts: Parts) -> list:
+    """Keys kept in the replay buffer: what the loss reads, what the sampler selects on (its
+    ``selection_key``, if it has one) and the reward (recorded in ``batch_rewards.csv``)."""
     keys = [k if isinstance(k, str) else tuple(k) for k in parts.learner.loss_module.in_keys]
-    reward_key = OmegaConf.select(cfg, "sampler.reward_key", default=None)
-    if reward_key is not None:
-        keys.append(reward_key if isinstance(reward_key, str) else tuple(reward_key))
+    selection_key = getattr(parts.replay_buffer.sampler, "selection_key", None)
+    if selection_key is not None:
+        keys.append(selection_key)
     return [*keys, REWARD_KEY]
 
 
@@ -109,11 +109,11 @@ def _episode_metrics(data: TensorDictBase) -> dict[str, float]:
 def batches_per_record(sampler: Sampler) -> int:
     """How many consecutive batches one ``batch_rewards.csv`` record holds: a whole cycle.
 
-    An :class:`~torchrl_select.IntervalSampler` alternates selected and uniform batches, so a
-    single batch would always come from the same phase of its pattern; its record holds one
-    whole :attr:`~torchrl_select.IntervalSampler.period`. Other samplers: one batch.
+    A sampler with a pattern (:class:`~torchrl_select.IntervalSampler` alternates selected and
+    uniform batches) says how many batches one cycle holds in its ``period``; one batch would
+    always come from the same phase. Samplers without one (TorchRL's): one batch.
     """
-    return sampler.period if isinstance(sampler, IntervalSampler) else 1
+    return int(getattr(sampler, "period", 1))
 
 
 def _learn(
@@ -234,7 +234,7 @@ def run(
         disable=not cfg.logger.progress_bar,
         unit="frame",
     )
-    keep = stored_keys(cfg, parts)  # leaner rows: faster sampling, less memory
+    keep = stored_keys(parts)  # leaner rows: faster sampling, less memory
     record_batches = batches_per_record(parts.replay_buffer.sampler)
     last_batches: list[TensorDictBase] = []
     timeit.erase()

@@ -25,6 +25,9 @@ SCHEMA_NAME = "torchrl_select_train_schema"
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb", "none", "")
 STORAGES = ("lazy_tensor", "lazy_memmap")
 BACKEND_MODULES = {"tensorboard": "tensorboard", "wandb": "wandb"}
+EVAL_SEED_OFFSET = 10_000  # the evaluation env's seed is seed + this
+#: NumPy (Gymnasium's env generators, the global RNG state) takes seeds below 2**32.
+MAX_SEED = 2**32 - 1 - EVAL_SEED_OFFSET
 
 
 def _check(rule: str, predicate: Callable[[Any], bool]) -> dict[str, Any]:
@@ -175,3 +178,16 @@ def validate(cfg: DictConfig) -> None:
         )
     if OmegaConf.is_missing(cfg, "seed"):
         raise ValueError("Config key 'seed' is missing.")
+    if not 0 <= cfg.seed <= MAX_SEED:
+        raise ValueError(
+            f"Config key 'seed' must be in [0, {MAX_SEED}] (NumPy seeds are below 2**32 and the "
+            f"evaluation env uses seed + {EVAL_SEED_OFFSET}), got {cfg.seed}."
+        )
+    updates = int(c.frames_per_batch * cfg.optim.utd_ratio)
+    if updates < 1:
+        raise ValueError(
+            f"Config key 'optim.utd_ratio' ({cfg.optim.utd_ratio}) gives {updates} updates per "
+            f"collector batch of {c.frames_per_batch} frames ('collector.frames_per_batch'); "
+            f"every batch needs at least one: utd_ratio >= 1 / frames_per_batch = "
+            f"{1 / c.frames_per_batch:g}."
+        )
