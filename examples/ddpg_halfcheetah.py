@@ -12,7 +12,9 @@ The run directory (outputs/… or multirun/…) receives the files listed in
 torchrl_select/training/records.py.
 """
 
+import os
 import signal
+import sys
 from pathlib import Path
 
 import hydra
@@ -20,16 +22,28 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 import torchrl_select.training as training  # registers the config schema
+from torchrl_select.training.commandline import check_command_line, stop_message
+from torchrl_select.training.schema import ConfigError
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
 def main(cfg: DictConfig) -> None:
-    progress = training.train(cfg, HydraConfig.get().runtime.output_dir)
-    if progress.stopped_by is not None:  # checkpointed on SIGTERM/Ctrl-C: resume=<run dir>
+    run_dir = HydraConfig.get().runtime.output_dir
+    try:
+        progress = training.train(cfg, run_dir)
+    except ConfigError as err:  # one line, not a traceback (HYDRA_FULL_ERROR=1 shows it)
+        if os.environ.get("HYDRA_FULL_ERROR") == "1":
+            raise
+        print(f"error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+    if progress.stopped_by is not None:  # checkpointed on SIGTERM/Ctrl-C
+        resumed = cfg.resume not in (None, "", "auto")  # continued in the run it resumed
+        print(stop_message(cfg.resume if resumed else run_dir, progress, __file__), file=sys.stderr)
         raise SystemExit(128 + signal.Signals[progress.stopped_by].value)
 
 
 if __name__ == "__main__":
+    check_command_line(CONF_DIR)
     main()

@@ -24,17 +24,40 @@ from torchrl.envs import EnvBase
 from torchrl_select.training.data import make_collector, make_replay_buffer
 from torchrl_select.training.env import make_env
 from torchrl_select.training.learner import Learner
-from torchrl_select.training.schema import EVAL_SEED_OFFSET
+from torchrl_select.training.schema import EVAL_SEED_OFFSET, ConfigError
+
+
+def available_devices() -> list[str]:
+    """The ``device`` values this machine can run: ``auto``, ``cpu``, and CUDA / MPS if present."""
+    names = ["auto", "cpu"]
+    if torch.cuda.is_available():
+        names += ["cuda", *(f"cuda:{i}" for i in range(torch.cuda.device_count()))]
+    if torch.backends.mps.is_available():
+        names.append("mps")
+    return names
 
 
 def resolve_device(name: str) -> torch.device:
-    """``auto`` picks CUDA when present, else CPU; any other value is passed to ``torch.device``."""
+    """``auto`` picks CUDA, then MPS, then CPU; another value must name a device that exists.
+
+    Raises:
+        ConfigError: the device does not exist here (the message lists those that do).
+    """
     if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+        if torch.cuda.is_available():
+            return torch.device("cuda")
+        return torch.device("mps" if torch.backends.mps.is_available() else "cpu")
     try:
-        return torch.device(name)
+        device = torch.device(name)
     except RuntimeError as err:
-        raise ValueError(f"Config key 'device': {err}") from err
+        raise ConfigError(f"Config key 'device={name}': {err}") from err
+    allowed = available_devices()
+    if str(device) not in allowed:
+        raise ConfigError(
+            f"Config key 'device={name}': no such device on this machine; allowed here: "
+            f"{', '.join(allowed)}."
+        )
+    return device
 
 
 def instantiate_group(cfg: DictConfig, group: str, **kwargs: Any) -> Any:
@@ -43,7 +66,7 @@ def instantiate_group(cfg: DictConfig, group: str, **kwargs: Any) -> Any:
         return instantiate(cfg[group], **kwargs)
     except Exception as err:  # Hydra wraps constructor errors; keep the message, add the key
         cause = err.__cause__ if err.__cause__ is not None else err
-        raise ValueError(f"Config group '{group}' ({cfg[group]._target_}): {cause}") from err
+        raise ConfigError(f"Config group '{group}' ({cfg[group]._target_}): {cause}") from err
 
 
 def call_builder(group: str, builder: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
@@ -51,7 +74,7 @@ def call_builder(group: str, builder: Callable[..., Any], *args: Any, **kwargs: 
     try:
         return builder(*args, **kwargs)
     except TypeError as err:
-        raise ValueError(f"Config group '{group}': {err}") from err
+        raise ConfigError(f"Config group '{group}': {err}") from err
 
 
 @dataclass

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from torchrl._utils import timeit
 from torchrl.checkpoint import StopOnSignal
@@ -177,7 +177,9 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
         log_attempt(run_dir, "stopped", progress.frames, signal=progress.stopped_by)
         return progress
     if cfg.logger.plot and progress.eval_frames:
-        title = f"{cfg.env.name} · {OmegaConf.select(cfg, 'sampler._target_')} · seed {cfg.seed}"
+        sampler = parts.replay_buffer.sampler
+        arm = type(sampler).__name__ + (f" T={sampler.T}" if hasattr(sampler, "T") else "")
+        title = f"{cfg.env.name} · {arm} · seed {cfg.seed}"
         plot_curve(run_dir, progress.eval_frames, progress.eval_returns, title)
     if cfg.logger.video:
         write_policy_video(cfg, parts.actor, run_dir)  # logs, never raises

@@ -30,6 +30,13 @@ EVAL_SEED_OFFSET = 10_000  # the evaluation env's seed is seed + this
 MAX_SEED = 2**32 - 1 - EVAL_SEED_OFFSET
 
 
+class ConfigError(ValueError):
+    """A config value or key that cannot run; the message names the key and what is allowed.
+
+    The entry point prints it as one line (no traceback unless ``HYDRA_FULL_ERROR=1``).
+    """
+
+
 def _check(rule: str, predicate: Callable[[Any], bool]) -> dict[str, Any]:
     return {"rule": rule, "predicate": predicate}
 
@@ -143,7 +150,7 @@ def _walk(schema: type, node: Any, prefix: str) -> None:
     names = {f.name for f in fields(schema)}
     for key in node:  # keys added with Hydra's ``+key=value`` bypass the schema's struct flag
         if key not in names:
-            raise ValueError(f"Config key '{prefix}{key}' is not in the schema ({sorted(names)}).")
+            raise ConfigError(f"Config key '{prefix}{key}' is not in the schema ({sorted(names)}).")
     for f in fields(schema):
         value, key = node[f.name], f"{prefix}{f.name}"
         if is_dataclass(f.default_factory):  # a nested section such as ``optim``
@@ -151,11 +158,11 @@ def _walk(schema: type, node: Any, prefix: str) -> None:
             continue
         check = f.metadata.get("check")
         if check is not None and value is not None and not check["predicate"](value):
-            raise ValueError(f"Config key '{key}' must be {check['rule']}, got {value!r}.")
+            raise ConfigError(f"Config key '{key}' must be {check['rule']}, got {value!r}.")
 
 
 def validate(cfg: DictConfig) -> None:
-    """Checks value ranges and cross-field rules; raises ``ValueError`` naming the key.
+    """Checks value ranges and cross-field rules; raises :class:`ConfigError` naming the key.
 
     Args:
         cfg: the composed training config.
@@ -163,29 +170,29 @@ def validate(cfg: DictConfig) -> None:
     _walk(TrainConfig, cfg, "")
     c = cfg.collector
     if c.init_random_frames > c.total_frames:
-        raise ValueError(
+        raise ConfigError(
             f"Config key 'collector.init_random_frames' ({c.init_random_frames}) must not "
             f"exceed 'collector.total_frames' ({c.total_frames})."
         )
     for group in ("sampler", "exploration", "network", "algo"):
         node = cfg[group]
         if node is None or "_target_" not in node:
-            raise ValueError(f"Config group '{group}' needs an option with a '_target_'.")
+            raise ConfigError(f"Config group '{group}' needs an option with a '_target_'.")
     module = BACKEND_MODULES.get(cfg.logger.backend)
     if module is not None and importlib.util.find_spec(module) is None:
-        raise ValueError(
+        raise ConfigError(
             f"Config key 'logger.backend={cfg.logger.backend}' needs the '{module}' package."
         )
     if OmegaConf.is_missing(cfg, "seed"):
-        raise ValueError("Config key 'seed' is missing.")
+        raise ConfigError("Config key 'seed' is missing.")
     if not 0 <= cfg.seed <= MAX_SEED:
-        raise ValueError(
+        raise ConfigError(
             f"Config key 'seed' must be in [0, {MAX_SEED}] (NumPy seeds are below 2**32 and the "
             f"evaluation env uses seed + {EVAL_SEED_OFFSET}), got {cfg.seed}."
         )
     updates = int(c.frames_per_batch * cfg.optim.utd_ratio)
     if updates < 1:
-        raise ValueError(
+        raise ConfigError(
             f"Config key 'optim.utd_ratio' ({cfg.optim.utd_ratio}) gives {updates} updates per "
             f"collector batch of {c.frames_per_batch} frames ('collector.frames_per_batch'); "
             f"every batch needs at least one: utd_ratio >= 1 / frames_per_batch = "

@@ -1,0 +1,131 @@
+"""Config errors as one short message, before Hydra starts the run.
+
+Hydra reports a composition error (an unknown key, a wrong type) with advice that does not fit
+a schema ("To append to your config use +key=value", which then fails again) and a value error
+from inside the run as a long traceback. :func:`check_command_line` composes the command line's
+overrides first, with the same config directory, and turns what would fail into one line naming
+the key, what is allowed, and for an unknown key the closest valid keys. Anything it does not
+recognise, sweeps (``-m``) and Hydra's own flags are left to Hydra.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+import re
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from hydra import compose, initialize_config_dir
+from hydra.errors import HydraException
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from torchrl_select.training.schema import ConfigError
+
+__all__ = ["check_command_line", "config_error", "stop_message"]
+
+_COULD_NOT_OVERRIDE = re.compile(r"Could not override '([^']+)'")
+_MULTIRUN_FLAGS = ("-m", "--multirun")
+
+
+def _keys(node: Any, prefix: str = "") -> list[str]:
+    if not isinstance(node, DictConfig):
+        return [prefix[:-1]]
+    out = []
+    for key in node:
+        out += _keys(node._get_node(key), f"{prefix}{key}.")
+    return out
+
+
+def _unknown_key(key: str, overrides: Sequence[str]) -> str:
+    """What to say about an override of ``key``, which the composed config does not have."""
+    others = [o for o in overrides if not o.lstrip("+~").startswith(key + "=")]
+    cfg = compose("config", overrides=others)
+    parent, _, leaf = key.rpartition(".")
+    node = OmegaConf.select(cfg, parent) if parent else cfg
+    siblings = sorted(k for k in node if k != "_target_") if isinstance(node, DictConfig) else []
+    valid = [k for k in _keys(cfg) if not k.endswith("_target_")]
+    near = difflib.get_close_matches(key, valid, n=3, cutoff=0.75)
+    message = f"Config key '{key}' does not exist."
+    if near:
+        message += f" Did you mean {', '.join(repr(k) for k in near)}?"
+    if isinstance(node, DictConfig):
+        choice = OmegaConf.select(cfg, f"{parent}._target_", default=None) if parent else None
+        where = f"'{parent}'" + (f" ({choice})" if choice else "") if parent else "The top level"
+        has = f"has the keys {', '.join(siblings)}" if siblings else "takes no keys"
+        message += f" {where} {has}."
+        if choice:
+            message += f" Another option of the group may have it: {parent}=<option>."
+    return message
+
+
+def _one_line(err: Exception) -> str:
+    """Hydra's message without its search-path listing, options on one line, plus the cause."""
+    text = str(err).split("\nConfig search path")[0].removeprefix("In 'config': ").strip()
+    head, _, options = text.partition("\n\nAvailable options in ")
+    if options:
+        group, _, names = options.partition(":")
+        head += f". Available options in {group}: {', '.join(names.split())}."
+    cause = str(err.__cause__).split("\n")[0] if err.__cause__ else ""
+    return f"{head}: {cause}" if cause else head
+
+
+def config_error(overrides: Sequence[str], conf_dir: str) -> str | None:
+    """The one-line error the run would end with for these overrides, or ``None``.
+
+    Args:
+        overrides: the command line's ``key=value`` overrides.
+        conf_dir: the primary config directory (``conf/``).
+    """
+    from torchrl_select.training.build import instantiate_groups, resolve_device
+    from torchrl_select.training.schema import validate
+
+    with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
+        try:
+            cfg = compose("config", overrides=list(overrides))
+        except (HydraException, OmegaConfBaseException) as err:
+            found = _COULD_NOT_OVERRIDE.search(str(err))
+            if found:
+                return _unknown_key(found.group(1), overrides)
+            return _one_line(err)
+    try:
+        validate(cfg)
+        resolve_device(cfg.device)
+        instantiate_groups(cfg)  # the samplers' and builders' own argument checks
+    except ConfigError as err:
+        return str(err)
+    return None
+
+
+def check_command_line(conf_dir: str, argv: Sequence[str] | None = None) -> None:
+    """Exits with status 2 and one line on stderr if the command line's config cannot run.
+
+    Sweeps (``-m``), Hydra's flags (``--cfg``, ``--help``, …) and ``hydra.*`` overrides are
+    left to Hydra; ``HYDRA_FULL_ERROR=1`` turns the check off (Hydra's full traceback).
+    """
+    args = list(sys.argv[1:] if argv is None else argv)
+    if os.environ.get("HYDRA_FULL_ERROR") == "1" or any(a in _MULTIRUN_FLAGS for a in args):
+        return
+    if any(a.startswith("-") for a in args):
+        return
+    overrides = [a for a in args if not a.lstrip("+~").startswith(("hydra.", "hydra/"))]
+    message = config_error(overrides, conf_dir)
+    if message is not None:
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def stop_message(run_dir: str, progress: Any, script: str) -> str:
+    """What a run stopped by a signal tells the user: where it stopped and how to go on."""
+    from torchrl_select.training.checkpoint import latest_checkpoint
+
+    try:
+        saved = f"checkpoint {latest_checkpoint(run_dir)}"
+    except ValueError:
+        saved = "no checkpoint (it was not written)"
+    return (
+        f"Stopped by {progress.stopped_by} at frame {progress.frames:,}; {saved}. Resume with:\n"
+        f"  python {os.path.relpath(script)} resume={run_dir}"
+    )
