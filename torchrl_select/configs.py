@@ -3,8 +3,12 @@
 Importing this module imports :mod:`torchrl.trainers.algorithms.configs` (Hydra is needed; it
 takes a few seconds) and stores two nodes in its ``sampler`` group, beside TorchRL's ``random``,
 ``prioritized``, ``slice``…: ``topk_reward`` and ``interval_reward``. A TorchRL config-driven
-trainer can then pick them with ``replay_buffer/sampler=topk_reward``. The names are chosen not
-to clash with TorchRL's nodes (nor with this project's ``conf/sampler/{topk,interval}.yaml``).
+trainer picks them in its defaults list (``- sampler@replay_buffer.sampler: topk_reward``) or on
+the command line (``sampler@replay_buffer.sampler=topk_reward``). A trainer config that sets
+``replay_buffer.sampler`` in its own body (TorchRL's DDPG example sets it to null) wins over
+both, silently: ``examples/torchrl_trainer/config.yaml`` is a config that does not. The names
+are chosen not to clash with TorchRL's nodes (nor with this project's
+``conf/sampler/{topk,interval}.yaml``).
 
 Examples:
     >>> from hydra.utils import instantiate

@@ -1,0 +1,43 @@
+"""TorchRL's own config-driven DDPG trainer runs with our sampler (examples/torchrl_trainer/)."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+from _tiny import ROOT
+from hydra import compose, initialize_config_dir
+from hydra.utils import instantiate
+
+import torchrl_select.configs  # noqa: F401  (registers topk_reward / interval_reward)
+from torchrl_select import IntervalSampler, TopKRewardSampler
+
+CONFIG_DIR = str(ROOT / "examples" / "torchrl_trainer")
+
+
+def _trainer(overrides: list[str], tmp_path):
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    cwd = os.getcwd()
+    os.chdir(tmp_path)  # the CSV logger writes below the working directory
+    try:
+        return instantiate(cfg.trainer)
+    finally:
+        os.chdir(cwd)
+
+
+@pytest.mark.slow
+def test_torchrl_ddpg_trainer_trains_with_topk_selected_batches(tmp_path):
+    trainer = _trainer(["collector.total_frames=800", "replay_buffer.sampler.T=4"], tmp_path)
+    rb = trainer.replay_buffer
+    assert type(rb.sampler) is TopKRewardSampler and rb.sampler.T == 4
+    trainer.train()
+    stored = rb.storage[: len(rb)]["next", "reward"].abs().mean().item()
+    sampled = sum(rb.sample()["next", "reward"].abs().mean().item() for _ in range(50)) / 50
+    print(f"{len(rb)} stored transitions: mean |reward| {stored:.3f}; top-k batches {sampled:.3f}")
+    assert len(rb) >= 600 and sampled > 1.2 * stored  # it stored 600 of its 800 frames here
+
+
+def test_interval_sampler_is_one_override_away(tmp_path):
+    trainer = _trainer(["sampler@replay_buffer.sampler=interval_reward"], tmp_path)
+    assert type(trainer.replay_buffer.sampler) is IntervalSampler
