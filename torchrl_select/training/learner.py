@@ -29,6 +29,11 @@ ACTOR_LOSS = "loss_actor"
 class Learner:
     """One gradient step on a sampled batch, then a soft target update.
 
+    Actor and critic are stepped together, on the sum of their losses: a simultaneous update,
+    as in TorchRL's sota DDPG and SAC scripts (the actor loss reads the critic through a
+    detached copy of its parameters, so it sends no gradient into the critic). TorchRL's sota
+    TD3 script steps the critic first and then the actor on the updated critic; ours does not.
+
     Args:
         loss_module: a TorchRL loss whose output keys ``loss_*`` are summed and minimised.
         optimizer: optimizer over the loss module's trainable parameters.
