@@ -6,14 +6,16 @@ every ``checkpoint_every`` collected frames, when the run ends, and when the pro
 SIGTERM or Ctrl-C (:class:`~torchrl.checkpoint.StopOnSignal`: the loop finishes its batch,
 saves and stops). TorchRL stages each checkpoint in a hidden directory and renames it into
 place, and its rotation keeps the last :data:`KEEP_LAST`, so a half-written checkpoint is
-never the one resumed. It holds:
+never the one resumed. Every component is data: tensors in memmaps, read with
+``allow_pickle=False``, and JSON (:mod:`~torchrl_select.training.safe_state`). It holds:
 
 * ``config`` — the run's config, unresolved (what :func:`resume_run_config` resumes);
 * ``learner.<name>`` — every module (the loss: actor, critic and their targets) and optimizer
   of the learner;
 * ``noise`` — the exploration module (its annealing position);
 * ``collector`` — frame and iteration counters, env transforms, policy weights;
-* ``replay_buffer`` — ``rb.dumps``: storage, sampler and writer state, the buffer's generator;
+* ``replay_buffer`` — ``rb.state_dict()``: storage, sampler and writer state, the buffer's
+  generator, prefetched batches (:class:`~torchrl_select.training.safe_state.ReplayBufferAdapter`);
 * ``rng`` — Python, NumPy and torch generators (:class:`~torchrl.checkpoint.GlobalRNGState`);
 * ``envs`` — the Gymnasium generators of the training and evaluation envs (:class:`EnvStates`);
 * ``progress`` — the loop's :class:`~torchrl_select.training.loop.Progress` record;
@@ -54,6 +56,7 @@ from torchrl.checkpoint import (
 from torchrl.envs import EnvBase, Transform, TransformedEnv
 
 from torchrl_select.training.records import FINISHED_FILE
+from torchrl_select.training.safe_state import data_checkpoint
 
 log = logging.getLogger(__name__)
 
@@ -376,7 +379,7 @@ class RunCheckpoints:
         )
         if logger is not None:
             components["logger"] = logger
-        self.checkpoint = Checkpoint(**components)
+        self.checkpoint = data_checkpoint(**components)  # no component can hold code
         every = cfg.checkpoint_every
         self.runner = RunCheckpointer(
             self.checkpoint,
