@@ -25,6 +25,7 @@ from torchrl_select.training.checkpoint import (
     resume_run_config,
     truncate_metrics,
 )
+from torchrl_select.training.integrity import seal
 
 ROOT = Path(__file__).resolve().parent.parent
 CONF = ROOT / "conf"
@@ -242,6 +243,7 @@ def test_corrupt_checkpoint_is_an_error_not_a_fresh_start(run_copy):
     latest = latest_checkpoint(run_copy)
     payload = next(p for p in (latest / "components").rglob("*") if "progress" in str(p))
     shutil.rmtree(payload) if payload.is_dir() else payload.unlink()
+    seal(latest)  # consistent with its record, yet it cannot be restored
     with pytest.raises(ValueError, match="cannot be restored") as err:
         training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
     print(err.value)

@@ -5,9 +5,14 @@ A checkpoint is a :class:`~torchrl.checkpoint.Checkpoint` written by a
 every ``checkpoint_every`` collected frames, when the run ends, and when the process gets
 SIGTERM or Ctrl-C (:class:`~torchrl.checkpoint.StopOnSignal`: the loop finishes its batch,
 saves and stops). TorchRL stages each checkpoint in a hidden directory and renames it into
-place, and its rotation keeps the last :data:`KEEP_LAST`, so a half-written checkpoint is
-never the one resumed. Every component is data: tensors in memmaps, read with
-``allow_pickle=False``, and JSON (:mod:`~torchrl_select.training.safe_state`). It holds:
+place, so a half-written checkpoint is never the one resumed; then ``integrity.json`` seals
+it (:mod:`~torchrl_select.training.integrity`), and the rotation keeps the last
+:data:`KEEP_LAST` and the newest one that verifies. Every component is data: tensors in
+memmaps, read with ``allow_pickle=False``, and JSON (:mod:`~torchrl_select.training.safe_state`).
+A resume verifies the newest checkpoint before reading anything from it, falls back to the
+newest one that verifies (saying so, and moving the others to ``checkpoints/set_aside/``), and
+instantiates only allow-listed ``_target_`` s (:mod:`~torchrl_select.training.targets`). It
+holds:
 
 * ``config`` — the run's config, unresolved (what :func:`resume_run_config` resumes);
 * ``learner.<name>`` — every module (the loss: actor, critic and their targets) and optimizer
@@ -55,7 +60,13 @@ from torchrl.checkpoint import (
 )
 from torchrl.envs import EnvBase, Transform, TransformedEnv
 
-from torchrl_select.training.records import FINISHED_FILE
+from torchrl_select.training.integrity import (
+    SealedRotation,
+    UnverifiedCheckpoint,
+    set_aside,
+    verify,
+)
+from torchrl_select.training.records import FINISHED_FILE, log_attempt
 from torchrl_select.training.safe_state import data_checkpoint
 
 log = logging.getLogger(__name__)
@@ -95,25 +106,76 @@ def checkpoint_dir(run_dir: str | Path) -> Path:
     return Path(run_dir) / CHECKPOINT_DIR
 
 
+def _rotation_dir(run_dir: str | Path) -> Path:
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise ValueError(f"Config key 'resume': run directory {str(run_dir)!r} does not exist.")
+    return run_dir if run_dir.name == CHECKPOINT_DIR else checkpoint_dir(run_dir)
+
+
+def find_checkpoint(
+    run_dir: str | Path,
+) -> tuple[Path | None, list[UnverifiedCheckpoint]]:
+    """The newest complete checkpoint of ``run_dir`` that verifies, and the newer ones that fail.
+
+    Complete means TorchRL published it (its manifest is whole); it verifies when its files
+    match its integrity record (:func:`~torchrl_select.training.integrity.verify`).
+
+    Args:
+        run_dir: a run directory (the value of ``resume``) or its ``checkpoints`` folder.
+
+    Returns:
+        ``(checkpoint, failures)``: the checkpoint, or ``None`` when none verifies, and one
+        :class:`~torchrl_select.training.integrity.UnverifiedCheckpoint` for each newer
+        checkpoint (for all of them when none verifies), newest first.
+    """
+    directory = _rotation_dir(run_dir)
+    failures = []
+    for path in reversed(CheckpointRotation(directory, keep_last=KEEP_LAST).checkpoints()):
+        try:
+            verify(path)
+        except UnverifiedCheckpoint as failure:
+            failures.append(failure)
+            continue
+        return path, failures
+    return None, failures
+
+
 def latest_checkpoint(run_dir: str | Path) -> Path:
-    """The newest complete checkpoint of ``run_dir``; raises ``ValueError`` when it has none.
+    """The newest complete checkpoint of ``run_dir`` that verifies; ``ValueError`` if none.
 
     Args:
         run_dir: a run directory (the value of ``resume``) or its ``checkpoints`` folder.
     """
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise ValueError(f"Config key 'resume': run directory {str(run_dir)!r} does not exist.")
-    directory = run_dir if run_dir.name == CHECKPOINT_DIR else checkpoint_dir(run_dir)
-    latest = CheckpointRotation(directory, keep_last=KEEP_LAST).latest()  # complete ones only
-    if latest is None:
+    path, failures = find_checkpoint(run_dir)
+    if path is not None:
+        return path
+    directory = _rotation_dir(run_dir)
+    if not failures:
         found = sorted(p.name for p in directory.glob("*")) if directory.is_dir() else []
         raise ValueError(
             f"Config key 'resume': no complete checkpoint in {str(directory)!r} "
             f"(found {found or 'nothing'}); a run writes one every 'checkpoint_every' "
             "frames and on SIGTERM/Ctrl-C."
         )
-    return latest
+    raise ValueError(_none_verifies(directory, failures))
+
+
+def _none_verifies(directory: Path, failures: list[UnverifiedCheckpoint]) -> str:
+    listed = "\n  ".join(str(failure) for failure in failures)
+    if any(failure.legacy for failure in failures):
+        advice = (
+            "Finish this run with the code that wrote it (attempts.jsonl names its commit: "
+            "'git worktree add <dir> <commit>'), or move "
+            f"{str(directory)!r} aside to start the run afresh."
+        )
+    else:
+        advice = (
+            "Nothing was loaded. Restore the files from a copy of the run, or move "
+            f"{str(directory)!r} aside to start afresh (resume=auto does that itself)."
+        )
+    head = f"Config key 'resume': no checkpoint in {str(directory)!r} verifies:"
+    return f"{head}\n  {listed}\n{advice}"
 
 
 AUTO_RESUME = "auto"  #: ``resume=auto``: continue this run directory if it holds a checkpoint
@@ -124,12 +186,18 @@ def auto_resume_decision(run_dir: str | Path, total_frames: int) -> str:
 
     ``resume=auto`` makes a job idempotent, so a sweep relaunched into the same sweep directory
     (after the session, the node or a Slurm requeue ended it) continues where it stopped: a run
-    whose ``finished.json`` covers ``total_frames`` is left as it is, one with a complete
-    checkpoint resumes from it, any other starts afresh.
+    whose ``finished.json`` covers ``total_frames`` is left as it is, one with a checkpoint
+    that verifies resumes from it, any other starts afresh (and :func:`set_aside_unverified`
+    moves its failed checkpoints aside first).
 
     Args:
         run_dir: the job's run directory.
         total_frames: the ``collector.total_frames`` asked for.
+
+    Raises:
+        ValueError: ``finished.json`` is unreadable, or the checkpoints were written by older
+            code (TorchRL's pickle-based buffer format): resume=auto neither loads nor
+            discards them.
 
     Examples:
         >>> import tempfile
@@ -144,11 +212,55 @@ def auto_resume_decision(run_dir: str | Path, total_frames: int) -> str:
             raise ValueError(f"resume=auto: unreadable {str(finished)!r} ({err}).") from err
         if frames >= total_frames:
             return "finished"
-    try:
-        latest_checkpoint(run_dir)
-    except ValueError:
+    if not Path(run_dir).is_dir():
         return "fresh"
-    return "resume"
+    path, failures = find_checkpoint(run_dir)
+    if path is not None:
+        return "resume"
+    if any(failure.legacy for failure in failures):
+        raise ValueError(_none_verifies(checkpoint_dir(run_dir), failures))
+    return "fresh"
+
+
+def set_aside_unverified(run_dir: str | Path, resumed: Path | None = None) -> list[Path]:
+    """Moves every checkpoint newer than ``resumed`` that fails verification to ``set_aside/``.
+
+    Each move is logged (warning) and recorded in ``attempts.jsonl`` (event ``set-aside``,
+    with the reason), so a job that resumed from an older checkpoint, or started afresh,
+    says why. Nothing is deleted.
+
+    Args:
+        run_dir: the run directory.
+        resumed: the checkpoint being resumed, or ``None`` (a fresh start: all failures).
+
+    Returns:
+        The new paths of the checkpoints set aside.
+    """
+    if not Path(run_dir).is_dir():
+        return []
+    path, failures = find_checkpoint(run_dir)
+    if path != resumed:
+        raise ValueError(f"The checkpoints of {str(run_dir)!r} changed during the resume.")
+    moved = []
+    for failure in failures:
+        target = set_aside(failure.path)
+        then = f"resuming from {str(resumed)!r}, which verifies" if resumed else "starting afresh"
+        log.warning("%s Moved it to %s; %s.", failure, target, then)
+        log_attempt(
+            run_dir,
+            "set-aside",
+            _frame_of(failure.path),
+            checkpoint=failure.path.name,
+            moved_to=str(target),
+            reason=failure.reason,
+        )
+        moved.append(target)
+    return moved
+
+
+def _frame_of(path: Path) -> int:
+    step = path.name.rpartition("-")[2]
+    return int(step) if step.isdigit() else 0
 
 
 def resume_run_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -> DictConfig:
@@ -387,11 +499,17 @@ class RunCheckpoints:
             interval=every if every > 0 else sys.maxsize,
             keep_last=KEEP_LAST,
             optional=("logger",),  # a run may resume with another logger backend
-            resume_path=latest_checkpoint(cfg.resume) if cfg.resume else None,
+            resume_path=latest_checkpoint(cfg.resume) if cfg.resume else None,  # verified
         )
+        if self.runner.rotation is not None:  # seal each save; never prune the last good one
+            directory = self.runner.rotation.directory
+            self.runner.rotation = SealedRotation(directory, keep_last=KEEP_LAST)
 
     def restore(self) -> bool:
-        """Restores every component from the latest checkpoint when resuming.
+        """Restores every component from the newest verified checkpoint when resuming.
+
+        Newer checkpoints that fail verification are moved to ``checkpoints/set_aside/``
+        first, each with a warning naming the file that failed.
 
         Returns:
             Whether a checkpoint was restored (``False`` for a fresh run).
@@ -402,6 +520,7 @@ class RunCheckpoints:
         path = self.runner.resume_path
         if path is None:
             return False
+        set_aside_unverified(self.run_dir, resumed=path)  # newer ones that fail: say so, keep
         try:
             self.runner.restore()
         except (CheckpointError, KeyError, RuntimeError, OSError, ValueError) as err:

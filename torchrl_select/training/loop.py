@@ -36,6 +36,7 @@ from torchrl_select.training.checkpoint import (
     RunCheckpoints,
     auto_resume_decision,
     resume_run_config,
+    set_aside_unverified,
     truncate_metrics,
 )
 from torchrl_select.training.evaluation import evaluate
@@ -163,6 +164,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
             log.info("resume=auto: %s is finished; nothing to do.", run_dir)
             return _finished_progress(run_dir)
         if decision == "fresh":
+            set_aside_unverified(run_dir)  # checkpoints that fail verification: kept, not used
             truncate_metrics(run_dir, 0)  # rows an earlier, uncheckpointed attempt logged
         cfg = cfg.copy()
         cfg.resume = str(run_dir) if decision == "resume" else None
