@@ -68,6 +68,7 @@ from torchrl_select.training.integrity import (
 )
 from torchrl_select.training.records import FINISHED_FILE, log_attempt
 from torchrl_select.training.safe_state import data_checkpoint
+from torchrl_select.training.targets import check_targets
 
 log = logging.getLogger(__name__)
 
@@ -285,6 +286,7 @@ def resume_run_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -
         saved = Checkpoint.read_component(path, "config")
     except (KeyError, CheckpointError, OSError, ValueError) as err:
         raise ValueError(f"Checkpoint {str(path)!r} has no readable config: {err}") from err
+    check_targets(saved, str(path))  # before anything could instantiate it
     if overrides is None:
         from hydra.core.hydra_config import HydraConfig
 
