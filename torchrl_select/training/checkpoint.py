@@ -41,7 +41,8 @@ import dataclasses
 import json
 import logging
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -68,7 +69,7 @@ from torchrl_select.training.integrity import (
 )
 from torchrl_select.training.records import FINISHED_FILE, log_attempt
 from torchrl_select.training.safe_state import data_checkpoint
-from torchrl_select.training.targets import check_targets
+from torchrl_select.training.targets import CONF_DIR, check_targets, config_dirs
 
 log = logging.getLogger(__name__)
 
@@ -268,10 +269,13 @@ def resume_run_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -
     """The config of the run ``cfg.resume`` names: its saved config plus allowed overrides.
 
     Under Hydra, ``resume=<run dir>`` alone continues the run as it was configured, and a
-    command line that repeats the original overrides is accepted too. Outside Hydra (no
-    ``overrides``), ``cfg`` itself is the request. Either way, a value that differs from the
-    saved config, other than the keys in :data:`RESUME_MAY_CHANGE`, raises ``ValueError``
-    naming each key with its saved and requested value.
+    command line that repeats the original overrides is accepted too. Every override typed,
+    other than the keys in :data:`RESUME_MAY_CHANGE`, must agree with the saved config, even
+    one equal to the default: ``key=value`` is compared at ``key``, ``group=option`` at every
+    key the option sets. Outside Hydra (no ``overrides``), ``cfg`` itself is the request, all
+    of it. A disagreement raises ``ValueError`` naming each key with its saved and requested
+    value. Before that, every ``_target_`` of the saved config is checked against the
+    allow-list (:func:`~torchrl_select.training.targets.check_targets`).
 
     Args:
         cfg: the config composed for this invocation (``resume`` set).
@@ -299,32 +303,105 @@ def resume_run_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -
             OmegaConf.update(resumed, key, OmegaConf.select(cfg, key), merge=False)
         return resumed
     allowed = [o for o in overrides if _override_key(o) in RESUME_MAY_CHANGE]
-    if len(allowed) < len(overrides):  # the command line restates a config: it must agree
-        requested = _requested(cfg, allowed)
-        _check_same_config(
-            {k: v for k, v in _flat(saved).items() if k in requested}, requested, path
-        )
+    typed = [o for o in overrides if _override_key(o) not in RESUME_MAY_CHANGE]
+    if typed:  # the command line restates (part of) a config: it must agree
+        keys = _typed_keys(typed, allowed)
+        asked = _flat(OmegaConf.to_container(cfg, resolve=False))
+        _check_same_config(_within(_flat(saved), keys), _within(asked, keys), path)
     resumed = resume_config(cfg, path, overrides=allowed)
     resumed.resume = str(cfg.resume)
     return resumed
 
 
-def _requested(cfg: DictConfig, allowed: list[str]) -> dict[str, Any]:
-    """The flat keys the command line sets: ``cfg`` against the defaults it was composed from."""
-    asked = _flat(OmegaConf.to_container(cfg, resolve=False))
-    from hydra import compose
+def _within(flat: dict[str, Any], keys: set[str]) -> dict[str, Any]:
+    """The entries of ``flat`` at or below any of ``keys``."""
+    return {
+        k: v for k, v in flat.items() if any(k == key or k.startswith(f"{key}.") for key in keys)
+    }
+
+
+@contextmanager
+def _composer() -> Iterator[Any]:
+    """Yields ``compose(overrides)`` on this run's primary config (Hydra's, or ``conf/``)."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
     from hydra.core.hydra_config import HydraConfig
 
-    if not HydraConfig.initialized():  # overrides given in code: every key counts
-        return asked
-    defaults = _flat(
-        OmegaConf.to_container(compose(HydraConfig.get().job.config_name, allowed), resolve=False)
-    )
-    return {
-        k: asked.get(k, "<absent>")
-        for k in asked.keys() | defaults.keys()
-        if asked.get(k, "<absent>") != defaults.get(k, "<absent>")
-    }
+    name = HydraConfig.get().job.config_name if HydraConfig.initialized() else "config"
+    if GlobalHydra.instance().is_initialized():
+        yield lambda overrides: compose(name, overrides)
+        return
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        yield lambda overrides: compose(name, overrides)
+
+
+def _typed_keys(typed: list[str], allowed: list[str]) -> set[str]:
+    """The config keys the ``typed`` overrides set, whatever their values.
+
+    ``key=value`` (and ``+key``, ``~key``) sets ``key``. ``group=option`` sets the group's
+    node (``env``, or its ``@package``) whole, every key written in the option's file (a
+    ``_global_`` preset's keys at the root), and every key whose value the option changes
+    (composing with the option and without the group), which covers the presets it pulls in.
+    """
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    parsed = OverridesParser.create().parse_overrides(typed)
+    keys: set[str] = set()
+    with _composer() as compose:
+
+        def flat(overrides: list[str]) -> dict[str, Any]:
+            return _flat(OmegaConf.to_container(compose(overrides), resolve=False))
+
+        groups = set(GlobalHydra.instance().config_loader().list_groups(""))
+        for line, override in zip(typed, parsed, strict=True):
+            name = override.key_or_group
+            if override.is_hydra_override():
+                continue
+            if name not in groups and "/" not in name:
+                keys.add(name)
+                continue
+            option = override.value() if isinstance(override.value(), str) else None
+            keys.update(_option_keys(name, option, override.package))
+            try:
+                with_option = flat([*allowed, line])
+            except (HydraException, OmegaConfBaseException):  # it needs the other overrides:
+                keys.update(flat([*allowed, *typed]))  # compare the whole config then
+                continue
+            try:
+                without_option = flat([*allowed, f"~{name}"])
+            except (HydraException, OmegaConfBaseException):  # a group that cannot be left out
+                without_option = flat(allowed)
+            keys.update(
+                k
+                for k in with_option.keys() | without_option.keys()
+                if with_option.get(k, _ABSENT) != without_option.get(k, _ABSENT)
+            )
+    return keys
+
+
+def _option_keys(group: str, option: str | None, package: str | None) -> set[str]:
+    """The group's package node and the keys written in ``<group>/<option>.yaml``."""
+    header = None
+    written: set[str] = set()
+    for conf_dir in config_dirs():
+        path = conf_dir / group / f"{option}.yaml"
+        if option is None or not path.is_file():
+            continue
+        lines = path.read_text(encoding="utf-8").splitlines()
+        marks = (line.split("@package", 1)[1].strip() for line in lines if "@package" in line)
+        header = next(marks, None)
+        content = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
+        written = set(_flat({k: v for k, v in content.items() if k != "defaults"}))
+        break
+    node = package or header or group.replace("/", ".")
+    node = "" if node == "_global_" else node.removeprefix("_global_.")
+    return {f"{node}.{key}" if node else key for key in written} | ({node} if node else set())
+
+
+_ABSENT = object()
 
 
 def _check_same_config(saved: dict, requested: dict, path: Path) -> None:

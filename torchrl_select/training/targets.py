@@ -79,7 +79,7 @@ def _allowed(conf_dirs: tuple[Path, ...]) -> frozenset[str]:
     return frozenset(targets)
 
 
-def _config_dirs() -> tuple[Path, ...]:
+def config_dirs() -> tuple[Path, ...]:
     """``conf/`` of this install, plus the file-based config sources of a running Hydra app."""
     dirs = [CONF_DIR]
     from hydra.core.hydra_config import HydraConfig
@@ -99,7 +99,7 @@ def allowed_targets() -> frozenset[str]:
         >>> "torchrl_select.TopKRewardSampler" in allowed, "torch.load" in allowed
         (True, False)
     """
-    return _allowed(_config_dirs())
+    return _allowed(config_dirs())
 
 
 def trusted_prefixes() -> tuple[str, ...]:
