@@ -6,6 +6,7 @@ Every finished run (one with ``finished.json``) is copied with the sweep's layou
 ``.hydra/``, ``metrics/``, ``batch_rewards.csv``, ``finished.json``, ``attempts.jsonl`` and
 ``learning_curve.png``,
 never ``checkpoints/`` (they hold the replay buffer). The sweep's ``multirun.yaml`` comes along.
+Only regular files are copied: a symbolic link is skipped with a warning naming it.
 Each copied run also gets ``environment.json``: the library versions, Python and CPU of the
 machine running the export, so run the export where the sweep ran. Unfinished runs are listed
 and left out; a run already copied is copied again only when its ``finished.json`` changed
@@ -20,6 +21,7 @@ import os
 import platform
 import shutil
 import sys
+import warnings
 from collections.abc import Sequence
 from importlib import metadata
 from pathlib import Path
@@ -102,17 +104,33 @@ def export_runs(source: Path | str, target: Path | str) -> tuple[list[Path], lis
             continue
         dest.mkdir(parents=True, exist_ok=True)
         for name in SMALL_FILES:
-            path = run / name
-            if path.is_dir():
-                shutil.copytree(path, dest / name, dirs_exist_ok=True)
-            elif path.is_file():
-                shutil.copy2(path, dest / name)
+            _copy_regular(run / name, dest / name)
         (dest / ENVIRONMENT).write_text(json.dumps(env, indent=1) + "\n")
         copied.append(dest)
-    if (source / "multirun.yaml").is_file():
+    if (source / "multirun.yaml").exists():
         target.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(source / "multirun.yaml", target / "multirun.yaml")
+        _copy_regular(source / "multirun.yaml", target / "multirun.yaml")
     return copied, unfinished
+
+
+def _copy_regular(path: Path, dest: Path) -> None:
+    """Copies ``path`` (a file, or a folder recursively) to ``dest``: regular files only.
+
+    ``shutil.copytree`` and ``copy2`` copy what a symbolic link points to, so a link in a run
+    (to ``/etc/passwd``, say) would land as a real file where results are published. Here a
+    link, or anything that is neither a file nor a folder, is skipped with a warning naming it.
+    """
+    if path.is_symlink() or (path.exists() and not (path.is_dir() or path.is_file())):
+        kind = "a symbolic link" if path.is_symlink() else "not a regular file"
+        warnings.warn(f"export: {path} is {kind}; not copied.", stacklevel=2)
+        return
+    if path.is_file():
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(path, dest, follow_symlinks=False)
+    elif path.is_dir():
+        dest.mkdir(parents=True, exist_ok=True)
+        for child in sorted(path.iterdir()):
+            _copy_regular(child, dest / child.name)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
