@@ -1,0 +1,448 @@
+"""Runs you can trust (issue 14): each test reproduces an attack or a fault on a checkpoint.
+
+A checkpoint is data: a pickle planted in it, or a foreign ``_target_`` in its saved config,
+never runs (the marker file the payload would write stays absent) and the resume fails saying
+why. A damaged checkpoint is refused, or skipped for the newest one that verifies. A resume
+override that disagrees with the checkpoint is an error, even one equal to the default. An
+export never copies what a symbolic link points to.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import pickle
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import test_checkpoint
+import torch
+from tensordict import TensorDict
+from test_analysis import write_run
+from test_checkpoint import ENV, SCRIPT, SMALL, _compose, _metrics
+from torchrl.checkpoint import Checkpoint, CheckpointRotation
+from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
+
+import torchrl_select.training as training
+import torchrl_select.training.checkpoint as checkpoint_module
+from torchrl_select import IntervalSampler
+from torchrl_select.analysis.export import export_runs
+from torchrl_select.training.checkpoint import (
+    checkpoint_dir,
+    find_checkpoint,
+    latest_checkpoint,
+    resume_run_config,
+)
+from torchrl_select.training.integrity import (
+    INTEGRITY_FILE,
+    SET_ASIDE_DIR,
+    SealedRotation,
+    is_verified,
+    seal,
+)
+from torchrl_select.training.safe_state import DATA_SUFFIXES, data_checkpoint
+from torchrl_select.training.targets import TRUST_ENV, check_targets
+
+# The checkpointed 400-frame Pendulum run of test_checkpoint (checkpoints at 200 and 400), and
+# a fresh copy of it per test.
+checkpointed_run = test_checkpoint.checkpointed_run
+run_copy = test_checkpoint.run_copy
+
+
+class Payload:
+    """Unpickling this writes ``marker``: what a crafted file in a checkpoint would do."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (exec, (f"open({self.marker!r}, 'w').write('ran')",))
+
+
+def checkpoints(run_dir: Path) -> list[Path]:
+    return sorted(checkpoint_dir(run_dir).glob("checkpoint-*"))
+
+
+def component(checkpoint: Path, name: str) -> Path:
+    (path,) = (checkpoint / "components").glob(f"*-{name}")
+    return path
+
+
+def stored_tensor(checkpoint: Path, name: str, key: str) -> Path:
+    """The memmap file of state-dict entry ``key`` (e.g. ``next.reward``) of a component."""
+    folder = component(checkpoint, name)
+    found = []
+
+    def walk(node):  # TorchRL's schema: {"kind": ..., "items": [[key, value], ...]}
+        if isinstance(node, dict):
+            for pair in node.get("items", []):
+                if isinstance(pair, list) and len(pair) == 2:
+                    k, v = pair
+                    if k.get("value") == key and v.get("kind") == "tensor":
+                        found.append(v["key"])
+                    walk(v)
+                else:
+                    walk(pair)
+
+    walk(json.loads((folder / "state.json").read_text()))
+    (tensor,) = found
+    return folder / "state" / f"{tensor}.memmap"
+
+
+def edit_config(run_dir: Path, edit) -> None:
+    """Rewrites the saved config of every checkpoint and re-seals it (a crafted run dir)."""
+    for checkpoint in checkpoints(run_dir):
+        path = component(checkpoint, "config") / "value.json"
+        config = json.loads(path.read_text())
+        edit(config)
+        path.write_text(json.dumps(config))
+        seal(checkpoint)
+
+
+# --------------------------------------------------------------------------- code in data
+
+
+@pytest.fixture(scope="module")
+def legacy_run(tmp_path_factory) -> Path:
+    """A 400-frame run checkpointed the way main did before issue 14: TorchRL's default
+    adapters (the buffer's ``dumps``, with ``prefetch.pkl``) and no integrity record."""
+    run_dir = tmp_path_factory.mktemp("legacy")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(checkpoint_module, "data_checkpoint", lambda **c: Checkpoint(**c))
+        patch.setattr(checkpoint_module, "SealedRotation", CheckpointRotation)
+        training.train(_compose(SMALL), run_dir)
+    return run_dir
+
+
+def test_a_pickle_in_an_old_checkpoints_prefetch_pkl_does_not_run(legacy_run, tmp_path):
+    run = Path(shutil.copytree(legacy_run, tmp_path / "run"))
+    (run / "finished.json").unlink()
+    marker = tmp_path / "ran"
+    for checkpoint in checkpoints(run):
+        prefetch = component(checkpoint, "replay_buffer") / "prefetch.pkl"
+        assert prefetch.is_file()  # the old format really holds one
+        prefetch.write_bytes(pickle.dumps(Payload(marker)))
+    # Control: TorchRL's own ReplayBuffer.loads runs it (what a resume did before).
+    control = tmp_path / "control"
+    (tmp_path / "control_rb").mkdir()
+    shutil.copytree(component(checkpoints(run)[-1], "replay_buffer"), tmp_path / "control_rb/c")
+    (tmp_path / "control_rb/c/prefetch.pkl").write_bytes(pickle.dumps(Payload(control)))
+    TensorDictReplayBuffer(storage=LazyTensorStorage(2000)).loads(tmp_path / "control_rb/c")
+    assert control.is_file()
+
+    for _ in range(2):  # as found, then with integrity records forged for it
+        with pytest.raises(ValueError, match="does not unpickle") as err:
+            training.train(_compose([*SMALL, f"resume={run}"]), run)
+        assert not marker.exists()
+        for checkpoint in checkpoints(run):
+            seal(checkpoint)
+    print(err.value)
+    assert "Finish this run with the code that wrote it" in str(err.value)
+    # resume=auto neither loads nor discards it
+    with pytest.raises(ValueError, match="does not unpickle"):
+        training.train(_compose([*SMALL, "resume=auto"]), run)
+    assert not marker.exists() and len(checkpoints(run)) == 2
+    assert not (checkpoint_dir(run) / SET_ASIDE_DIR).exists()
+
+
+def test_a_pickle_planted_in_a_checkpoint_is_refused_even_when_resealed(run_copy, tmp_path):
+    marker = tmp_path / "ran"
+    for checkpoint in checkpoints(run_copy):
+        planted = component(checkpoint, "replay_buffer") / "prefetch.pkl"
+        planted.write_bytes(pickle.dumps(Payload(marker)))
+        seal(checkpoint)  # the attacker rewrote the integrity record too
+    with pytest.raises(ValueError, match="neither JSON nor a memmap") as err:
+        training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
+    print(err.value)
+    assert "prefetch.pkl" in str(err.value) and not marker.exists()
+
+
+def test_a_foreign_target_in_the_saved_config_does_not_run(run_copy, tmp_path):
+    marker, control = tmp_path / "ran", tmp_path / "control"
+    weights = tmp_path / "weights.pt"
+    torch.save(Payload(control), weights)
+    torch.load(weights, weights_only=False)  # control: the target would run the payload
+    assert control.is_file()
+    torch.save(Payload(marker), weights)
+
+    def foreign(config):
+        config["sampler"] = {"_target_": "torch.load", "f": str(weights), "weights_only": False}
+
+    edit_config(run_copy, foreign)
+    (run_copy / "finished.json").unlink()
+    with pytest.raises(ValueError, match="names code that resume does not import") as err:
+        training.train(_compose([f"resume={run_copy}"]), run_copy)
+    print(err.value)
+    assert "sampler._target_: 'torch.load'" in str(err.value)
+    assert TRUST_ENV in str(err.value) and not marker.exists()
+    with pytest.raises(ValueError, match="sampler._target_: 'torch.load'"):  # the Hydra path
+        resume_run_config(_compose([f"resume={run_copy}"]), overrides=[f"resume={run_copy}"])
+    assert not marker.exists()
+
+
+def test_trusted_target_prefixes_are_an_explicit_opt_in(monkeypatch):
+    config = {"sampler": {"_target_": "mypkg.samplers.Mine"}, "algo": {"_target_": "os.system"}}
+    monkeypatch.delenv(TRUST_ENV, raising=False)
+    with pytest.raises(ValueError, match="'mypkg.samplers.Mine'"):
+        check_targets(config, "here")
+    monkeypatch.setenv(TRUST_ENV, "mypkg.samplers")
+    with pytest.raises(ValueError) as err:
+        check_targets(config, "here")
+    assert "algo._target_: 'os.system'" in str(err.value) and "Mine" not in str(err.value)
+    monkeypatch.setenv(TRUST_ENV, "mypkg.sam")  # a prefix of modules, not of names
+    with pytest.raises(ValueError, match="Mine"):
+        check_targets({"s": {"_target_": "mypkg.samplers.Mine"}}, "here")
+    monkeypatch.setenv(TRUST_ENV, "my pkg")
+    with pytest.raises(ValueError, match="'my pkg' is not a module prefix"):
+        check_targets(config, "here")
+
+
+def test_a_run_with_your_own_sampler_resumes_once_its_module_is_trusted(tmp_path, monkeypatch):
+    monkeypatch.delenv(TRUST_ENV, raising=False)
+    own = [*SMALL, "sampler._target_=_own_sampler.OwnUniformSampler"]
+    training.train(_compose(own), tmp_path)
+    with pytest.raises(ValueError, match="'_own_sampler.OwnUniformSampler'"):
+        training.train(_compose([*own, f"resume={tmp_path}"]), tmp_path)
+    monkeypatch.setenv(TRUST_ENV, "_own_sampler")
+    progress = training.train(_compose([*own, f"resume={tmp_path}"]), tmp_path)
+    assert progress.frames == 400
+
+
+def test_a_checkpoint_holds_only_json_and_memmaps(checkpointed_run):
+    for checkpoint in checkpoints(checkpointed_run):
+        files = [p for p in checkpoint.rglob("*") if p.is_file()]
+        assert files and all(p.name.endswith(DATA_SUFFIXES) for p in files), files
+        assert (checkpoint / INTEGRITY_FILE).is_file() and is_verified(checkpoint)
+
+
+@pytest.mark.parametrize("storage", ["tensor", "memmap"])
+@pytest.mark.parametrize("prefetch", [0, 2])
+def test_the_replay_buffer_round_trips_as_data(tmp_path, storage, prefetch):
+    def buffer(name):
+        size = 300
+        store = LazyTensorStorage(size) if storage == "tensor" else None
+        store = store or LazyMemmapStorage(size, scratch_dir=tmp_path / name)
+        sampler = IntervalSampler(T=2, selected_batches=2, uniform_batches=1)
+        return TensorDictReplayBuffer(
+            storage=store,
+            sampler=sampler,
+            batch_size=16,
+            prefetch=prefetch or None,
+            generator=torch.Generator().manual_seed(1),
+        )
+
+    rows = torch.arange(400.0)
+    data = TensorDict(
+        observation=rows[:, None].expand(400, 3).clone(),
+        next=TensorDict(reward=torch.sin(rows)[:, None], batch_size=[400]),
+        batch_size=[400],
+    )
+    source, target = buffer("a"), buffer("b")
+    source.extend(data[:250])
+    for _ in range(4):  # the sampler's phase, the generator and the prefetch queue move on
+        source.sample()
+    data_checkpoint(rb=source).save(tmp_path / "c")
+    files = [p for p in (tmp_path / "c").rglob("*") if p.is_file()]
+    assert all(p.name.endswith(DATA_SUFFIXES) for p in files), files  # no pickle written
+    data_checkpoint(rb=target).load(tmp_path / "c")
+    assert len(target) == 250 and target.sampler.batches_drawn == source.sampler.batches_drawn
+    for rb in (source, target):
+        rb.extend(data[250:])  # wraps around the capacity of 300
+    for _ in range(6):
+        a, b = source.sample(), target.sample()
+        assert torch.equal(a["observation"], b["observation"])
+        assert torch.equal(a["next", "reward"], b["next", "reward"])
+    if storage == "memmap":  # restored into its own scratch_dir, not into the checkpoint
+        assert str(tmp_path / "b") in target.storage._storage["observation"].filename
+
+
+# --------------------------------------------------------------------------- damage
+
+
+def truncate(path: Path) -> None:
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+
+
+def zero_fill(path: Path) -> None:
+    path.write_bytes(bytes(path.stat().st_size))
+
+
+ACTOR_WEIGHT = "actor_network_params.module.0.module.0.weight"
+FILES = {  # one file of each kind, in a checkpoint
+    "weight": lambda c: stored_tensor(c, "learner.loss_module", ACTOR_WEIGHT),
+    "reward memmap": lambda c: stored_tensor(c, "replay_buffer", "next.reward"),
+    "state file": lambda c: component(c, "progress") / "state.json",
+    "rng state": lambda c: stored_tensor(c, "rng", "torch_cpu"),
+}
+
+
+@pytest.mark.parametrize("damage", [truncate, zero_fill], ids=["truncated", "zero-filled"])
+@pytest.mark.parametrize("kind", list(FILES))
+def test_a_damaged_file_is_refused_and_the_previous_checkpoint_used(run_copy, kind, damage):
+    older, newer = checkpoints(run_copy)
+    for checkpoint in (newer, older):
+        damage(FILES[kind](checkpoint))
+        found, failures = find_checkpoint(run_copy)
+        name = FILES[kind](checkpoint).relative_to(checkpoint).as_posix()
+        assert name in str(failures[-1]) and "is damaged" in str(failures[-1]), failures
+        if checkpoint == newer:  # skipped for the previous one, which verifies
+            assert found == older == latest_checkpoint(run_copy)
+    with pytest.raises(ValueError, match="verifies") as err:
+        training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
+    print(err.value)
+    assert str(newer) in str(err.value) and str(older) in str(err.value)
+    assert "Nothing was loaded" in str(err.value)
+
+
+def _add_file(c: Path) -> None:
+    (component(c, "noise") / "state" / "extra.memmap").write_bytes(b"\0" * 8)
+
+
+def _remove_file(c: Path) -> None:
+    next((component(c, "learner.optimizer") / "state").glob("*.memmap")).unlink()
+
+
+def _unseal(c: Path) -> None:
+    (c / INTEGRITY_FILE).unlink()  # killed between TorchRL's publish and the seal
+
+
+def _tear_record(c: Path) -> None:
+    truncate(c / INTEGRITY_FILE)
+
+
+@pytest.mark.parametrize(
+    ("fault", "message"),
+    [
+        (_add_file, "which its record does not list"),
+        (_remove_file, "which its record lists"),
+        (_unseal, "has no integrity record"),
+        (_tear_record, "unreadable integrity record"),
+    ],
+    ids=["added file", "removed file", "no record", "torn record"],
+)
+def test_an_unverifiable_newest_checkpoint_is_skipped(run_copy, fault, message):
+    older, newer = checkpoints(run_copy)
+    fault(newer)
+    found, failures = find_checkpoint(run_copy)
+    assert found == older and len(failures) == 1 and message in str(failures[0]), failures
+
+
+def test_a_resume_past_a_damaged_checkpoint_says_so_and_matches_the_run(
+    checkpointed_run, run_copy, caplog
+):
+    older, newer = checkpoints(run_copy)
+    zero_fill(FILES["reward memmap"](newer))
+    (run_copy / "finished.json").unlink()
+    with caplog.at_level(logging.WARNING):
+        progress = training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
+    assert progress.frames == 400
+    assert "is damaged" in caplog.text and f"resuming from '{older}', which verifies" in caplog.text
+    print(caplog.text)
+    kept = checkpoint_dir(run_copy) / SET_ASIDE_DIR / newer.name
+    assert kept.is_dir() and not is_verified(kept)  # moved aside, never deleted
+    attempts = [json.loads(line) for line in (run_copy / "attempts.jsonl").read_text().splitlines()]
+    assert [a["event"] for a in attempts][-3:] == ["set-aside", "resume", "finished"]
+    assert "is damaged" in attempts[-3]["reason"]
+    assert _metrics(run_copy) == _metrics(checkpointed_run)  # frames 200-400 trained again
+    assert is_verified(latest_checkpoint(run_copy))
+
+
+def test_auto_resume_with_no_verified_checkpoint_sets_them_aside_and_starts_afresh(
+    checkpointed_run, run_copy, caplog
+):
+    for checkpoint in checkpoints(run_copy):
+        truncate(FILES["weight"](checkpoint))
+    (run_copy / "finished.json").unlink()
+    with caplog.at_level(logging.WARNING):
+        progress = training.train(_compose([*SMALL, "resume=auto"]), run_copy)
+    assert progress.frames == 400 and "starting afresh" in caplog.text
+    aside = sorted(p.name for p in (checkpoint_dir(run_copy) / SET_ASIDE_DIR).iterdir())
+    assert aside == ["checkpoint-000000000200", "checkpoint-000000000400"]
+    attempts = [json.loads(line) for line in (run_copy / "attempts.jsonl").read_text().splitlines()]
+    assert [a["event"] for a in attempts][-4:] == ["set-aside", "set-aside", "start", "finished"]
+    assert _metrics(run_copy) == _metrics(checkpointed_run)  # the same seed, afresh
+
+
+def test_pruning_keeps_the_newest_verified_checkpoint(tmp_path):
+    rotation = SealedRotation(tmp_path / "r", keep_last=2)
+    first = rotation.save(Checkpoint(progress={"n": 1}), step=1)
+    unsealed = CheckpointRotation(tmp_path / "r", keep_last=10)  # saves killed before the seal
+    for n in (2, 3):
+        unsealed.save(Checkpoint(progress={"n": n}), step=n)
+    shutil.copytree(tmp_path / "r", tmp_path / "control")
+    dropped = CheckpointRotation(tmp_path / "control", keep_last=2).prune()
+    assert [p.name for p in dropped] == [first.name]
+    assert rotation.prune() == ()  # TorchRL's rule would drop the only good one
+    assert [p.name[-1] for p in rotation.checkpoints()] == ["1", "2", "3"]
+    rotation.save(Checkpoint(progress={"n": 4}), step=4)  # a new good one: the rule resumes
+    assert [p.name[-1] for p in rotation.checkpoints()] == ["3", "4"]
+
+
+# --------------------------------------------------------------------------- overrides
+
+
+def test_a_resume_override_equal_to_the_default_is_refused(run_copy):
+    # The issue's case: saved with batch 32 and seed 3; asked for 256 and 0, both defaults.
+    edit_config(run_copy, lambda config: config.update(seed=3))
+    typed = ["optim.batch_size=256", "seed=0", f"resume={run_copy}"]
+    with pytest.raises(ValueError, match="different config") as err:
+        resume_run_config(_compose(typed), overrides=typed)
+    print(err.value)
+    assert "optim.batch_size: 32 in the checkpoint, 256 asked" in str(err.value)
+    assert "seed: 3 in the checkpoint, 0 asked" in str(err.value)
+    for group in ("env=halfcheetah", "algo=ddpg", "sampler=uniform"):  # the default options
+        typed = [group, "algo=td3" if group == "algo=ddpg" else "seed=3", f"resume={run_copy}"]
+        if group == "env=halfcheetah":
+            with pytest.raises(ValueError, match="env.name: 'Pendulum-v1' in the checkpoint"):
+                resume_run_config(_compose(typed), overrides=typed)
+        elif group == "algo=ddpg":
+            with pytest.raises(ValueError, match="algo._target_: "):
+                resume_run_config(_compose(typed), overrides=typed)
+        else:  # sampler=uniform agrees with this run, and so does seed=3
+            assert resume_run_config(_compose(typed), overrides=typed).seed == 3
+    agreeing = [*SMALL, "seed=3", "env=pendulum", "algo=ddpg", f"resume={run_copy}"]
+    assert resume_run_config(_compose(agreeing), overrides=agreeing).optim.batch_size == 32
+
+
+def test_the_script_refuses_a_default_valued_resume_override(checkpointed_run, tmp_path):
+    args = [f"resume={checkpointed_run}", "optim.batch_size=256", "seed=0"]
+    out = subprocess.run(
+        [sys.executable, str(SCRIPT), *args, f"hydra.run.dir={tmp_path / 'h'}"],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=tmp_path,
+    )
+    assert out.returncode == 1, out.stderr[-2000:]
+    assert "optim.batch_size: 32 in the checkpoint, 256 asked" in out.stderr, out.stderr[-2000:]
+    assert "seed:" not in out.stderr  # seed=0 agrees with this run
+
+
+# --------------------------------------------------------------------------- export
+
+
+def test_export_copies_regular_files_and_skips_symlinks(tmp_path):
+    run = tmp_path / "multirun" / "0"
+    write_run(run)
+    secret = tmp_path / "secret.txt"
+    secret.write_text("root:x:0:0\n")
+    os.symlink(secret, run / "metrics" / "scalars" / "passwd.csv")
+    os.symlink(secret, run / "batch_rewards.csv")
+    os.symlink(tmp_path, run / "metrics" / "elsewhere")  # a link to a folder
+    with pytest.warns(UserWarning) as caught:
+        copied, _ = export_runs(tmp_path / "multirun", tmp_path / "docs")
+    messages = [str(w.message) for w in caught]
+    print(messages)
+    assert copied == [tmp_path / "docs" / "0"]
+    assert any("passwd.csv is a symbolic link; not copied" in m for m in messages)
+    assert any("batch_rewards.csv is a symbolic link; not copied" in m for m in messages)
+    assert any("elsewhere is a symbolic link; not copied" in m for m in messages)
+    out = tmp_path / "docs" / "0"
+    assert not (out / "metrics" / "scalars" / "passwd.csv").exists()
+    assert not (out / "batch_rewards.csv").exists() and not (out / "metrics" / "elsewhere").exists()
+    assert (out / "metrics" / "scalars" / "eval" / "reward.csv").is_file()
+    assert not any(p.is_symlink() for p in out.rglob("*"))
