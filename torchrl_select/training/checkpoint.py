@@ -43,6 +43,7 @@ import logging
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from itertools import takewhile
 from pathlib import Path
 from typing import Any
 
@@ -391,10 +392,12 @@ def _option_keys(group: str, option: str | None, package: str | None) -> set[str
         if option is None or not path.is_file():
             continue
         lines = path.read_text(encoding="utf-8").splitlines()
-        marks = (line.split("@package", 1)[1].strip() for line in lines if "@package" in line)
-        header = next(marks, None)
+        comments = takewhile(lambda x: not x.strip() or x.lstrip().startswith("#"), lines)
+        marks = (line.split("@package", 1)[1].strip() for line in comments if "@package" in line)
+        header = next(marks, None)  # Hydra's '# @package' header, in the leading comments
         content = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
-        written = set(_flat({k: v for k, v in content.items() if k != "defaults"}))
+        if isinstance(content, dict):
+            written = set(_flat({k: v for k, v in content.items() if k != "defaults"}))
         break
     node = package or header or group.replace("/", ".")
     node = "" if node == "_global_" else node.removeprefix("_global_.")

@@ -40,6 +40,7 @@ SET_ASIDE_DIR = "set_aside"  #: ``checkpoints/set_aside/``: checkpoints that fai
 KNOWN_ADAPTERS = ("torchrl.json", "torchrl.state_dict", "torchrl_select.replay_buffer")
 LEGACY_ADAPTER = "torchrl.dump_load"  # what TorchRL's default used for the buffer: pickles
 _CHUNK = 1 << 20
+_STAGED_RECORD = f".{INTEGRITY_FILE}.tmp"  # a seal cut off before its rename
 
 
 class UnverifiedCheckpoint(ValueError):
@@ -76,7 +77,7 @@ def _files(checkpoint: Path) -> dict[str, Path]:
                 f"holds a symbolic link, {path.relative_to(checkpoint).as_posix()!r}: a "
                 "checkpoint holds regular files only.",
             )
-        if path.is_file() and path.name != INTEGRITY_FILE:
+        if path.is_file() and path.name not in (INTEGRITY_FILE, _STAGED_RECORD):
             files[path.relative_to(checkpoint).as_posix()] = path
     return files
 
@@ -112,7 +113,7 @@ def seal(checkpoint: str | Path) -> Path:
         },
     }
     target = checkpoint / INTEGRITY_FILE
-    staged = checkpoint / f".{INTEGRITY_FILE}.tmp"
+    staged = checkpoint / _STAGED_RECORD
     staged.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n", encoding="utf-8")
     os.replace(staged, target)
     return target
