@@ -220,8 +220,11 @@ def test_a_checkpoint_holds_only_json_and_memmaps(checkpointed_run):
 
 
 @pytest.mark.parametrize("storage", ["tensor", "memmap"])
-@pytest.mark.parametrize("prefetch", [0, 2])
+@pytest.mark.parametrize("prefetch", [0, 1, 3])
 def test_the_replay_buffer_round_trips_as_data(tmp_path, storage, prefetch):
+    # With prefetch >= 2, TorchRL runs that many worker threads on the buffer's one generator,
+    # so which batch gets which draws varies from run to run, checkpoint or not: there, only
+    # the saved queue itself is compared.
     def buffer(name):
         size = 300
         store = LazyTensorStorage(size) if storage == "tensor" else None
@@ -252,7 +255,7 @@ def test_the_replay_buffer_round_trips_as_data(tmp_path, storage, prefetch):
     assert len(target) == 250 and target.sampler.batches_drawn == source.sampler.batches_drawn
     for rb in (source, target):
         rb.extend(data[250:])  # wraps around the capacity of 300
-    for _ in range(6):
+    for _ in range(6 if prefetch < 2 else prefetch):  # the queued batches first
         a, b = source.sample(), target.sample()
         assert torch.equal(a["observation"], b["observation"])
         assert torch.equal(a["next", "reward"], b["next", "reward"])
