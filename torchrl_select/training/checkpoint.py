@@ -5,15 +5,22 @@ A checkpoint is a :class:`~torchrl.checkpoint.Checkpoint` written by a
 every ``checkpoint_every`` collected frames, when the run ends, and when the process gets
 SIGTERM or Ctrl-C (:class:`~torchrl.checkpoint.StopOnSignal`: the loop finishes its batch,
 saves and stops). TorchRL stages each checkpoint in a hidden directory and renames it into
-place, and its rotation keeps the last :data:`KEEP_LAST`, so a half-written checkpoint is
-never the one resumed. It holds:
+place, so a half-written checkpoint is never the one resumed; then ``integrity.json`` seals
+it (:mod:`~torchrl_select.training.integrity`), and the rotation keeps the last
+:data:`KEEP_LAST` and the newest one that verifies. Every component is data: tensors in
+memmaps, read with ``allow_pickle=False``, and JSON (:mod:`~torchrl_select.training.safe_state`).
+A resume verifies the newest checkpoint before reading anything from it, falls back to the
+newest one that verifies (saying so, and moving the others to ``checkpoints/set_aside/``), and
+instantiates only allow-listed ``_target_`` s (:mod:`~torchrl_select.training.targets`). It
+holds:
 
 * ``config`` — the run's config, unresolved (what :func:`resume_run_config` resumes);
 * ``learner.<name>`` — every module (the loss: actor, critic and their targets) and optimizer
   of the learner;
 * ``noise`` — the exploration module (its annealing position);
 * ``collector`` — frame and iteration counters, env transforms, policy weights;
-* ``replay_buffer`` — ``rb.dumps``: storage, sampler and writer state, the buffer's generator;
+* ``replay_buffer`` — ``rb.state_dict()``: storage, sampler and writer state, the buffer's
+  generator, prefetched batches (:class:`~torchrl_select.training.safe_state.ReplayBufferAdapter`);
 * ``rng`` — Python, NumPy and torch generators (:class:`~torchrl.checkpoint.GlobalRNGState`);
 * ``envs`` — the Gymnasium generators of the training and evaluation envs (:class:`EnvStates`);
 * ``progress`` — the loop's :class:`~torchrl_select.training.loop.Progress` record;
@@ -34,7 +41,9 @@ import dataclasses
 import json
 import logging
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from itertools import takewhile
 from pathlib import Path
 from typing import Any
 
@@ -53,7 +62,15 @@ from torchrl.checkpoint import (
 )
 from torchrl.envs import EnvBase, Transform, TransformedEnv
 
-from torchrl_select.training.records import FINISHED_FILE
+from torchrl_select.training.integrity import (
+    SealedRotation,
+    UnverifiedCheckpoint,
+    set_aside,
+    verify,
+)
+from torchrl_select.training.records import FINISHED_FILE, log_attempt
+from torchrl_select.training.safe_state import data_checkpoint
+from torchrl_select.training.targets import CONF_DIR, check_targets, config_dirs
 
 log = logging.getLogger(__name__)
 
@@ -92,25 +109,76 @@ def checkpoint_dir(run_dir: str | Path) -> Path:
     return Path(run_dir) / CHECKPOINT_DIR
 
 
+def _rotation_dir(run_dir: str | Path) -> Path:
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise ValueError(f"Config key 'resume': run directory {str(run_dir)!r} does not exist.")
+    return run_dir if run_dir.name == CHECKPOINT_DIR else checkpoint_dir(run_dir)
+
+
+def find_checkpoint(
+    run_dir: str | Path,
+) -> tuple[Path | None, list[UnverifiedCheckpoint]]:
+    """The newest complete checkpoint of ``run_dir`` that verifies, and the newer ones that fail.
+
+    Complete means TorchRL published it (its manifest is whole); it verifies when its files
+    match its integrity record (:func:`~torchrl_select.training.integrity.verify`).
+
+    Args:
+        run_dir: a run directory (the value of ``resume``) or its ``checkpoints`` folder.
+
+    Returns:
+        ``(checkpoint, failures)``: the checkpoint, or ``None`` when none verifies, and one
+        :class:`~torchrl_select.training.integrity.UnverifiedCheckpoint` for each newer
+        checkpoint (for all of them when none verifies), newest first.
+    """
+    directory = _rotation_dir(run_dir)
+    failures = []
+    for path in reversed(CheckpointRotation(directory, keep_last=KEEP_LAST).checkpoints()):
+        try:
+            verify(path)
+        except UnverifiedCheckpoint as failure:
+            failures.append(failure)
+            continue
+        return path, failures
+    return None, failures
+
+
 def latest_checkpoint(run_dir: str | Path) -> Path:
-    """The newest complete checkpoint of ``run_dir``; raises ``ValueError`` when it has none.
+    """The newest complete checkpoint of ``run_dir`` that verifies; ``ValueError`` if none.
 
     Args:
         run_dir: a run directory (the value of ``resume``) or its ``checkpoints`` folder.
     """
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise ValueError(f"Config key 'resume': run directory {str(run_dir)!r} does not exist.")
-    directory = run_dir if run_dir.name == CHECKPOINT_DIR else checkpoint_dir(run_dir)
-    latest = CheckpointRotation(directory, keep_last=KEEP_LAST).latest()  # complete ones only
-    if latest is None:
+    path, failures = find_checkpoint(run_dir)
+    if path is not None:
+        return path
+    directory = _rotation_dir(run_dir)
+    if not failures:
         found = sorted(p.name for p in directory.glob("*")) if directory.is_dir() else []
         raise ValueError(
             f"Config key 'resume': no complete checkpoint in {str(directory)!r} "
             f"(found {found or 'nothing'}); a run writes one every 'checkpoint_every' "
             "frames and on SIGTERM/Ctrl-C."
         )
-    return latest
+    raise ValueError(_none_verifies(directory, failures))
+
+
+def _none_verifies(directory: Path, failures: list[UnverifiedCheckpoint]) -> str:
+    listed = "\n  ".join(str(failure) for failure in failures)
+    if any(failure.legacy for failure in failures):
+        advice = (
+            "Finish this run with the code that wrote it (attempts.jsonl names its commit: "
+            "'git worktree add <dir> <commit>'), or move "
+            f"{str(directory)!r} aside to start the run afresh."
+        )
+    else:
+        advice = (
+            "Nothing was loaded. Restore the files from a copy of the run, or move "
+            f"{str(directory)!r} aside to start afresh (resume=auto does that itself)."
+        )
+    head = f"Config key 'resume': no checkpoint in {str(directory)!r} verifies:"
+    return f"{head}\n  {listed}\n{advice}"
 
 
 AUTO_RESUME = "auto"  #: ``resume=auto``: continue this run directory if it holds a checkpoint
@@ -121,12 +189,18 @@ def auto_resume_decision(run_dir: str | Path, total_frames: int) -> str:
 
     ``resume=auto`` makes a job idempotent, so a sweep relaunched into the same sweep directory
     (after the session, the node or a Slurm requeue ended it) continues where it stopped: a run
-    whose ``finished.json`` covers ``total_frames`` is left as it is, one with a complete
-    checkpoint resumes from it, any other starts afresh.
+    whose ``finished.json`` covers ``total_frames`` is left as it is, one with a checkpoint
+    that verifies resumes from it, any other starts afresh (and :func:`set_aside_unverified`
+    moves its failed checkpoints aside first).
 
     Args:
         run_dir: the job's run directory.
         total_frames: the ``collector.total_frames`` asked for.
+
+    Raises:
+        ValueError: ``finished.json`` is unreadable, or the checkpoints were written by older
+            code (TorchRL's pickle-based buffer format): resume=auto neither loads nor
+            discards them.
 
     Examples:
         >>> import tempfile
@@ -141,21 +215,68 @@ def auto_resume_decision(run_dir: str | Path, total_frames: int) -> str:
             raise ValueError(f"resume=auto: unreadable {str(finished)!r} ({err}).") from err
         if frames >= total_frames:
             return "finished"
-    try:
-        latest_checkpoint(run_dir)
-    except ValueError:
+    if not Path(run_dir).is_dir():
         return "fresh"
-    return "resume"
+    path, failures = find_checkpoint(run_dir)
+    if path is not None:
+        return "resume"
+    if any(failure.legacy for failure in failures):
+        raise ValueError(_none_verifies(checkpoint_dir(run_dir), failures))
+    return "fresh"
+
+
+def set_aside_unverified(run_dir: str | Path, resumed: Path | None = None) -> list[Path]:
+    """Moves every checkpoint newer than ``resumed`` that fails verification to ``set_aside/``.
+
+    Each move is logged (warning) and recorded in ``attempts.jsonl`` (event ``set-aside``,
+    with the reason), so a job that resumed from an older checkpoint, or started afresh,
+    says why. Nothing is deleted.
+
+    Args:
+        run_dir: the run directory.
+        resumed: the checkpoint being resumed, or ``None`` (a fresh start: all failures).
+
+    Returns:
+        The new paths of the checkpoints set aside.
+    """
+    if not Path(run_dir).is_dir():
+        return []
+    path, failures = find_checkpoint(run_dir)
+    if path != resumed:
+        raise ValueError(f"The checkpoints of {str(run_dir)!r} changed during the resume.")
+    moved = []
+    for failure in failures:
+        target = set_aside(failure.path)
+        then = f"resuming from {str(resumed)!r}, which verifies" if resumed else "starting afresh"
+        log.warning("%s Moved it to %s; %s.", failure, target, then)
+        log_attempt(
+            run_dir,
+            "set-aside",
+            _frame_of(failure.path),
+            checkpoint=failure.path.name,
+            moved_to=str(target),
+            reason=failure.reason,
+        )
+        moved.append(target)
+    return moved
+
+
+def _frame_of(path: Path) -> int:
+    step = path.name.rpartition("-")[2]
+    return int(step) if step.isdigit() else 0
 
 
 def resume_run_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -> DictConfig:
     """The config of the run ``cfg.resume`` names: its saved config plus allowed overrides.
 
     Under Hydra, ``resume=<run dir>`` alone continues the run as it was configured, and a
-    command line that repeats the original overrides is accepted too. Outside Hydra (no
-    ``overrides``), ``cfg`` itself is the request. Either way, a value that differs from the
-    saved config, other than the keys in :data:`RESUME_MAY_CHANGE`, raises ``ValueError``
-    naming each key with its saved and requested value.
+    command line that repeats the original overrides is accepted too. Every override typed,
+    other than the keys in :data:`RESUME_MAY_CHANGE`, must agree with the saved config, even
+    one equal to the default: ``key=value`` is compared at ``key``, ``group=option`` at every
+    key the option sets. Outside Hydra (no ``overrides``), ``cfg`` itself is the request, all
+    of it. A disagreement raises ``ValueError`` naming each key with its saved and requested
+    value. Before that, every ``_target_`` of the saved config is checked against the
+    allow-list (:func:`~torchrl_select.training.targets.check_targets`).
 
     Args:
         cfg: the config composed for this invocation (``resume`` set).
@@ -170,6 +291,7 @@ def resume_run_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -
         saved = Checkpoint.read_component(path, "config")
     except (KeyError, CheckpointError, OSError, ValueError) as err:
         raise ValueError(f"Checkpoint {str(path)!r} has no readable config: {err}") from err
+    check_targets(saved, str(path))  # before anything could instantiate it
     if overrides is None:
         from hydra.core.hydra_config import HydraConfig
 
@@ -182,32 +304,107 @@ def resume_run_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -
             OmegaConf.update(resumed, key, OmegaConf.select(cfg, key), merge=False)
         return resumed
     allowed = [o for o in overrides if _override_key(o) in RESUME_MAY_CHANGE]
-    if len(allowed) < len(overrides):  # the command line restates a config: it must agree
-        requested = _requested(cfg, allowed)
-        _check_same_config(
-            {k: v for k, v in _flat(saved).items() if k in requested}, requested, path
-        )
+    typed = [o for o in overrides if _override_key(o) not in RESUME_MAY_CHANGE]
+    if typed:  # the command line restates (part of) a config: it must agree
+        keys = _typed_keys(typed, allowed)
+        asked = _flat(OmegaConf.to_container(cfg, resolve=False))
+        _check_same_config(_within(_flat(saved), keys), _within(asked, keys), path)
     resumed = resume_config(cfg, path, overrides=allowed)
     resumed.resume = str(cfg.resume)
     return resumed
 
 
-def _requested(cfg: DictConfig, allowed: list[str]) -> dict[str, Any]:
-    """The flat keys the command line sets: ``cfg`` against the defaults it was composed from."""
-    asked = _flat(OmegaConf.to_container(cfg, resolve=False))
-    from hydra import compose
+def _within(flat: dict[str, Any], keys: set[str]) -> dict[str, Any]:
+    """The entries of ``flat`` at or below any of ``keys``."""
+    return {
+        k: v for k, v in flat.items() if any(k == key or k.startswith(f"{key}.") for key in keys)
+    }
+
+
+@contextmanager
+def _composer() -> Iterator[Any]:
+    """Yields ``compose(overrides)`` on this run's primary config (Hydra's, or ``conf/``)."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
     from hydra.core.hydra_config import HydraConfig
 
-    if not HydraConfig.initialized():  # overrides given in code: every key counts
-        return asked
-    defaults = _flat(
-        OmegaConf.to_container(compose(HydraConfig.get().job.config_name, allowed), resolve=False)
-    )
-    return {
-        k: asked.get(k, "<absent>")
-        for k in asked.keys() | defaults.keys()
-        if asked.get(k, "<absent>") != defaults.get(k, "<absent>")
-    }
+    name = HydraConfig.get().job.config_name if HydraConfig.initialized() else "config"
+    if GlobalHydra.instance().is_initialized():
+        yield lambda overrides: compose(name, overrides)
+        return
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        yield lambda overrides: compose(name, overrides)
+
+
+def _typed_keys(typed: list[str], allowed: list[str]) -> set[str]:
+    """The config keys the ``typed`` overrides set, whatever their values.
+
+    ``key=value`` (and ``+key``, ``~key``) sets ``key``. ``group=option`` sets the group's
+    node (``env``, or its ``@package``) whole, every key written in the option's file (a
+    ``_global_`` preset's keys at the root), and every key whose value the option changes
+    (composing with the option and without the group), which covers the presets it pulls in.
+    """
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    parsed = OverridesParser.create().parse_overrides(typed)
+    keys: set[str] = set()
+    with _composer() as compose:
+
+        def flat(overrides: list[str]) -> dict[str, Any]:
+            return _flat(OmegaConf.to_container(compose(overrides), resolve=False))
+
+        groups = set(GlobalHydra.instance().config_loader().list_groups(""))
+        for line, override in zip(typed, parsed, strict=True):
+            name = override.key_or_group
+            if override.is_hydra_override():
+                continue
+            if name not in groups and "/" not in name:
+                keys.add(name)
+                continue
+            option = override.value() if isinstance(override.value(), str) else None
+            keys.update(_option_keys(name, option, override.package))
+            try:
+                with_option = flat([*allowed, line])
+            except (HydraException, OmegaConfBaseException):  # it needs the other overrides:
+                keys.update(flat([*allowed, *typed]))  # compare the whole config then
+                continue
+            try:
+                without_option = flat([*allowed, f"~{name}"])
+            except (HydraException, OmegaConfBaseException):  # a group that cannot be left out
+                without_option = flat(allowed)
+            keys.update(
+                k
+                for k in with_option.keys() | without_option.keys()
+                if with_option.get(k, _ABSENT) != without_option.get(k, _ABSENT)
+            )
+    return keys
+
+
+def _option_keys(group: str, option: str | None, package: str | None) -> set[str]:
+    """The group's package node and the keys written in ``<group>/<option>.yaml``."""
+    header = None
+    written: set[str] = set()
+    for conf_dir in config_dirs():
+        path = conf_dir / group / f"{option}.yaml"
+        if option is None or not path.is_file():
+            continue
+        lines = path.read_text(encoding="utf-8").splitlines()
+        comments = takewhile(lambda x: not x.strip() or x.lstrip().startswith("#"), lines)
+        marks = (line.split("@package", 1)[1].strip() for line in comments if "@package" in line)
+        header = next(marks, None)  # Hydra's '# @package' header, in the leading comments
+        content = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
+        if isinstance(content, dict):
+            written = set(_flat({k: v for k, v in content.items() if k != "defaults"}))
+        break
+    node = package or header or group.replace("/", ".")
+    node = "" if node == "_global_" else node.removeprefix("_global_.")
+    return {f"{node}.{key}" if node else key for key in written} | ({node} if node else set())
+
+
+_ABSENT = object()
 
 
 def _check_same_config(saved: dict, requested: dict, path: Path) -> None:
@@ -376,7 +573,7 @@ class RunCheckpoints:
         )
         if logger is not None:
             components["logger"] = logger
-        self.checkpoint = Checkpoint(**components)
+        self.checkpoint = data_checkpoint(**components)  # no component can hold code
         every = cfg.checkpoint_every
         self.runner = RunCheckpointer(
             self.checkpoint,
@@ -384,11 +581,17 @@ class RunCheckpoints:
             interval=every if every > 0 else sys.maxsize,
             keep_last=KEEP_LAST,
             optional=("logger",),  # a run may resume with another logger backend
-            resume_path=latest_checkpoint(cfg.resume) if cfg.resume else None,
+            resume_path=latest_checkpoint(cfg.resume) if cfg.resume else None,  # verified
         )
+        if self.runner.rotation is not None:  # seal each save; never prune the last good one
+            directory = self.runner.rotation.directory
+            self.runner.rotation = SealedRotation(directory, keep_last=KEEP_LAST)
 
     def restore(self) -> bool:
-        """Restores every component from the latest checkpoint when resuming.
+        """Restores every component from the newest verified checkpoint when resuming.
+
+        Newer checkpoints that fail verification are moved to ``checkpoints/set_aside/``
+        first, each with a warning naming the file that failed.
 
         Returns:
             Whether a checkpoint was restored (``False`` for a fresh run).
@@ -399,6 +602,7 @@ class RunCheckpoints:
         path = self.runner.resume_path
         if path is None:
             return False
+        set_aside_unverified(self.run_dir, resumed=path)  # newer ones that fail: say so, keep
         try:
             self.runner.restore()
         except (CheckpointError, KeyError, RuntimeError, OSError, ValueError) as err:
