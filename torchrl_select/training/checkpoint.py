@@ -62,6 +62,7 @@ from torchrl.checkpoint import (
 )
 from torchrl.envs import EnvBase, Transform, TransformedEnv
 
+from torchrl_select.training.diskspace import CheckpointSpaceError, clear_stale
 from torchrl_select.training.integrity import (
     SealedRotation,
     UnverifiedCheckpoint,
@@ -574,6 +575,8 @@ class RunCheckpoints:
         if logger is not None:
             components["logger"] = logger
         self.checkpoint = data_checkpoint(**components)  # no component can hold code
+        if cfg.resume:  # before choosing a checkpoint: a cut-off save may have left a backup
+            clear_stale(checkpoint_dir(cfg.resume))
         every = cfg.checkpoint_every
         self.runner = RunCheckpointer(
             self.checkpoint,
@@ -623,5 +626,13 @@ class RunCheckpoints:
         return True
 
     def save(self, frame: int, *, force: bool = False) -> Path | None:
-        """Saves when ``checkpoint_every`` frames have passed, or now with ``force``."""
-        return self.runner.save(frame, force=force)
+        """Saves when ``checkpoint_every`` frames have passed, or now with ``force``.
+
+        A save the disk has no room for is logged as an error and skipped (training goes on,
+        and the next collector batch tries again); the previous checkpoints stay.
+        """
+        try:
+            return self.runner.save(frame, force=force)
+        except CheckpointSpaceError as err:
+            log.error("Checkpoint at frame %d not written: %s.", frame, err.strerror)
+            return None

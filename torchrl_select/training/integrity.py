@@ -20,6 +20,7 @@ that nothing in it is read as code (:mod:`torchrl_select.training.safe_state`).
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import os
@@ -29,6 +30,12 @@ from typing import Any
 
 from torchrl.checkpoint import Checkpoint, CheckpointError, CheckpointOptions, CheckpointRotation
 
+from torchrl_select.training.diskspace import (
+    CheckpointSpaceError,
+    check_space,
+    clear_stale,
+    estimated_bytes,
+)
 from torchrl_select.training.safe_state import DATA_SUFFIXES
 
 INTEGRITY_FILE = "integrity.json"
@@ -297,7 +304,14 @@ class SealedRotation(CheckpointRotation):
         components: Collection[str] | None = None,
         component_options: Mapping[str, CheckpointOptions] | None = None,
     ) -> Path:
-        """Saves a checkpoint at ``step``, seals it, then applies the retention policy."""
+        """Saves a checkpoint at ``step``, seals it, then applies the retention policy.
+
+        Raises:
+            CheckpointSpaceError: the disk lacks room for it (checked before writing, or hit
+                while writing); what the attempt staged is removed, older checkpoints stay.
+        """
+        clear_stale(self.directory)
+        check_space(self.directory, estimated_bytes(checkpoint.components))
         self._publishing = True  # TorchRL prunes right after publishing: not before the seal
         try:
             path = super().save(
@@ -307,6 +321,11 @@ class SealedRotation(CheckpointRotation):
                 components=components,
                 component_options=component_options,
             )
+        except OSError as err:
+            clear_stale(self.directory)
+            if err.errno == errno.ENOSPC and not isinstance(err, CheckpointSpaceError):
+                raise CheckpointSpaceError(errno.ENOSPC, f"Disk full while saving: {err}") from err
+            raise
         finally:
             self._publishing = False
         seal(path)

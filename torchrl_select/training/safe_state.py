@@ -25,7 +25,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from tensordict import TensorDict
+import torch
+from tensordict import TensorDict, TensorDictBase
 from torchrl.checkpoint import (
     Checkpoint,
     CheckpointError,
@@ -153,8 +154,8 @@ class ReplayBufferAdapter(SafeStateDictAdapter):
     stored as the batch's own state dict. Restoring initialises an empty lazy storage from the
     saved first row (so a memmap storage is allocated in its ``scratch_dir``, as TorchRL's
     storage checkpointer does) and then calls ``ReplayBuffer.load_state_dict``, which copies
-    the rows in place and requeues the prefetched batches. The checkpoint is as large as the
-    storage's capacity, as with TorchRL's ``dumps``.
+    the rows in place and requeues the prefetched batches. Only the filled rows are saved
+    (TorchRL's ``dumps`` writes the whole capacity), so the checkpoint grows with the data.
 
     Examples:
         >>> import tempfile, torch
@@ -188,6 +189,7 @@ class ReplayBufferAdapter(SafeStateDictAdapter):
         if args or kwargs:
             raise TypeError("The replay-buffer checkpoint adapter takes no save options.")
         state = component.state_dict()
+        state["_storage"] = _filled_rows(component.storage, state["_storage"])
         prefetch = state.get("_prefetch_state")
         if prefetch is not None:
             prefetch["queue"] = [
@@ -215,9 +217,43 @@ class ReplayBufferAdapter(SafeStateDictAdapter):
                 (TensorDict().load_state_dict(item["batch"], strict=False), item["info"])
                 for item in prefetch["queue"]
             )
-        _allocate_storage(component.storage, state["_storage"])
+        state["_storage"] = _fill_storage(component.storage, state["_storage"])
         component.load_state_dict(state)
         return None
+
+
+def _filled_rows(storage: Any, saved: dict[str, Any]) -> dict[str, Any]:
+    """The storage's state with only its filled rows, so a checkpoint grows with the data.
+
+    The rows past ``len(storage)`` of a 1-D storage that is not yet full were never written
+    (their bytes are whatever the allocation held) and are never sampled.
+    """
+    rows = getattr(storage, "_storage", None)
+    if not saved.get("initialized") or not isinstance(rows, TensorDictBase) or storage.ndim != 1:
+        return saved
+    filled = len(storage)
+    if filled >= rows.shape[0]:
+        return saved
+    plain = rows[:filled].apply(lambda t: t.as_subclass(torch.Tensor))  # views, no copy
+    return {**saved, "_storage": plain.state_dict()}
+
+
+def _fill_storage(storage: Any, saved: Mapping[str, Any]) -> Mapping[str, Any]:
+    """Allocates an empty lazy storage like the saved one and copies the saved rows in.
+
+    Returns the storage state for ``ReplayBuffer.load_state_dict``: the saved one when it
+    holds every row, else the storage's own (now filled) rows, which it copies onto themselves.
+    """
+    _allocate_storage(storage, saved)
+    if not saved["initialized"]:
+        return saved
+    rows = TensorDict().load_state_dict(saved["_storage"], strict=False)  # views, no copy
+    capacity = storage._storage.shape[0]
+    if storage.ndim != 1 or rows.shape[0] >= capacity:
+        return saved
+    storage._storage[: rows.shape[0]] = rows
+    own = storage._storage.apply(lambda t: t.as_subclass(torch.Tensor))
+    return {**saved, "_storage": own.state_dict()}
 
 
 def _allocate_storage(storage: Any, saved: Mapping[str, Any]) -> None:
