@@ -74,6 +74,8 @@ def test_tiny_pendulum_run_through_the_script(tmp_path, sampler, exploration, ne
     assert [int(r[0]) for r in rows[1:]] == [200] * per_eval + [400] * per_eval
     assert all(float(v) >= 0 for r in rows[1:] for v in r[1:])
     assert (run_dir / "learning_curve.png").stat().st_size > 1000
+    arm = {"topk": "topk2", "interval": "interval2"}.get(sampler, sampler)
+    assert json.loads((run_dir / "run.json").read_text())["run"]["arm"] == arm
     finished = json.loads((run_dir / "finished.json").read_text())
     assert finished["frames"] == 400 and finished["updates"] == 300
     assert finished["wall_time_s"] > 0
@@ -98,6 +100,10 @@ def test_interval_run_records_a_whole_cycle_of_batches(tmp_path):
     with (tmp_path / "batch_rewards.csv").open() as f:
         rows = [[float(v) for v in row] for row in list(csv.reader(f))[1:]]
     assert [int(r[0]) for r in rows] == [200] * 3 + [400] * 3
+    # Launched without Hydra, the arm is still named from the sampler config itself.
+    assert json.loads((tmp_path / "run.json").read_text())["run"]["arm"] == (
+        "interval8,selected_batches=2"
+    )
     for at in (0, 3):
         batches = torch.tensor([r[1:] for r in rows[at : at + 3]])
         # A top-32 of 256 candidates lies above ~7/8 of the buffer: its smallest |reward| is

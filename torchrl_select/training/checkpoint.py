@@ -53,11 +53,11 @@ from torchrl.checkpoint import (
 )
 from torchrl.envs import EnvBase, Transform, TransformedEnv
 
-from torchrl_select.training.records import FINISHED_FILE
+from torchrl_select import rundir
 
 log = logging.getLogger(__name__)
 
-CHECKPOINT_DIR = "checkpoints"
+CHECKPOINT_DIR = rundir.CHECKPOINTS
 KEEP_LAST = 2  # checkpoints kept by the rotation: the newest and one spare
 #: Keys a resume may change; any other difference from the checkpoint's config is an error.
 RESUME_MAY_CHANGE = (
@@ -133,7 +133,7 @@ def auto_resume_decision(run_dir: str | Path, total_frames: int) -> str:
         >>> auto_resume_decision(tempfile.mkdtemp(), 1000)
         'fresh'
     """
-    finished = Path(run_dir) / FINISHED_FILE
+    finished = Path(run_dir) / rundir.FINISHED
     if finished.is_file():
         try:
             frames = json.loads(finished.read_text())["frames"]
@@ -324,8 +324,8 @@ def truncate_metrics(run_dir: str | Path, frame: int) -> int:
     """
     run_dir = Path(run_dir)
     dropped = 0
-    files = [(p, False) for p in sorted((run_dir / "metrics" / "scalars").rglob("*.csv"))]
-    files.append((run_dir / "batch_rewards.csv", True))
+    files = [(p, False) for p in sorted((run_dir / rundir.SCALARS).rglob("*.csv"))]
+    files.append((run_dir / rundir.BATCH_REWARDS, True))
     for path, has_header in files:
         if not path.is_file():
             continue
@@ -414,7 +414,7 @@ class RunCheckpoints:
                 frame,
             )
         dropped = truncate_metrics(self.run_dir, frame)
-        (self.run_dir / "finished.json").unlink(missing_ok=True)
+        (self.run_dir / rundir.FINISHED).unlink(missing_ok=True)
         log.info("Resumed %s at frame %d (%d metric rows after it dropped).", path, frame, dropped)
         return True
 

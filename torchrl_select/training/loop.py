@@ -46,6 +46,7 @@ from torchrl_select.training.records import (
     make_logger,
     plot_curve,
     write_finished,
+    write_run_record,
 )
 from torchrl_select.training.schema import validate
 from torchrl_select.training.video import write_policy_video
@@ -225,6 +226,8 @@ def run(
     checkpoints = RunCheckpoints(cfg, parts, progress, logger, run_dir)
     resumed = checkpoints.restore()  # no-op unless cfg.resume
     log_attempt(run_dir, "resume" if resumed else "start", progress.frames)
+    if not resumed:
+        write_run_record(run_dir, cfg)  # a resume keeps the record of the run's start
     batch_log = BatchRewardWriter(run_dir, cfg.optim.batch_size, append=resumed)
     c = cfg.collector
     updates_per_batch = int(c.frames_per_batch * cfg.optim.utd_ratio)

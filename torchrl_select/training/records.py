@@ -1,14 +1,9 @@
-"""What a run leaves in its directory (the contract the analysis code reads).
+"""Writing the run directory's files (their names and layout: :mod:`torchrl_select.rundir`).
 
-* ``metrics/scalars/<name>.csv`` — TorchRL's ``CSVLogger(exp_name="metrics")``, ``step,value``
-  lines, the step being the collected frame count (other backends write elsewhere);
-* ``batch_rewards.csv`` — ``frame,r0,...,r{N-1}``: |reward| of the batches drawn just before each
-  evaluation, one row per batch (the last batch, or the last whole cycle of an
-  ``IntervalSampler``: see ``loop.batches_per_record``);
-* ``learning_curve.png`` — eval return against frames;
-* ``attempts.jsonl`` — one JSON line per start, resume and end of the run (UTC time, host,
-  process, frame, and how it ended), so a study can list every job's starts and resumes;
-* ``finished.json`` — written last, only by a completed run.
+``run.json`` when the run starts, ``attempts.jsonl`` at each start, resume and end, the TorchRL
+logger's ``metrics/``, ``batch_rewards.csv`` (the |reward| of the batches drawn just before each
+evaluation: the last batch, or the last whole cycle of an ``IntervalSampler``: see
+``loop.batches_per_record``), ``learning_curve.png`` and, last, ``finished.json``.
 """
 
 from __future__ import annotations
@@ -17,7 +12,6 @@ import csv
 import json
 import os
 import platform
-import subprocess
 from collections.abc import Sequence
 from datetime import datetime, timezone
 from pathlib import Path
@@ -26,11 +20,10 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl.record.loggers import Logger, get_logger
 
-METRICS_EXP_NAME = "metrics"
-BATCH_REWARDS_FILE = "batch_rewards.csv"
-FINISHED_FILE = "finished.json"
-ATTEMPTS_FILE = "attempts.jsonl"
-CURVE_FILE = "learning_curve.png"
+from torchrl_select import rundir
+from torchrl_select.rundir import code_commit
+
+FINISHED_FILE = rundir.FINISHED  # the name loop.py and checkpoint.py import from here
 
 
 def make_logger(logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig) -> Logger | None:
@@ -57,7 +50,7 @@ def make_logger(logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig) ->
         return get_logger(
             backend,
             logger_name=str(run_dir),
-            experiment_name=METRICS_EXP_NAME,
+            experiment_name=rundir.METRICS,
             wandb_kwargs=wandb_kwargs,
         )
     except ImportError as err:
@@ -74,7 +67,7 @@ class BatchRewardWriter:
     """
 
     def __init__(self, run_dir: str | Path, batch_size: int, *, append: bool = False) -> None:
-        self.path = Path(run_dir) / BATCH_REWARDS_FILE
+        self.path = Path(run_dir) / rundir.BATCH_REWARDS
         self.batch_size = batch_size
         if append and self.path.is_file():
             return
@@ -94,49 +87,42 @@ def plot_curve(
     run_dir: str | Path, frames: Sequence[int], returns: Sequence[float], title: str
 ) -> Path:
     """Saves the eval-return curve as ``learning_curve.png`` and returns its path."""
-    import matplotlib
+    from matplotlib.figure import Figure  # no pyplot: leaves a notebook's backend alone
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig = Figure(figsize=(6, 4))
+    ax = fig.subplots()
     ax.plot(frames, returns, marker="o", markersize=3)
     ax.set_xlabel("collected frames")
     ax.set_ylabel("eval return (mean of noise-free episodes)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    path = Path(run_dir) / CURVE_FILE
+    path = Path(run_dir) / rundir.CURVE
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
     return path
+
+
+def write_run_record(run_dir: str | Path, cfg: DictConfig) -> Path:
+    """Writes ``run.json`` from the composed config; touches no random stream.
+
+    Examples:
+        >>> import tempfile
+        >>> cfg = OmegaConf.create({"seed": 3, "sampler": {"_target_": "x.TopKRewardSampler"}})
+        >>> record = json.loads(write_run_record(tempfile.mkdtemp(), cfg).read_text())
+        >>> record["run"]["arm"], record["run"]["seed"], sorted(record)
+        ('topk2', 3, ['machine', 'run', 'software', 'source'])
+    """
+    config = OmegaConf.to_container(cfg, resolve=True)
+    record = {"run": rundir.describe(config), **rundir.this_machine(code_commit())}
+    return rundir.write_record(run_dir, {**record, "source": "training"})
 
 
 def write_finished(run_dir: str | Path, frames: int, updates: int, wall_time_s: float) -> Path:
     """Writes ``finished.json``; call it as the very last step of a completed run."""
-    path = Path(run_dir) / FINISHED_FILE
+    path = Path(run_dir) / rundir.FINISHED
     payload = {"frames": frames, "updates": updates, "wall_time_s": round(wall_time_s, 3)}
     path.write_text(json.dumps(payload) + "\n")
     return path
-
-
-def code_commit() -> str | None:
-    """The git commit of this package's checkout (with ``+dirty`` when edited), else ``None``."""
-    here = Path(__file__).resolve().parent
-    try:
-        head = subprocess.run(
-            ["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True
-        )
-        dirty = subprocess.run(
-            ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no", "."],
-            capture_output=True,
-            text=True,
-        )
-    except OSError:  # no git on this machine
-        return None
-    if head.returncode != 0:  # an installed wheel, not a checkout
-        return None
-    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
 
 
 def log_attempt(run_dir: str | Path, event: str, frame: int, **details: object) -> Path:
@@ -150,7 +136,7 @@ def log_attempt(run_dir: str | Path, event: str, frame: int, **details: object) 
         >>> sorted(json.loads(path.read_text()))
         ['code', 'event', 'frame', 'host', 'pid', 'time']
     """
-    path = Path(run_dir) / ATTEMPTS_FILE
+    path = Path(run_dir) / rundir.ATTEMPTS
     line = {
         "time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "event": event,

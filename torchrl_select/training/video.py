@@ -25,10 +25,12 @@ from torchrl.envs import Compose, DoubleToFloat, StepCounter, TransformedEnv
 from torchrl.envs.libs.gym import GymEnv, set_gym_backend
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from torchrl_select import rundir
+
 log = logging.getLogger(__name__)
 
-VIDEO_FILE = "video.mp4"
-STRIP_FILE = "video_strip.png"
+VIDEO_FILE = rundir.VIDEO
+STRIP_FILE = rundir.VIDEO_STRIP
 VIDEO_SEED_OFFSET = 20_000  # the clip's episode is seeded apart from training and evaluation
 INSTALL_HINT = (
     "Rendering MuJoCo without a display needs OSMesa (Debian/Ubuntu: apt-get install "
