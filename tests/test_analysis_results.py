@@ -6,16 +6,36 @@ here is a result.
 
 import json
 import math
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 from test_analysis import FRAMES, write_run
 
+from torchrl_select import rundir
 from torchrl_select.analysis import analyse
-from torchrl_select.analysis.export import SMALL_FILES, export_runs
-from torchrl_select.analysis.export import main as export_main
+from torchrl_select.analysis.cli import main
+from torchrl_select.analysis.export import export_runs
 from torchrl_select.analysis.results import Claim, evaluate_claims, write_results
-from torchrl_select.analysis.results import main as results_main
+
+TEMPLATE = Path(__file__).resolve().parents[1] / "docs" / "results" / "template.md"
+
+
+def results_main(argv):
+    return main(["results", *argv])
+
+
+def export_main(argv):
+    return main(["export", *argv])
+
+
+def docs_dir(out):
+    """A docs/ folder with the page's template, as the repository's."""
+    (out / "results").mkdir(parents=True, exist_ok=True)
+    shutil.copy(TEMPLATE, out / "results" / "template.md")
+    return out
+
 
 # arm -> lead over uniform in every seed's return; interval3 equals interval2 exactly
 LEADS = {"uniform": 0.0, "topk2": 500.0, "topk3": 200.0, "interval2": -300.0, "interval3": -300.0}
@@ -34,7 +54,6 @@ def make_study(root, seeds=5, leads=LEADS):
             scale = 1.0 if arm == "uniform" else 2.0
             batch = np.abs(rng.normal(0, scale, size=(len(FRAMES), 32)))
             write_run(root / str(job), seed=seed, sampler=arm, returns=returns, batch=batch,
-                      extra_overrides=["experiment=seed_study"], env="halfcheetah",
                       env_name="HalfCheetah-v5")  # fmt: skip
             job += 1
     return root
@@ -46,7 +65,7 @@ def verdicts(tests):
 
 def test_claims_verdicts_follow_the_fabricated_leads(tmp_path):
     analysis = analyse(make_study(tmp_path / "seed_study"), reps=500, curve_reps=50)
-    found = verdicts(evaluate_claims(analysis, reps=500))
+    found = verdicts(evaluate_claims(analysis))
     assert found[("topk2", "uniform", "auc")] == "holds"
     assert found[("topk2", "uniform", "final")] == "holds"
     assert found[("topk2", "topk3", "auc")] == "holds"
@@ -60,12 +79,12 @@ def test_overlapping_arms_are_undecided_and_one_seed_is_too_few(tmp_path):
     leads = {"uniform": 0.0, "topk2": 0.5}  # seeds 10 apart, final lead 1.5: they overlap
     analysis = analyse(make_study(tmp_path / "a", leads=leads), reps=500, curve_reps=50)
     claim = Claim("t", "topk2", "uniform", "final")
-    (test,) = evaluate_claims(analysis, [claim], reps=500)
-    assert test.verdict == "undecided" and test.poi[1] < 0.5 < test.poi[2]
-    assert test.same_seed_wins == (5, 5)  # seed by seed, topk2 is always ahead
+    (test,) = evaluate_claims(analysis, [claim])
+    assert test.verdict == "undecided" and test.comparison.poi[1] < 0.5 < test.comparison.poi[2]
+    assert test.comparison.same_seed_wins == (5, 5)  # seed by seed, topk2 is always ahead
     single = analyse(make_study(tmp_path / "b", seeds=1, leads=leads), reps=50, curve_reps=10)
-    (test,) = evaluate_claims(single, [claim], reps=50)
-    assert (test.n_higher, test.n_lower, test.verdict) == (1, 1, "too few seeds")
+    (test,) = evaluate_claims(single, [claim])
+    assert (test.comparison.n, test.verdict) == ((1, 1), "too few seeds")
 
 
 @pytest.mark.parametrize(("seeds", "verdict"), [(2, "too few seeds"), (3, "holds"), (4, "holds")])
@@ -77,9 +96,10 @@ def test_a_complete_separation_needs_enough_seeds_to_hold(tmp_path, seeds, verdi
         make_study(tmp_path / "s", seeds=seeds, leads=leads), reps=200, curve_reps=20
     )
     claim = Claim("t", "topk2", "uniform", "auc")
-    (test,) = evaluate_claims(analysis, [claim], reps=200)
-    assert test.poi == (1.0, 1.0, 1.0)
+    (test,) = evaluate_claims(analysis, [claim])
+    assert test.comparison.poi == (1.0, 1.0, 1.0)
     assert test.p_value == pytest.approx(1 / math.comb(2 * seeds, seeds))
+    assert test.comparison.test.method == f"exact, {math.comb(2 * seeds, seeds)} splits"
     assert test.verdict == verdict
 
 
@@ -94,21 +114,32 @@ def test_claims_are_tested_within_each_algorithm(tmp_path):
                 returns = [seed + (lead if arm == "topk2" else 0.0) * i for i in range(4)]
                 write_run(root / str(job), seed=seed, sampler=arm, algo=algo, returns=returns)
                 job += 1
-    tests = evaluate_claims(analyse(root, reps=200, curve_reps=20), reps=200)
-    by_algo = {(t.context.split(",")[0], t.claim.metric): t.verdict for t in tests}
-    assert by_algo[("algo=td3", "final")] == "holds"
-    assert by_algo[("algo=sac", "final")] == "reversed"
+    tests = evaluate_claims(analyse(root, reps=200, curve_reps=20))
+    by_algo = {(t.context, t.claim.metric): t.verdict for t in tests}
+    assert by_algo[("TD3, Pendulum-v1", "final")] == "holds"
+    assert by_algo[("SAC, Pendulum-v1", "final")] == "reversed"
+
+
+def test_the_group_table_and_the_claims_print_one_number(tmp_path):
+    leads = {"uniform": 0.0, "topk2": 0.5, "topk3": 0.2}  # overlapping: intervals are wide
+    analysis = analyse(make_study(tmp_path / "s", leads=leads), reps=300, curve_reps=20)
+    claim = Claim("t", "topk2", "uniform", "final")
+    (test,) = evaluate_claims(analysis, [claim])
+    topk2 = next(s for s in analysis.summaries if s.group.arm == "topk2")
+    assert test.comparison == topk2.improvement  # the same interval, whatever came first
+    (alone,) = evaluate_claims(analysis, [claim])
+    assert alone.comparison == test.comparison
 
 
 def test_results_md_is_regenerated_identically_with_the_discussion(tmp_path):
-    runs, out = tmp_path / "runs", tmp_path / "docs"
+    runs, out = tmp_path / "runs", docs_dir(tmp_path / "docs")
     make_study(runs / "seed_study")
     (runs / "notes").mkdir()  # no multirun.yaml: not a study
-    (out / "results").mkdir(parents=True)
     (out / "results" / "discussion.md").write_text("## Discussion\n\nHand-written words.\n")
     assert results_main(["--runs", str(runs), "--out", str(out), "--reps", "300"]) == 0
     text = (out / "RESULTS.md").read_text()
     assert "### seed_study" in text and "| holds |" in text and "| reversed |" in text
+    assert "| 0.004 (exact, 252 splits) |" in text  # the test that ran, named
     assert "python examples/ddpg_halfcheetah.py -m experiment=seed_study" in text
     assert text.rstrip().endswith("Hand-written words.")
     for name in ("learning_curves.png", "batch_reward_hist.png", "table.md", "summary.md"):
@@ -126,7 +157,8 @@ def test_results_without_any_finished_run_is_a_clear_error(tmp_path, capsys):
     study = tmp_path / "runs" / "s"
     write_run(study / "0", finished=False)
     (study / "multirun.yaml").write_text("hydra: {}\n")
-    assert results_main(["--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "o")]) == 1
+    out = docs_dir(tmp_path / "o")
+    assert results_main(["--runs", str(tmp_path / "runs"), "--out", str(out)]) == 1
     assert "no study below" in capsys.readouterr().err
 
 
@@ -135,14 +167,19 @@ def test_export_copies_small_files_of_finished_runs_only(tmp_path, capsys):
     (sweep / "0" / "checkpoints" / "checkpoint-1").mkdir(parents=True)
     (sweep / "0" / "checkpoints" / "checkpoint-1" / "buffer.bin").write_bytes(b"x" * 1000)
     (sweep / "1" / "finished.json").unlink()  # still running
+    write_run(sweep / "old", seed=7, record=False)  # made by code older than run.json
     target = tmp_path / "docs" / "runs" / "seed_study"
     assert export_main([str(sweep), str(target)]) == 0
     assert "not finished, left out" in capsys.readouterr().out
-    assert sorted(p.name for p in target.iterdir()) == ["0", "multirun.yaml"]
+    assert sorted(p.name for p in target.iterdir()) == ["0", "multirun.yaml", "old"]
     copied = sorted(p.name for p in (target / "0").iterdir())
-    assert copied == sorted([*set(SMALL_FILES) - {"learning_curve.png"}, "environment.json"])
-    env = json.loads((target / "0" / "environment.json").read_text())
+    assert copied == sorted(set(rundir.EXPORTED) - {"learning_curve.png"})
+    old = sorted(p.name for p in (target / "old").iterdir())
+    assert old == sorted(set(copied) - {rundir.BATCH_REWARDS} | {rundir.ENVIRONMENT})
+    env = json.loads((target / "old" / "environment.json").read_text())
     assert env["packages"]["torchrl"] and env["cpu_count"] >= 1
+    record = rundir.read_record(target / "old")
+    assert record["machine"]["cpu_count"] == env["cpu_count"] and record["run"]["seed"] == 7
     assert export_runs(sweep, target) == ([], [sweep / "1"])  # nothing new to copy
     (sweep / "0" / "finished.json").write_text('{"frames": 6000, "updates": 1}\n')  # extended
     assert export_runs(sweep, target)[0] == [target / "0"]
@@ -156,12 +193,13 @@ def test_export_of_a_missing_directory_fails_clearly(tmp_path, capsys):
 
 
 def test_results_md_names_each_machine_with_its_number_of_runs(tmp_path):
-    runs, out = tmp_path / "runs", tmp_path / "docs"
+    runs, out = tmp_path / "runs", docs_dir(tmp_path / "docs")
     study = make_study(runs / "seed_study", seeds=2, leads={"uniform": 0.0, "topk2": 1.0})
     for job in range(4):
-        env = {"cpu": "cpu A" if job < 3 else "cpu B", "cpu_count": 2, "platform": "p",
-               "python": "3.11", "packages": {"torchrl": "0.15.0"}}  # fmt: skip
-        (study / str(job) / "environment.json").write_text(json.dumps(env))
+        record = rundir.read_record(study / str(job))
+        record["machine"]["cpu"] = "cpu A" if job < 3 else "cpu B"
+        record["software"]["code"] = f"commit {job}"  # the code does not split a machine
+        rundir.write_record(study / str(job), record)
     text = write_results(runs, out, reps=100).read_text()
     assert "Machine of 3 runs: cpu A (2 cores)" in text
     assert "Machine of 1 run: cpu B (2 cores)" in text

@@ -1,4 +1,5 @@
-"""The sweep statistics on synthetic draws whose answer is known (no runs involved)."""
+"""The sweep statistics on synthetic draws whose answer is known, and each against scipy's own
+call on the same data (no runs involved)."""
 
 import math
 
@@ -8,20 +9,59 @@ from scipy import stats as sps
 
 from torchrl_select.analysis.stats import (
     align_curves,
+    bootstrap_ci,
     frames_to_threshold,
     iqm,
     normalised_auc,
     probability_of_improvement,
     probability_of_improvement_ci,
     probability_of_improvement_test,
-    smallest_p_value,
-    stratified_bootstrap_ci,
 )
+from torchrl_select.analysis.sweep import named_rng
 
 # Population IQM of Exp(1): E[X | Q1 < X < Q3] with Q1 = ln(4/3), Q3 = ln 4, from the
 # antiderivative -(x + 1) e^{-x} of x e^{-x}, divided by the 0.5 probability mass in between.
 _Q1, _Q3 = np.log(4 / 3), np.log(4)
 EXP_IQM = 2 * ((_Q1 + 1) * 0.75 - (_Q3 + 1) * 0.25)
+
+
+def test_each_statistic_is_scipys_own_call_on_the_same_data():
+    rng = np.random.default_rng(7)
+    x, y = rng.normal(0.4, 1.0, 9), rng.normal(0.0, 1.0, 7)
+    assert iqm(x) == sps.trim_mean(x, 0.25)
+    trim = lambda s, axis: sps.trim_mean(s, 0.25, axis=axis)  # noqa: E731
+    expected = sps.bootstrap((x,), trim, n_resamples=999, method="percentile", rng=3)
+    assert bootstrap_ci(x, reps=999, rng=3)[1:] == tuple(expected.confidence_interval)
+    u = sps.mannwhitneyu(x, y).statistic
+    assert probability_of_improvement(x, y) == u / (9 * 7)
+
+    def poi(a, b, axis):
+        return sps.mannwhitneyu(a, b, axis=axis).statistic / (a.shape[axis] * b.shape[axis])
+
+    expected = sps.bootstrap((x, y), poi, n_resamples=999, method="percentile", rng=3)
+    assert probability_of_improvement_ci(x, y, reps=999, rng=3)[1:] == pytest.approx(
+        tuple(expected.confidence_interval)
+    )
+    test = probability_of_improvement_test(x, y)
+    for side, p in (("greater", test.p_greater), ("less", test.p_less)):
+        assert p == sps.mannwhitneyu(x, y, alternative=side, method="exact").pvalue
+    assert test.method == f"exact, {math.comb(16, 9):,} splits"
+    tied_x, tied_y = np.round(x), np.round(y)  # ties: scipy's permutation method, exact here
+    tied = probability_of_improvement_test(tied_x, tied_y, rng=0)
+    method = sps.PermutationMethod(n_resamples=100_000, rng=0)
+    expected = sps.mannwhitneyu(tied_x, tied_y, alternative="greater", method=method).pvalue
+    assert tied.p_greater == expected
+    assert tied.method == "exact, 11,440 splits"
+
+
+def test_the_rank_test_names_the_monte_carlo_test_when_the_splits_are_too_many():
+    rng = np.random.default_rng(0)
+    x, y = np.round(rng.normal(1, 1, 27)), np.round(rng.normal(0, 1, 27))  # tied, 27 against 27
+    test = probability_of_improvement_test(x, y, permutations=2_000, rng=0)
+    assert test.method == "Monte Carlo, 2,000 permutations"
+    jitter = rng.normal(0, 1e-6, (2, 27))
+    untied = probability_of_improvement_test(x + jitter[0], y + jitter[1], permutations=2_000)
+    assert untied.method == f"exact, {math.comb(54, 27):,} splits"  # scipy's exact distribution
 
 
 @pytest.mark.parametrize("n", range(1, 13))
@@ -60,7 +100,7 @@ def _coverage(draw, truth, statistic, experiments=400, n=30, reps=1000):
     rng = np.random.default_rng(12345)
     hits = 0
     for _ in range(experiments):
-        _, low, high = stratified_bootstrap_ci(draw(rng, n), statistic, reps=reps, rng=rng)
+        _, low, high = bootstrap_ci(draw(rng, n), statistic, reps=reps, rng=rng)
         hits += low <= truth <= high
     return hits / experiments
 
@@ -84,46 +124,29 @@ def test_bootstrap_ci_covers_true_mean_about_95_percent():
     assert COVERAGE_RANGE[0] <= coverage <= COVERAGE_RANGE[1]
 
 
-def test_narrower_confidence_covers_less():
-    draw = lambda rng, n: rng.normal(size=n)  # noqa: E731
-    rng = np.random.default_rng(0)
+def test_narrower_confidence_covers_less_and_one_seed_has_no_interval():
+    x = np.random.default_rng(0).normal(size=30)
     widths = {}
     for conf in (0.5, 0.95):
-        x = draw(rng, 30)
-        _, low, high = stratified_bootstrap_ci(x, np.mean, reps=2000, confidence=conf, rng=1)
+        _, low, high = bootstrap_ci(x, np.mean, reps=2000, confidence=conf, rng=1)
         widths[conf] = high - low
     assert widths[0.5] < widths[0.95]
+    assert bootstrap_ci([3.0]) == (3.0, 3.0, 3.0)
 
 
-def test_bootstrap_is_stratified_by_task():
-    # Task 0 always scores 0 and task 1 always 100: resampling runs *within* each task keeps one
-    # half of every replicate at 0 and the other at 100, so the mean over run x task never moves.
-    scores = np.array([[0.0, 100.0]] * 5)
-    est, low, high = stratified_bootstrap_ci(scores, np.mean, reps=500, rng=0)
-    assert (est, low, high) == (50.0, 50.0, 50.0)
-
-
-def test_bootstrap_is_reproducible_with_a_seed_and_checks_arguments():
+def test_bootstrap_is_reproducible_with_a_seed():
     x = np.arange(10.0)
-    first, again = (stratified_bootstrap_ci(x, reps=300, rng=7) for _ in range(2))
-    assert first == again
-    with pytest.raises(TypeError, match="reps must be an int"):
-        stratified_bootstrap_ci(x, reps=10.0)
-    with pytest.raises(ValueError, match="reps must be >= 1"):
-        stratified_bootstrap_ci(x, reps=0)
-    with pytest.raises(ValueError, match="confidence"):
-        stratified_bootstrap_ci(x, reps=10, confidence=95)
+    assert bootstrap_ci(x, reps=300, rng=7) == bootstrap_ci(x, reps=300, rng=7)
 
 
 def test_curve_band_resamples_whole_curves():
-    rng = np.random.default_rng(0)
-    curves = rng.normal(size=(8, 1, 50)).cumsum(axis=2)
-    est, low, high = stratified_bootstrap_ci(curves, reps=500, rng=0)
+    curves = np.random.default_rng(0).normal(size=(8, 50)).cumsum(axis=1)
+    est, low, high = bootstrap_ci(curves, reps=500, rng=0)
     assert est.shape == low.shape == high.shape == (50,)
-    np.testing.assert_allclose(est, iqm(curves[:, 0, :], axis=0))
+    np.testing.assert_allclose(est, iqm(curves, axis=0))
     assert np.all(low <= est + 1e-12) and np.all(est <= high + 1e-12)
-    assert np.all(low >= curves.min(axis=0)[0] - 1e-12)
-    assert np.all(high <= curves.max(axis=0)[0] + 1e-12)
+    assert np.all(low >= curves.min(axis=0) - 1e-12)
+    assert np.all(high <= curves.max(axis=0) + 1e-12)
 
 
 def test_probability_of_improvement_identical_distributions_is_half():
@@ -144,56 +167,31 @@ def test_probability_of_improvement_separated_distributions_is_one():
     assert probability_of_improvement(b, a) == 0.0
 
 
-def test_probability_of_improvement_matches_mann_whitney_u():
-    rng = np.random.default_rng(3)
-    x, y = rng.integers(0, 5, size=9).astype(float), rng.integers(0, 5, size=7).astype(float)
-    u = sps.mannwhitneyu(x, y, alternative="greater").statistic
-    assert probability_of_improvement(x, y) == pytest.approx(u / (9 * 7))
-
-
 @pytest.mark.parametrize(("n", "m"), [(2, 2), (3, 3), (5, 5), (4, 6)])
 def test_rank_test_of_a_complete_separation_is_one_split_in_all(n, m):
     low, high = np.arange(m, dtype=float), 10.0 + np.arange(n)
-    p = probability_of_improvement_test(high, low)
-    assert p == pytest.approx(smallest_p_value(n, m)) == pytest.approx(1 / math.comb(n + m, n))
-    assert probability_of_improvement_test(high, low, alternative="less") == pytest.approx(1.0)
-    two_sided = probability_of_improvement_test(high, low, alternative="two-sided")
-    assert two_sided == pytest.approx(smallest_p_value(n, m, "two-sided"))
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_rank_test_matches_exact_mann_whitney_without_ties(seed):
-    rng = np.random.default_rng(seed)
-    x, y = rng.normal(0.5, 1, size=6), rng.normal(0, 1, size=5)
-    for alternative in ("greater", "less", "two-sided"):
-        expected = sps.mannwhitneyu(x, y, alternative=alternative, method="exact").pvalue
-        assert probability_of_improvement_test(x, y, alternative=alternative) == pytest.approx(
-            expected
-        )
+    test = probability_of_improvement_test(high, low)
+    assert test.p_greater == pytest.approx(1 / math.comb(n + m, n))
+    assert test.p_less == pytest.approx(1.0)
 
 
 def test_rank_test_under_the_null_rejects_at_its_level():
     rng = np.random.default_rng(0)
-    p = [
-        probability_of_improvement_test(rng.normal(size=5), rng.normal(size=5)) for _ in range(400)
-    ]
+    p = [probability_of_improvement_test(rng.normal(size=5), rng.normal(size=5)).p_greater
+         for _ in range(400)]  # fmt: skip
     # Exact test, discrete statistic: P(p < 0.05) <= 0.05; binomial sd at 400 draws is ~0.011.
     assert np.mean(np.array(p) < 0.05) < 0.08
 
 
 def test_rank_test_rejects_bad_input():
-    with pytest.raises(ValueError, match="at least 2 scores"):
+    with pytest.raises(ValueError, match="2 or more scores"):
         probability_of_improvement_test([1.0], [0.0, 1.0])
-    with pytest.raises(ValueError, match="alternative"):
-        probability_of_improvement_test([1.0, 2.0], [0.0, 1.0], alternative="bigger")
 
 
-def test_probability_of_improvement_averages_over_tasks():
-    x = np.array([[1.0, 0.0], [1.0, 0.0]])
-    y = np.array([[0.0, 1.0], [0.0, 1.0]])
-    assert probability_of_improvement(x, y) == 0.5  # wins task 0, loses task 1
-    with pytest.raises(ValueError, match="task axis"):
-        probability_of_improvement(x, y[:, :1])
+def test_each_comparison_has_its_own_generator():
+    assert named_rng(0, "a", "b").random() == named_rng(0, "a", "b").random()
+    assert named_rng(0, "a", "b").random() != named_rng(0, "b", "a").random()
+    assert named_rng(0, "a", "b").random() != named_rng(1, "a", "b").random()
 
 
 def test_align_curves_on_shared_frames_is_the_identity():

@@ -38,7 +38,6 @@ def fabricate(root: Path, areas: dict[str, dict[int, float]]) -> Path:
     ):
         returns = [area] * len(FRAMES)
         write_run(root / str(job), seed=seed, sampler=arm, frames=FRAMES, returns=returns,
-                  extra_overrides=["experiment=confirm_study"], env="halfcheetah",
                   env_name="HalfCheetah-v5")  # fmt: skip
     (root / "multirun.yaml").write_text("hydra: {}\n")
     for name in ("PREREGISTRATION.md", "design.yaml", "RUNS.md"):
@@ -184,6 +183,7 @@ def test_the_results_page_puts_the_confirmatory_section_first_and_analyses_it_al
     runs, out = tmp_path / "runs", tmp_path / "docs"
     fabricate(runs / "confirm_study", _areas(3, lead=2000))
     (out / "results").mkdir(parents=True)
+    shutil.copy(ROOT / "docs" / "results" / "template.md", out / "results" / "template.md")
     text = write_results(runs, out, reps=200, curve_reps=20).read_text()
     assert text.index("## Confirmatory study") < text.index("## What ran")
     assert "### confirm_study" not in text  # never in the pilot's claims table

@@ -1,40 +1,25 @@
-"""Sweep analysis: read a Hydra multirun, pool seeds per configuration, plot and tabulate.
-
-``python -m torchrl_select.analysis <multirun dir> [--out DIR] [--threshold X]``; the modules:
-:mod:`.runs` (reading and grouping), :mod:`.stats` (IQM, stratified bootstrap, probability of
-improvement), :mod:`.plots` (figures), :mod:`.report` (:func:`analyse`: per-group numbers, the
-files written), :mod:`.tables` (markdown/CSV and ``summary.md`` text), :mod:`.cli` (the CLI).
+"""The analysis of runs: :mod:`.model` (the data), :mod:`.runs` (reading and grouping run
+directories), :mod:`.stats` (statistics on scipy), :mod:`.sweep` (computing), :mod:`.report`
+and :mod:`.plots` (a sweep's files), :mod:`.results` (``docs/RESULTS.md`` and the report's
+claims), :mod:`.confirm` (the pre-registered study), :mod:`.export` (publishing
+runs) and :mod:`.cli` (``python -m torchrl_select.analysis``).
 """
 
-from .report import Analysis, GroupSummary, NoUsableRunsError, analyse
-from .runs import Group, Run, SkippedRun, find_run_dirs, group_runs, load_run, load_runs
+from .model import Analysis, Comparison, Group, GroupSummary, Run, Settings, SkippedRun
+from .report import write_sweep
+from .runs import find_run_dirs, group_runs, load_run, load_runs, migrate
 from .stats import (
-    align_curves,
-    frames_to_threshold,
+    bootstrap_ci,
     iqm,
-    normalised_auc,
     probability_of_improvement,
     probability_of_improvement_ci,
-    stratified_bootstrap_ci,
+    probability_of_improvement_test,
 )
+from .sweep import NoUsableRunsError, analyse, compare
 
 __all__ = [
-    "Analysis",
-    "Group",
-    "GroupSummary",
-    "NoUsableRunsError",
-    "Run",
-    "SkippedRun",
-    "align_curves",
-    "analyse",
-    "find_run_dirs",
-    "frames_to_threshold",
-    "group_runs",
-    "iqm",
-    "load_run",
-    "load_runs",
-    "normalised_auc",
-    "probability_of_improvement",
-    "probability_of_improvement_ci",
-    "stratified_bootstrap_ci",
-]
+    "Analysis", "Comparison", "Group", "GroupSummary", "NoUsableRunsError", "Run", "Settings",
+    "SkippedRun", "analyse", "bootstrap_ci", "compare", "find_run_dirs", "group_runs", "iqm",
+    "load_run", "load_runs", "migrate", "probability_of_improvement",
+    "probability_of_improvement_ci", "probability_of_improvement_test", "write_sweep",
+]  # fmt: skip

@@ -1,4 +1,4 @@
-"""``python -m torchrl_select.analysis <runs dir>``: analyse a Hydra sweep (see :mod:`.cli`)."""
+"""``python -m torchrl_select.analysis <command> ...``: see :mod:`.cli`."""
 
 import sys
 

@@ -1,109 +1,82 @@
-"""The command line: ``python -m torchrl_select.analysis <runs dir> [--out DIR] ...``."""
+"""The command line: one program, four subcommands.
 
-from __future__ import annotations
+python -m torchrl_select.analysis sweep DIR [--out OUT] [--threshold X]  (or just: ... DIR)
+python -m torchrl_select.analysis export SRC DST      (or: python -m ....analysis.export)
+python -m torchrl_select.analysis results             (or: python -m ....analysis.results)
+python -m torchrl_select.analysis migrate DIR         (run.json for runs made before it)
+"""
 
 import argparse
 import sys
 from collections.abc import Sequence
 
-from .report import DEFAULT_THRESHOLDS, NoUsableRunsError, analyse
-from .runs import DEFAULT_IGNORED_KEYS
+from .export import export_runs
+from .report import write_sweep
+from .results import write_results
+from .runs import migrate
+from .sweep import NoUsableRunsError, analyse
+
+COMMANDS = ("sweep", "export", "results", "migrate")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The command-line interface.
-
-    Returns:
-        The parser.
+    """The parser of every subcommand.
 
     Examples:
-        >>> args = build_parser().parse_args(["multirun/2026-12-14/03-00", "--threshold", "-300"])
+        >>> args = build_parser().parse_args(["sweep", "multirun/x", "--threshold", "-300"])
         >>> args.threshold, args.out, args.reps
         (-300.0, None, 10000)
     """
-    parser = argparse.ArgumentParser(
-        prog="python -m torchrl_select.analysis",
-        description=(
-            "Read every run of a Hydra sweep (or any tree of run directories), pool seeds of equal "
-            "configuration, and write IQM learning curves with stratified-bootstrap bands, a "
-            "table (final return, AUC, frames to a threshold, probability of improvement over "
-            "uniform), the batch-|reward| histogram and summary.md. Runs without finished.json "
-            "or with missing/empty metrics are listed as skipped."
-        ),
-        epilog=(
-            "examples:\n"
-            "  python -m torchrl_select.analysis multirun/2026-12-14/03-00-00\n"
-            "  python -m torchrl_select.analysis docs/runs --out docs/figures --threshold 3000"
-        ),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("runs_dir", help="a Hydra multirun directory, or any directory of runs")
-    parser.add_argument("--out", default=None, help="output directory (default: RUNS_DIR/analysis)")
-    parser.add_argument(
-        "--threshold",
-        type=float,
-        default=None,
-        help=(
-            "return level for 'frames to threshold' (default: by environment, "
-            f"{DEFAULT_THRESHOLDS}; none for other environments)"
-        ),
-    )
-    parser.add_argument(
-        "--reps", type=int, default=10_000, help="bootstrap replicates for the table (10000)"
-    )
-    parser.add_argument(
-        "--curve-reps", type=int, default=2_000, help="bootstrap replicates for the bands (2000)"
-    )
-    parser.add_argument(
-        "--confidence", type=float, default=0.95, help="confidence-interval size (0.95)"
-    )
-    parser.add_argument("--seed", type=int, default=0, help="bootstrap random seed (0)")
-    parser.add_argument(
-        "--ignore-key",
-        action="append",
-        default=[],
-        metavar="PATTERN",
-        help=(
-            "an fnmatch pattern of override keys that do not define a group, added to the "
-            f"defaults {list(DEFAULT_IGNORED_KEYS)}; repeatable"
-        ),
-    )
+    parser = argparse.ArgumentParser(prog="python -m torchrl_select.analysis", description=__doc__)
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    commands = parser.add_subparsers(dest="command", required=True)
+    sweep = commands.add_parser("sweep", help="analyse a sweep, or any tree of runs")
+    sweep.add_argument("runs_dir", help="a Hydra multirun directory, or any directory of runs")
+    sweep.add_argument("--out", help="output directory (default: RUNS_DIR/analysis)")
+    sweep.add_argument("--threshold", type=float, help="return to reach (default: the env's)")
+    sweep.add_argument("--curve-reps", type=int, default=2_000, help="replicates of the bands")
+    sweep.add_argument("--confidence", type=float, default=0.95, help="interval size (0.95)")
+    export = commands.add_parser("export", help="copy the small files of finished runs")
+    export.add_argument("source", help="a Hydra sweep directory")
+    export.add_argument("target", help="where the small files go (e.g. docs/runs/<study>)")
+    results = commands.add_parser("results", help="docs/runs/<study>/ -> docs/RESULTS.md")
+    results.add_argument("--runs", default="docs/runs", help="one directory per study")
+    results.add_argument("--out", default="docs", help="where RESULTS.md and results/ go")
+    for command in (sweep, results):
+        command.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
+        command.add_argument("--seed", type=int, default=0, help="bootstrap seed (0)")
+    migrate_ = commands.add_parser("migrate", help="write run.json where a run has none")
+    migrate_.add_argument("runs_dir", help="a directory of runs, e.g. docs/runs")
     return parser
 
 
+def _run(args: argparse.Namespace) -> list[str]:
+    if args.command == "sweep":
+        keys = ("threshold", "reps", "curve_reps", "confidence", "seed")
+        analysis = analyse(args.runs_dir, **{k: getattr(args, k) for k in keys})
+        summary = write_sweep(analysis, args.out or analysis.root / "analysis")["summary.md"]
+        n_runs = sum(s.n_seeds for s in analysis.summaries)
+        return [f"{n_runs} runs in {len(analysis.summaries)} group(s), {len(analysis.skipped)} "
+                f"skipped; wrote {summary}",
+                *(f"  skipped {s.path}: {s.reason}" for s in analysis.skipped)]  # fmt: skip
+    if args.command == "export":
+        copied, unfinished = export_runs(args.source, args.target)
+        return [f"copied {len(copied)} finished run(s) to {args.target}",
+                *(f"  not finished, left out: {run}" for run in unfinished)]  # fmt: skip
+    if args.command == "results":
+        return [f"wrote {write_results(args.runs, args.out, reps=args.reps, seed=args.seed)}"]
+    written = migrate(args.runs_dir)
+    return [f"wrote {len(written)} run.json file(s)", *(f"  {path}" for path in written)]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI.
-
-    Args:
-        argv: arguments without the program name. Defaults to ``None`` (``sys.argv[1:]``).
-
-    Returns:
-        The exit status: 0 on success, 1 when there is nothing usable to analyse.
-    """
-    args = build_parser().parse_args(argv)
+    """Runs the command line; ``DIR`` alone means ``sweep DIR``. Returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and not argv[0].startswith("-") and argv[0] not in COMMANDS:
+        argv.insert(0, "sweep")  # the old spelling: python -m torchrl_select.analysis DIR
     try:
-        analysis = analyse(
-            args.runs_dir,
-            args.out,
-            threshold=args.threshold,
-            reps=args.reps,
-            curve_reps=args.curve_reps,
-            confidence=args.confidence,
-            seed=args.seed,
-            ignored=DEFAULT_IGNORED_KEYS + tuple(args.ignore_key),
-        )
+        print("\n".join(_run(build_parser().parse_args(argv))))
     except (FileNotFoundError, NoUsableRunsError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
-    n_runs = sum(s.n_seeds for s in analysis.summaries)
-    print(
-        f"{n_runs} runs in {len(analysis.summaries)} group(s), {len(analysis.skipped)} skipped; "
-        f"wrote {analysis.files['summary']}"
-    )
-    for skipped in analysis.skipped:
-        print(f"  skipped {skipped.path}: {skipped.reason}")
     return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -1,15 +1,10 @@
 """The confirmatory study's pre-registered analysis: one rank test, one interim look.
 
-A study directory that holds a ``PREREGISTRATION.md`` is confirmatory. Its ``design.yaml``
-states the pre-registered figures in a form code can read (the arms, the seeds in the order
-they run, the interim size, the two significance levels, the assumed effect); the text of the
-pre-registration is what they implement. :func:`confirmatory_section` writes the study's
-section of ``docs/RESULTS.md`` at the stage the runs have reached, and never more:
-
-* before the interim look only the progress (the pre-registration forbids peeking);
-* at the interim look (the first ``interim_seeds`` seeds finished in both arms) the interim
-  test, and, if it stopped the study, the verdict;
-* with every seed finished the final test, the verdict, the curves and the table.
+A study holding ``PREREGISTRATION.md`` is confirmatory; its ``design.yaml`` gives code the
+pre-registered figures. :func:`confirmatory_section` writes its section of ``docs/RESULTS.md``
+at the stage its runs reached, never more: before the interim look only the progress (no
+peeking); at it (the first ``interim_seeds`` seeds finished in both arms) that test and, if it
+stopped the study, the verdict; with every seed finished the final test, verdict and figures.
 
 Examples:
     >>> design = Design(seeds=tuple(range(100, 134)), interim_seeds=17)
@@ -19,10 +14,7 @@ Examples:
     True
 """
 
-from __future__ import annotations
-
 import dataclasses
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -30,27 +22,18 @@ import yaml
 from scipy import stats
 
 from . import plots
-from .report import summarise_group
-from .runs import Group, Run, load_runs
-from .stats import frames_to_threshold, normalised_auc
-from .tables import markdown_table
-
-__all__ = [
-    "Comparison",
-    "Design",
-    "compare",
-    "confirmatory_section",
-    "is_confirmatory",
-    "rank_test",
-    "simulate_design",
-]
+from . import stats as ours
+from .model import Group, Run, Settings
+from .report import markdown_table
+from .runs import load_runs
+from .sweep import summarise_group
 
 PREREGISTRATION = "PREREGISTRATION.md"
 DESIGN = "design.yaml"
-PERMUTATIONS = 100_000  # the pre-registered resamples when scores tie
+SCORES = (("area under the curve (primary)", "area"), ("return at the budget", "return"))
 
 
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class Design:
     """The pre-registered design (``design.yaml``). Defaults are the confirm_study's."""
 
@@ -65,18 +48,15 @@ class Design:
     threshold: float = 4800.0  # secondary: frames to this return
 
     @classmethod
-    def load(cls, path: Path | str) -> Design:
+    def load(cls, path: Path | str) -> "Design":
         """Reads ``design.yaml``; an unknown key is an error naming the allowed ones."""
         raw = yaml.safe_load(Path(path).read_text()) or {}
         allowed = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(raw) - allowed)
-        if unknown:
+        if unknown := sorted(set(raw) - allowed):
             raise ValueError(f"{path}: unknown key(s) {unknown}; allowed: {sorted(allowed)}.")
         if isinstance(raw.get("seeds"), dict):  # {start: 100, stop: 134}
             raw["seeds"] = range(raw["seeds"]["start"], raw["seeds"]["stop"])
-        for key in ("seeds", "area_frames"):
-            if key in raw:
-                raw[key] = tuple(raw[key])
+        raw.update({key: tuple(raw[key]) for key in ("seeds", "area_frames") if key in raw})
         return cls(**raw)
 
     @property
@@ -87,10 +67,9 @@ class Design:
         """How many seeds, counted in run order from the first, have finished in both arms."""
         done = 0
         for seed in self.seeds:
-            if all(seed in finished.get(arm, set()) for arm in self.arms):
-                done += 1
-            else:
+            if not all(seed in finished.get(arm, set()) for arm in self.arms):
                 break
+            done += 1
         return done
 
 
@@ -99,18 +78,13 @@ def is_confirmatory(study_dir: Path | str) -> bool:
     return (Path(study_dir) / PREREGISTRATION).is_file()
 
 
-# --------------------------------------------------------------------------- the test
-
-
 def rank_test(a: np.ndarray, b: np.ndarray) -> float:
-    """One-sided Mann-Whitney p of ``a`` above ``b``: exact, or a permutation test on ties."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    tied = len(np.unique(np.concatenate([a, b]))) < len(a) + len(b)
-    method = stats.PermutationMethod(n_resamples=PERMUTATIONS, rng=0) if tied else "exact"
-    return float(stats.mannwhitneyu(a, b, alternative="greater", method=method).pvalue)
+    """The pre-registered one-sided p of ``a`` above ``b``: Mann-Whitney, exact, or on tied
+    scores ``PermutationMethod(n_resamples=100_000, rng=0)``."""
+    return ours.probability_of_improvement_test(a, b, rng=0).p_greater
 
 
-@dataclass
+@dataclasses.dataclass
 class Comparison:
     """A against B on one score (higher is better): the test and its effect sizes."""
 
@@ -121,42 +95,24 @@ class Comparison:
     poi: float  # P(A > B), ties count half
     poi_ci: tuple[float, float]  # 95 % percentile bootstrap, resampling each arm
     rank_p: float  # the pre-registered test's p
-
-
-def _poi(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
-    u = stats.mannwhitneyu(a, b, axis=axis, method="asymptotic").statistic
-    return u / (a.shape[axis] * b.shape[axis])
+    rank_method: str  # the test that ran: "exact, 2,333,606,220 splits" or Monte Carlo
 
 
 def compare(a: np.ndarray, b: np.ndarray, *, reps: int = 10_000, seed: int = 0) -> Comparison:
     """The pre-registered figures of A (``a``) against B (``b``), one score per seed."""
     a, b = np.asarray(a, float), np.asarray(b, float)
-    welch = stats.ttest_ind(a, b, equal_var=False)
-    ci = welch.confidence_interval(0.95)
-    one_sided = stats.ttest_ind(a, b, equal_var=False, alternative="greater").pvalue
-    boot = stats.bootstrap(
-        (a, b), _poi, n_resamples=reps, method="percentile", vectorized=True, rng=seed
-    ).confidence_interval
-    return Comparison(
-        n=(len(a), len(b)),
-        mean_difference=float(a.mean() - b.mean()),
-        difference_ci=(float(ci.low), float(ci.high)),
-        welch_p=float(one_sided),
-        poi=float(_poi(a, b)),
-        poi_ci=(float(boot.low), float(boot.high)),
-        rank_p=rank_test(a, b),
-    )
+    ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    welch_p = stats.ttest_ind(a, b, equal_var=False, alternative="greater").pvalue
+    poi, low, high = ours.probability_of_improvement_ci(a, b, reps=reps, rng=seed)
+    rank = ours.probability_of_improvement_test(a, b, rng=0)
+    return Comparison((len(a), len(b)), float(a.mean() - b.mean()), (float(ci.low), float(ci.high)),
+                      float(welch_p), poi, (low, high), rank.p_greater, rank.method)  # fmt: skip
 
 
 def simulate_design(
-    design: Design,
-    n: int,
-    poi: float,
-    *,
-    spread_ratio: float = 1.0,
-    replicates: int = 20_000,
+    design: Design, n: int, poi: float, *, spread_ratio: float = 1.0, replicates: int = 20_000,
     rng: np.random.Generator | int | None = None,
-) -> dict[str, float]:
+) -> dict[str, float]:  # fmt: skip
     """Rejection rates of the design at ``n`` seeds per arm, by simulation.
 
     Both arms are normal, A's spread ``spread_ratio`` times B's, A shifted so that
@@ -175,14 +131,8 @@ def simulate_design(
     interim = p(a[:, :half], b[:, :half]) < design.interim_p
     final = p(a, b) <= design.final_alpha
     futile = a[:, :half].mean(1) - b[:, :half].mean(1) <= 0
-    return {
-        "reject": float(np.mean(interim | final)),
-        "stop_at_interim": float(np.mean(interim)),
-        "reject_if_futility_binding": float(np.mean(interim | (final & ~futile))),
-    }
-
-
-# --------------------------------------------------------------------------- the scores
+    return {"reject": float(np.mean(interim | final)), "stop_at_interim": float(np.mean(interim)),
+            "reject_if_futility_binding": float(np.mean(interim | (final & ~futile)))}  # fmt: skip
 
 
 def _area(run: Run, frames: tuple[int, int]) -> float:
@@ -190,24 +140,22 @@ def _area(run: Run, frames: tuple[int, int]) -> float:
     got = run.frames[keep]
     if len(got) < 2 or got[0] != frames[0] or got[-1] != frames[1]:
         raise ValueError(f"{run.path}: eval frames do not cover {frames[0]:,}-{frames[1]:,}.")
-    return normalised_auc(got, run.returns[keep])
+    return ours.normalised_auc(got, run.returns[keep])
 
 
 def _frames_to(run: Run, threshold: float) -> float:
     """First eval frame at ``threshold``; never reached: +inf (censored, ties below all)."""
-    reached = frames_to_threshold(run.frames, run.returns, threshold)
+    reached = ours.frames_to_threshold(run.frames, run.returns, threshold)
     return float("inf") if reached is None else float(reached)
 
 
 def _scores(runs: dict[str, dict[int, Run]], seeds: list[int], design: Design) -> dict:
-    out = {}
+    out, budget = {}, design.area_frames[1]
     for arm in design.arms:
         chosen = [runs[arm][s] for s in seeds]
         out[arm] = {
             "area": np.array([_area(r, design.area_frames) for r in chosen]),
-            "return": np.array(
-                [np.interp(design.area_frames[1], r.frames, r.returns) for r in chosen]
-            ),  # fmt: skip
+            "return": np.array([np.interp(budget, r.frames, r.returns) for r in chosen]),
             "frames_to": np.array([_frames_to(r, design.threshold) for r in chosen]),
         }
     return out
@@ -217,13 +165,9 @@ def _by_arm(study_dir: Path, design: Design) -> tuple[dict[str, dict[int, Run]],
     runs, skipped = load_runs(study_dir)
     by_arm: dict[str, dict[int, Run]] = {arm: {} for arm in design.arms}
     for run in runs:
-        arm, seed = run.overrides.get("sampler"), int(run.overrides.get("seed", -1))
-        if arm in by_arm and seed in design.seeds:
-            by_arm[arm][seed] = run
+        if run.info.get("arm") in by_arm and run.seed in design.seeds:
+            by_arm[run.info["arm"]][run.seed] = run
     return by_arm, len(skipped)
-
-
-# --------------------------------------------------------------------------- the section
 
 
 def _fmt_p(p: float) -> str:
@@ -235,26 +179,24 @@ def _fmt_p(p: float) -> str:
 def _table(scores: dict, design: Design, reps: int, seed: int) -> str:
     a, b = (scores[arm] for arm in design.arms)
     rows = []
-    for name, key in (
-        ("area under the curve (primary)", "area"),
-        ("return at the budget", "return"),
-    ):
+    for name, key in SCORES:
         c = compare(a[key], b[key], reps=reps, seed=seed)
         rows.append([
             name, f"{np.median(a[key]):.0f} / {np.median(b[key]):.0f}",
             f"{c.mean_difference:+.0f} [{c.difference_ci[0]:+.0f}, {c.difference_ci[1]:+.0f}]",
             f"{c.poi:.2f} [{c.poi_ci[0]:.2f}, {c.poi_ci[1]:.2f}]",
-            _fmt_p(c.rank_p), _fmt_p(c.welch_p),
+            f"{_fmt_p(c.rank_p)} ({c.rank_method})", _fmt_p(c.welch_p),
         ])  # fmt: skip
     fa, fb = a["frames_to"], b["frames_to"]
     fastest = -fa, -fb  # fewer frames is better; +inf (never reached) ties below all
-    poi = float(_poi(*fastest))
+    rank = ours.probability_of_improvement_test(*fastest, rng=0)
     rows.append([
         f"frames to {design.threshold:g} (reached: {np.isfinite(fa).sum()}/{len(fa)}, "
         f"{np.isfinite(fb).sum()}/{len(fb)})",
         " / ".join(f"{np.median(f):,.0f}" if np.isfinite(np.median(f)) else "not reached"
                    for f in (fa, fb)),
-        "- (censored)", f"{poi:.2f}", _fmt_p(rank_test(*fastest)), "-",
+        "- (censored)", f"{ours.probability_of_improvement(*fastest):.2f}",
+        f"{_fmt_p(rank.p_greater)} ({rank.method})", "-",
     ])  # fmt: skip
     header = ["score", f"median {design.higher} / {design.lower}",
               "mean difference [95% CI, Welch]", "P(A > B) [95% bootstrap CI]",
@@ -265,19 +207,65 @@ def _table(scores: dict, design: Design, reps: int, seed: int) -> str:
 def _curves(runs: dict[str, dict[int, Run]], seeds: list[int], design: Design, out: Path) -> Path:
     bands = []
     for arm in design.arms:
-        group = Group(key=(("sampler", arm),), runs=[runs[arm][s] for s in seeds], label=arm)
-        s = summarise_group(group, design.threshold, reps=200, curve_reps=2_000, rng=0)
-        iqm, low, high = s.curve
-        bands.append(plots.CurveBand(arm, s.frames, iqm, low, high, len(seeds)))
+        chosen = [runs[arm][s] for s in seeds]
+        s = summarise_group(Group(chosen[0].key, chosen, arm), design.threshold, Settings(reps=200))
+        bands.append(plots.CurveBand(arm, s.frames, *s.curve, len(seeds)))
     out.mkdir(parents=True, exist_ok=True)
-    return plots.plot_learning_curves(bands, out / "learning_curves.png",
-                                      thresholds={"": design.threshold})  # fmt: skip
+    return plots.plot_learning_curves(bands, out / "learning_curves.png", {"": design.threshold})
 
 
 def _reruns(study_dir: Path) -> list[str]:
     text = (study_dir / "RUNS.md").read_text() if (study_dir / "RUNS.md").is_file() else ""
     section = text.partition("## Reruns")[2].split("\n## ")[0].strip()
     return [f"Reruns (from [RUNS.md](runs/{study_dir.name}/RUNS.md)): {section or '(none)'}", ""]
+
+
+def _header(study_dir: Path, design: Design, k: int, n_jobs: int, n_skipped: int) -> list[str]:
+    prereg = f"{study_dir.name}/{PREREGISTRATION}"
+    return [
+        f"## Confirmatory study: does {design.higher} learn faster than {design.lower}?", "",
+        f"Pre-registered in [{PREREGISTRATION}](runs/{prereg}) before its first job: DDPG, "
+        f"{len(design.seeds)} seeds per arm ({design.seeds[0]}–{design.seeds[-1]}), primary "
+        f"score the area under the eval curve (frames {design.area_frames[0]:,}–"
+        f"{design.area_frames[1]:,}), one-sided rank test, one interim look at "
+        f"{design.interim_seeds} seeds (stop if p < {design.interim_p}), final α = "
+        f"{design.final_alpha}.", "",
+        f"Progress: {n_jobs} of {2 * len(design.seeds)} jobs finished; seeds finished in both "
+        f"arms, counted in run order: {k}"
+        + (f"; {n_skipped} run(s) unusable." if n_skipped else "."),
+        "",
+    ]  # fmt: skip
+
+
+def _interim(c: Comparison, design: Design) -> list[str]:
+    stopped = c.rank_p < design.interim_p
+    futility = "; the futility rule (mean difference ≤ 0, non-binding) was met."
+    if c.mean_difference > 0:
+        futility = "; the futility rule (mean difference ≤ 0) was not met."
+    return [
+        f"**Interim look** ({design.interim_seeds} against {design.interim_seeds}, area): rank "
+        f"p = {_fmt_p(c.rank_p)} ({c.rank_method}) against the boundary {design.interim_p}, "
+        f"P(A > B) = {c.poi:.2f}, mean difference {c.mean_difference:+.0f}: "
+        + ("**stopped for efficacy**." if stopped else "not stopped for efficacy" + futility),
+        "",
+    ]  # fmt: skip
+
+
+def _verdict(c: Comparison, design: Design, stopped: bool, n: int) -> str:
+    holds = stopped or c.rank_p <= design.final_alpha
+    level = design.interim_p if stopped else design.final_alpha
+    claim = f"{design.higher} learns faster than {design.lower}"
+    text = (
+        f"**Verdict: {'holds' if holds else 'not shown'}.** "
+        + (f"{claim}: " if holds else f"The pre-registered test does not show that {claim}: ")
+        + f"rank test p = {_fmt_p(c.rank_p)} ({c.rank_method}; {'<' if stopped else '≤'} {level} "
+        f"needed), P(A > B) = {c.poi:.2f} [{c.poi_ci[0]:.2f}, {c.poi_ci[1]:.2f}], mean "
+        f"difference in area {c.mean_difference:+.0f} [{c.difference_ci[0]:+.0f}, "
+        f"{c.difference_ci[1]:+.0f}], {n} seeds per arm."
+    )  # fmt: skip
+    if not holds and c.mean_difference < 0:
+        text += " The estimate points the other way; that is an effect size, not a verdict."
+    return text
 
 
 def confirmatory_section(
@@ -295,73 +283,30 @@ def confirmatory_section(
     design = Design.load(study_dir / DESIGN)
     runs, n_skipped = _by_arm(study_dir, design)
     k = design.stage({arm: set(r) for arm, r in runs.items()})
-    n_jobs = sum(len(r) for r in runs.values())
-    prereg = f"{study_dir.name}/{PREREGISTRATION}"
-    lines = [
-        f"## Confirmatory study: does {design.higher} learn faster than {design.lower}?", "",
-        f"Pre-registered in [{PREREGISTRATION}](runs/{prereg}) before its first job: DDPG, "
-        f"{len(design.seeds)} seeds per arm ({design.seeds[0]}–{design.seeds[-1]}), primary "
-        f"score the area under the eval curve (frames {design.area_frames[0]:,}–"
-        f"{design.area_frames[1]:,}), one-sided rank test, one interim look at "
-        f"{design.interim_seeds} seeds (stop if p < {design.interim_p}), final α = "
-        f"{design.final_alpha}.", "",
-        f"Progress: {n_jobs} of {2 * len(design.seeds)} jobs finished; seeds finished in both "
-        f"arms, counted in run order: {k}"
-        + (f"; {n_skipped} run(s) unusable." if n_skipped else "."),
-        "",
-    ]  # fmt: skip
+    lines = _header(study_dir, design, k, sum(len(r) for r in runs.values()), n_skipped)
     if k < design.interim_seeds:
-        lines += [
+        return lines + [
             f"**No verdict yet.** The interim look comes once seeds {design.seeds[0]}–"
             f"{design.seeds[design.interim_seeds - 1]} are finished in both arms. Until then the "
             "pre-registration allows no effect size or p-value of this study, so none is shown.",
-            "",
-            *_reruns(study_dir),
-        ]
-        return lines
+            "", *_reruns(study_dir),
+        ]  # fmt: skip
     first = list(design.seeds[: design.interim_seeds])
-    interim = compare(*(_scores(runs, first, design)[arm]["area"] for arm in design.arms),
-                      reps=reps, seed=seed)  # fmt: skip
-    stopped = interim.rank_p < design.interim_p
-    futile = interim.mean_difference <= 0
-    lines += [
-        f"**Interim look** ({design.interim_seeds} against {design.interim_seeds}, area): rank "
-        f"p = {_fmt_p(interim.rank_p)} against the boundary {design.interim_p}, P(A > B) = "
-        f"{interim.poi:.2f}, mean difference {interim.mean_difference:+.0f}: "
-        + ("**stopped for efficacy**." if stopped else "not stopped for efficacy")
-        + ("" if stopped else (
-            "; the futility rule (mean difference ≤ 0, non-binding) was met." if futile
-            else "; the futility rule (mean difference ≤ 0) was not met.")),
-        "",
-    ]  # fmt: skip
-    if not stopped and k < len(design.seeds):
-        lines += [
+    early = _scores(runs, first, design)
+    interim = compare(*(early[arm]["area"] for arm in design.arms), reps=reps, seed=seed)
+    lines += _interim(interim, design)
+    if not (stopped := interim.rank_p < design.interim_p) and k < len(design.seeds):
+        return lines + [
             f"**No verdict yet.** The final test comes with all {len(design.seeds)} seeds; until "
             "then nothing more of this study is computed.", "", *_reruns(study_dir),
         ]  # fmt: skip
-        return lines
     tested = first if stopped else list(design.seeds)
     scores = _scores(runs, tested, design)
-    a, b = (scores[arm]["area"] for arm in design.arms)
-    p = rank_test(a, b)
-    holds = stopped or p <= design.final_alpha
-    level = design.interim_p if stopped else design.final_alpha
-    c = compare(a, b, reps=reps, seed=seed)
+    c = compare(*(scores[arm]["area"] for arm in design.arms), reps=reps, seed=seed)
     power = simulate_design(design, len(design.seeds), design.assumed_poi, rng=0)["reject"]
-    claim = f"{design.higher} learns faster than {design.lower}"
-    verdict = (
-        f"**Verdict: {'holds' if holds else 'not shown'}.** "
-        + (f"{claim}: " if holds else f"The pre-registered test does not show that {claim}: ")
-        + f"rank test p = {_fmt_p(p)} ({'<' if stopped else '≤'} {level} needed), P(A > B) = "
-        f"{c.poi:.2f} [{c.poi_ci[0]:.2f}, {c.poi_ci[1]:.2f}], mean difference in area "
-        f"{c.mean_difference:+.0f} [{c.difference_ci[0]:+.0f}, {c.difference_ci[1]:+.0f}], "
-        f"{len(tested)} seeds per arm."
-    )
-    if not holds and c.mean_difference < 0:
-        verdict += " The estimate points the other way; that is an effect size, not a verdict."
     figure = _curves(runs, tested, design, out)
-    lines += [
-        verdict, "",
+    return lines + [
+        _verdict(c, design, stopped, len(tested)), "",
         f"![confirmatory learning curves](results/{out.name}/{figure.name})", "",
         "IQM of the eval return across seeds with 95 % stratified-bootstrap bands.", "",
         _table(scores, design, reps, seed), "",
@@ -369,4 +314,3 @@ def confirmatory_section(
         f"{len(design.seeds)} seeds per arm, with the interim look: {power:.2f} (simulated).",
         "", *_reruns(study_dir),
     ]  # fmt: skip
-    return lines

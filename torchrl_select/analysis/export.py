@@ -1,113 +1,53 @@
-"""Copy the finished runs of a sweep, small files only, to where results are kept.
+"""Copies the finished runs of a sweep, small files only, to where results are kept:
+``python -m torchrl_select.analysis export multirun/seed_study/main docs/runs/seed_study``.
 
-    python -m torchrl_select.analysis.export multirun/seed_study/main docs/runs/seed_study
-
-Every finished run (one with ``finished.json``) is copied with the sweep's layout: its
-``.hydra/``, ``metrics/``, ``batch_rewards.csv``, ``finished.json``, ``attempts.jsonl`` and
-``learning_curve.png``,
-never ``checkpoints/`` (they hold the replay buffer). The sweep's ``multirun.yaml`` comes along.
-Each copied run also gets ``environment.json``: the library versions, Python and CPU of the
-machine running the export, so run the export where the sweep ran. Unfinished runs are listed
-and left out; a run already copied is copied again only when its ``finished.json`` changed
-(e.g. an extended run).
+Only :data:`torchrl_select.rundir.EXPORTED` is copied (never ``checkpoints/``, which hold the
+replay buffer), with the sweep's ``multirun.yaml``. A run made before ``run.json`` gets
+``environment.json`` (this machine's versions and CPU: export where the sweep ran) and a
+``run.json`` built from it (:func:`.runs.migrate`). A copied run is copied again only when its
+``finished.json`` changed (an extended run).
 """
 
-from __future__ import annotations
-
-import argparse
 import json
-import os
-import platform
 import shutil
 import sys
-from collections.abc import Sequence
-from importlib import metadata
 from pathlib import Path
 
-from .runs import ATTEMPTS_JSONL, BATCH_REWARDS_CSV, FINISHED_JSON, find_run_dirs
+from torchrl_select import rundir
 
-__all__ = ["SMALL_FILES", "environment", "export_runs", "main"]
-
-#: What a run directory contributes to the analysis (everything else stays behind).
-SMALL_FILES = (
-    ".hydra",
-    "metrics",
-    str(BATCH_REWARDS_CSV),
-    str(FINISHED_JSON),
-    str(ATTEMPTS_JSONL),
-    "learning_curve.png",
-)
-PACKAGES = ("torch", "torchrl", "tensordict", "gymnasium", "mujoco", "hydra-core", "numpy")
-ENVIRONMENT = "environment.json"
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
-def environment() -> dict[str, object]:
-    """The versions and machine facts written to ``environment.json``.
-
-    Examples:
-        >>> env = environment()
-        >>> sorted(env)
-        ['cpu', 'cpu_count', 'packages', 'platform', 'python']
-    """
-    packages = {}
-    for name in PACKAGES:
-        try:
-            packages[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            packages[name] = None
-    return {
-        "packages": packages,
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "cpu": _cpu_model(),
-        "cpu_count": os.cpu_count(),
-    }
+from .runs import find_run_dirs, migrate
 
 
 def export_runs(source: Path | str, target: Path | str) -> tuple[list[Path], list[Path]]:
-    """Copy the small files of every finished run below ``source`` to ``target``.
-
-    Args:
-        source: a Hydra sweep directory (or any tree of run directories).
-        target: where the runs go, with their paths relative to ``source``.
-
-    Returns:
-        ``(copied, unfinished)``: the run directories copied now (under ``target``) and the
-        unfinished ones left out (under ``source``).
-    """
+    """Copies every finished run below ``source`` to ``target``; returns ``(copied, unfinished)``:
+    the run directories copied now (under ``target``) and those left out (under ``source``)."""
     source, target = Path(source), Path(target)
     if not source.is_dir():
         raise FileNotFoundError(f"{source} is not a directory.")
     copied, unfinished = [], []
-    env = environment()
     for run in find_run_dirs(source):
-        finished = run / FINISHED_JSON
+        finished = run / rundir.FINISHED
         if not finished.is_file():
             unfinished.append(run)
             continue
         dest = target / run.relative_to(source)
-        if (dest / FINISHED_JSON).is_file() and (
-            dest / FINISHED_JSON
+        if (dest / rundir.FINISHED).is_file() and (
+            dest / rundir.FINISHED
         ).read_bytes() == finished.read_bytes():
             continue
         dest.mkdir(parents=True, exist_ok=True)
-        for name in SMALL_FILES:
+        for name in rundir.EXPORTED:
             path = run / name
             if path.is_dir():
                 shutil.copytree(path, dest / name, dirs_exist_ok=True)
             elif path.is_file():
                 shutil.copy2(path, dest / name)
-        (dest / ENVIRONMENT).write_text(json.dumps(env, indent=1) + "\n")
+        if not (run / rundir.RUN_RECORD).is_file():  # made by code older than run.json
+            here = rundir.this_machine()
+            env = {k: v for k, v in here["software"].items() if k != "code"} | here["machine"]
+            (dest / rundir.ENVIRONMENT).write_text(json.dumps(env, indent=1) + "\n")
+            (dest / rundir.RUN_RECORD).unlink(missing_ok=True)
+            migrate(dest)
         copied.append(dest)
     if (source / "multirun.yaml").is_file():
         target.mkdir(parents=True, exist_ok=True)
@@ -115,24 +55,7 @@ def export_runs(source: Path | str, target: Path | str) -> tuple[list[Path], lis
     return copied, unfinished
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """The command line; returns the exit status."""
-    parser = argparse.ArgumentParser(
-        prog="python -m torchrl_select.analysis.export", description=__doc__.splitlines()[0]
-    )
-    parser.add_argument("source", help="a Hydra sweep directory")
-    parser.add_argument("target", help="where the small files go (e.g. docs/runs/<study>)")
-    args = parser.parse_args(argv)
-    try:
-        copied, unfinished = export_runs(args.source, args.target)
-    except FileNotFoundError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 1
-    print(f"copied {len(copied)} finished run(s) to {args.target}")
-    for run in unfinished:
-        print(f"  not finished, left out: {run}")
-    return 0
+if __name__ == "__main__":  # the old spelling: python -m torchrl_select.analysis.export SRC DST
+    from .cli import main
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(main(["export", *sys.argv[1:]]))

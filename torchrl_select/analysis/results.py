@@ -1,63 +1,46 @@
-"""``docs/RESULTS.md`` from the committed study runs, in one command.
+"""``docs/RESULTS.md`` from the committed runs: ``python -m torchrl_select.analysis results``.
 
-    python -m torchrl_select.analysis.results            # docs/runs/<study>/ -> docs/RESULTS.md
-
-A pre-registered study (one holding ``PREREGISTRATION.md``, e.g. ``confirm_study``) gets
-only its own section at the top, from :mod:`.confirm`, at the stage its runs have reached.
-Every other study directory below ``--runs`` (``seed_study``, ``algo_study``, …; see
-:mod:`.export`) is analysed by :func:`~.report.analyse` into ``<out>/results/<study>/``
-(curves, table, batch-|reward| histogram). On top of that, each of the report's claims
-(:data:`CLAIMS`) is tested wherever its two arms ran side by side: the probability that a
-seed of one arm scores above a seed of the other, with a stratified-bootstrap interval and an
-exact permutation (rank) test, over per-seed scores (the area under the learning curve for
-"learns faster", the return at the last shared frame, or the median batch |reward|).
-``RESULTS.md`` is written from those numbers, followed by the hand-written
-``<out>/results/discussion.md``, copied verbatim.
+A pre-registered study (one holding ``PREREGISTRATION.md``) gets only its own section, on top,
+from :mod:`.confirm`. Every other study (a directory with ``multirun.yaml``) is analysed into
+``<out>/results/<study>/`` and each of the report's :data:`CLAIMS` is tested wherever its two
+arms ran side by side, with :func:`.sweep.compare` (the group table's comparison too). The
+page's fixed prose is ``<out>/results/template.md``; it ends with ``discussion.md``.
 """
 
-from __future__ import annotations
-
-import argparse
 import json
+import math
 import sys
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from string import Template
 
 import numpy as np
 import yaml
 
-from . import stats
 from .confirm import confirmatory_section, is_confirmatory
-from .report import Analysis, GroupSummary, NoUsableRunsError, analyse
-from .runs import without_sampler
-from .tables import markdown_table, relative
+from .model import Analysis, Comparison
+from .report import format_poi, markdown_table, relative, write_sweep
+from .sweep import NoUsableRunsError, analyse, compare
 
-__all__ = ["CLAIMS", "Claim", "ClaimTest", "main", "evaluate_claims", "write_results"]
-
-METRICS = {
-    "auc": "area under the curve",
-    "final": "return",  # at the last shared frame: a learning-speed measure at a fixed budget
-    "batch_median": "median batch |reward|",
-}
+SCORES = {"auc": "area under the curve", "final": "return", "batch_median": "median batch |reward|"}
+RENDERS = (("strip", "rendered frames"), ("stages", "the policy during training"))
 
 
 @dataclass(frozen=True)
 class Claim:
-    """One claim of the method report: arm ``higher`` scores above arm ``lower`` on ``metric``.
-
-    ``expect="equal"`` claims no difference instead.
-    """
+    """Arm ``higher`` scores above arm ``lower`` on ``metric`` (a key of :data:`SCORES`); with
+    ``expect="equal"``, they do not differ. Arms as in ``run.json`` (``topk2``: top-k, T=2)."""
 
     text: str
-    higher: str  # sampler choice (conf/sampler/<name>.yaml)
+    higher: str
     lower: str
-    metric: str  # a key of METRICS
+    metric: str
     expect: str = "higher"
 
 
-#: The report's claims (§4, Figs. 4-6), as comparisons between sampler presets.
+#: The report's claims (§4, Figs. 4-6).
 CLAIMS = (
     Claim("top-k T=2 learns faster than uniform", "topk2", "uniform", "auc"),
     Claim("top-k T=2 has a higher return at the budget", "topk2", "uniform", "final"),
@@ -72,53 +55,38 @@ CLAIMS = (
 
 @dataclass
 class ClaimTest:
-    """A claim tested in one context (the config the two arms share)."""
+    """A claim tested in one context (``DDPG, HalfCheetah-v5``)."""
 
     claim: Claim
     context: str
-    n_higher: int
-    n_lower: int
-    frames: tuple[int, int] | None  # frame range compared (curve metrics)
-    poi: tuple[float, float, float] | None  # P(higher > lower) with its interval
-    # Permutation-test p-values of P(higher > lower) = 0.5 against "greater" and "less".
-    p_greater: float | None = None
-    p_less: float | None = None
+    comparison: Comparison
     level: float = 0.05
-    same_seed_wins: tuple[int, int] | None = None  # (A above B, seeds both arms ran)
 
     @property
     def p_value(self) -> float | None:
-        """The test's p-value for the claim's own alternative (two-sided for ``equal``)."""
-        if self.p_greater is None or self.p_less is None:
+        """The rank test's p in the claim's direction (two-sided for ``equal``)."""
+        if (test := self.comparison.test) is None:
             return None
         if self.claim.expect == "equal":
-            return min(1.0, 2 * min(self.p_greater, self.p_less))
-        return self.p_greater
+            return min(1.0, 2 * min(test.p_greater, test.p_less))
+        return test.p_greater
 
     @property
     def verdict(self) -> str:
-        """``holds``, ``reversed``/``differs``, ``undecided`` or ``too few seeds``.
-
-        A direction is claimed only when the interval of P(A > B) excludes 0.5 *and* the rank
-        test rejects 0.5 (``p <= level``; the test is exact, so its size stays within
-        ``level``). *too few seeds*: no outcome of this many seeds could pass the test (2 seeds
-        against 2: the smallest one-sided p-value is 1/6; 3 against 3: 1/20, only a complete
-        separation passes).
-        """
-        alternative = "two-sided" if self.claim.expect == "equal" else "greater"
-        if (
-            self.poi is None
-            or self.p_greater is None
-            or not self._rejects(stats.smallest_p_value(self.n_higher, self.n_lower, alternative))
-        ):
+        """``holds``/``reversed`` (``differs`` for ``equal``) when the interval of P(A > B)
+        excludes 0.5 *and* the rank test rejects 0.5 at ``level``; else ``undecided`` (``no
+        difference detected``); ``too few seeds`` when no outcome of so few could pass."""
+        c = self.comparison
+        smallest = (2 if self.claim.expect == "equal" else 1) / math.comb(sum(c.n), c.n[0])
+        if c.poi is None or c.test is None or not self._rejects(smallest):
             return "too few seeds"
-        _, low, high = self.poi
+        _, low, high = c.poi
         if self.claim.expect == "equal":
             differs = not low <= 0.5 <= high and self._rejects(self.p_value)
             return "differs" if differs else "no difference detected"
-        if low > 0.5 and self._rejects(self.p_greater):
+        if low > 0.5 and self._rejects(c.test.p_greater):
             return "holds"
-        if high < 0.5 and self._rejects(self.p_less):
+        if high < 0.5 and self._rejects(c.test.p_less):
             return "reversed"
         return "undecided"
 
@@ -126,371 +94,137 @@ class ClaimTest:
         return p <= self.level * (1 + 1e-9)  # 1/20 must pass at 0.05 despite rounding
 
 
-def _common_grid(a: GroupSummary, b: GroupSummary) -> np.ndarray | None:
-    lo, hi = max(a.frames[0], b.frames[0]), min(a.frames[-1], b.frames[-1])
-    grid = np.union1d(a.frames, b.frames)
-    grid = grid[(grid >= lo) & (grid <= hi)]
-    return grid if grid.size else None
-
-
-Scores = list[tuple[str | None, float]]  # (seed, score), one per run
-
-
-def _curve_scores(s: GroupSummary, grid: np.ndarray, metric: str) -> Scores:
-    """Each run's final return or area under the curve on ``grid``."""
-    scores = []
-    for run, row in zip(s.group.runs, s.matrix, strict=True):
-        row = np.interp(grid, s.frames, row)
-        value = row[-1] if metric == "final" else stats.normalised_auc(grid, row)
-        scores.append((run.seed, float(value)))
-    return scores
-
-
-def _batch_medians(s: GroupSummary) -> Scores:
-    """Each run's median of every recorded batch |reward|."""
-    scores = []
-    for run in s.group.runs:
-        if run.batch_rewards is not None:
-            v = run.batch_rewards.values
-            scores.append((run.seed, float(np.median(np.abs(v[np.isfinite(v)])))))
-    return scores
-
-
-def _same_seed_wins(a: Scores, b: Scores) -> tuple[int, int]:
-    """``(seeds where A scored above B, seeds both ran)``, over seeds run once in each arm.
-
-    A seed fixes the networks' initial weights and the random phase, so two arms of one seed
-    start learning from the same buffer.
-    """
-    once_a, once_b = _run_once(a), _run_once(b)
-    shared = [seed for seed in once_a if seed in once_b]
-    return sum(once_a[seed] > once_b[seed] for seed in shared), len(shared)
-
-
-def _run_once(scores: Scores) -> dict[str, float]:
-    counts = Counter(seed for seed, _ in scores)
-    return {seed: v for seed, v in scores if seed is not None and counts[seed] == 1}
-
-
-def _context(s: GroupSummary) -> str:
-    keys = [f"{k}={v}" for k, v in without_sampler(s.group.key) if k != "experiment"]
-    return ", ".join(keys) or "-"
-
-
-def evaluate_claims(
-    analysis: Analysis,
-    claims: Sequence[Claim] = CLAIMS,
-    *,
-    reps: int = 10_000,
-    confidence: float = 0.95,
-    seed: int = 0,
-) -> list[ClaimTest]:
-    """Test every claim whose two arms share a context in ``analysis``.
-
-    Args:
-        analysis: the output of :func:`~.report.analyse` for one study.
-        claims: the claims. Defaults to :data:`CLAIMS`.
-        reps: bootstrap replicates. Defaults to ``10_000``.
-        confidence: interval size. Defaults to ``0.95``.
-        seed: bootstrap seed. Defaults to ``0``.
-
-    Returns:
-        One :class:`ClaimTest` per claim and context where both arms ran.
-    """
-    rng = np.random.default_rng(seed)
-    contexts: dict[tuple, dict[str, GroupSummary]] = {}
+def evaluate_claims(analysis: Analysis, claims: Sequence[Claim] = CLAIMS) -> list[ClaimTest]:
+    """One :class:`ClaimTest` per claim and context where both of its arms ran."""
+    contexts: dict[tuple[str, str], dict] = {}
     for s in analysis.summaries:
-        contexts.setdefault(without_sampler(s.group.key), {})[s.group.sampler] = s
-    tests = []
-    for arms in contexts.values():
+        contexts.setdefault(s.group.key[:2], {})[s.group.arm] = s
+    tests, settings = [], analysis.settings
+    for (algorithm, env), arms in contexts.items():
         for claim in claims:
-            a, b = arms.get(claim.higher), arms.get(claim.lower)
-            if a is None or b is None:
-                continue
-            frames, by_seed = None, None
-            if claim.metric == "batch_median":
-                by_seed = _batch_medians(a), _batch_medians(b)
-            else:
-                grid = _common_grid(a, b)
-                if grid is not None:
-                    frames = (int(grid[0]), int(grid[-1]))
-                    by_seed = (
-                        _curve_scores(a, grid, claim.metric),
-                        _curve_scores(b, grid, claim.metric),
-                    )
-            x, y, wins = None, None, None
-            if by_seed is not None:
-                x, y = (np.array([v for _, v in scores]) for scores in by_seed)
-                wins = _same_seed_wins(*by_seed)
-            poi, p_greater, p_less = None, None, None
-            if x is not None and x.size and y.size:
-                poi = stats.probability_of_improvement_ci(
-                    x, y, reps=reps, confidence=confidence, rng=rng
-                )
-            if poi is not None and min(x.size, y.size) >= 2:
-                p_greater, p_less = (
-                    stats.probability_of_improvement_test(x, y, alternative=alt, rng=rng)
-                    for alt in ("greater", "less")
-                )
-            n_a, n_b = (0, 0) if x is None else (len(x), len(y))
-            tests.append(
-                ClaimTest(
-                    claim,
-                    _context(a),
-                    n_a,
-                    n_b,
-                    frames,
-                    poi,
-                    p_greater,
-                    p_less,
-                    1 - confidence,
-                    wins,
-                )
-            )
+            if claim.higher in arms and claim.lower in arms:
+                c = compare(arms[claim.higher], arms[claim.lower], claim.metric, settings)
+                context = f"{algorithm.upper()}, {env}"
+                tests.append(ClaimTest(claim, context, c, 1 - settings.confidence))
     return tests
 
 
-def _fmt_poi(test: ClaimTest) -> str:
-    if test.poi is None:
-        return "-"
-    est, low, high = test.poi
-    return f"{est:.2f} [{low:.2f}, {high:.2f}]"
-
-
-def _frames_text(test: ClaimTest) -> str:
-    if test.frames is None:
-        return ""
-    if test.claim.metric == "final":
-        return f" at frame {test.frames[1]:,}"
-    return f", frames {test.frames[0]:,}-{test.frames[1]:,}"
-
-
-def claims_table(tests: Sequence[ClaimTest], confidence: float = 0.95) -> str:
-    """The claims as a markdown table."""
-    header = [
-        "claim",
-        "context",
-        "score per seed",
-        "seeds (A, B)",
-        f"P(A > B) [{confidence:.0%} CI]",
-        "rank test p",
-        "same seed: A > B",
-        "verdict",
-    ]
-    rows = [
-        [
-            f"{t.claim.text} (A={t.claim.higher}, B={t.claim.lower})",
-            t.context,
-            METRICS[t.claim.metric] + _frames_text(t),
-            f"{t.n_higher}, {t.n_lower}",
-            _fmt_poi(t),
-            "-" if t.p_value is None else f"{t.p_value:.3f}",
-            "-" if not t.same_seed_wins else "{}/{}".format(*t.same_seed_wins),
-            t.verdict,
-        ]
-        for t in tests
-    ]
+def claims_table(tests: list[ClaimTest]) -> str:
+    """The claims as a markdown table; the rank-test cell names the test that ran."""
+    rows = []
+    for t in tests:
+        c, where = t.comparison, ""
+        if c.frames is not None:
+            where = " at frame {1:,}" if c.metric == "final" else ", frames {0:,}-{1:,}"
+        p = "-" if t.p_value is None else f"{t.p_value:.3f} ({c.test.method})"
+        wins = "{}/{}".format(*c.same_seed_wins) if c.same_seed_wins else "-"
+        rows.append([f"{t.claim.text} (A={t.claim.higher}, B={t.claim.lower})", t.context,
+                     SCORES[c.metric] + where.format(*c.frames or ()), "{}, {}".format(*c.n),
+                     format_poi(c), p, wins, t.verdict])  # fmt: skip
+    header = ["claim", "context", "score per seed", "seeds (A, B)", "P(A > B) [95% CI]",
+              "rank test p", "same seed: A > B", "verdict"]  # fmt: skip
     return markdown_table(header, rows)
 
 
-def _sweep_command(study_dir: Path) -> str | None:
-    path = study_dir / "multirun.yaml"
-    if not path.is_file():
-        return None
-    overrides = (yaml.safe_load(path.read_text()) or {}).get("hydra", {}).get("overrides", {})
-    hydra = [o for o in overrides.get("hydra") or [] if o != "hydra.mode=MULTIRUN"]
-    task = overrides.get("task") or []
-    if not task and not hydra:
-        return None
-    return "python examples/ddpg_halfcheetah.py -m " + " ".join([*task, *hydra])
-
-
-def _eval_episodes(analysis: Analysis) -> str:
-    counts = {
-        r.config.get("logger", {}).get("eval_episodes")
-        for s in analysis.summaries
-        for r in s.group.runs
-    }
-    return "/".join(str(c) for c in sorted(counts, key=str))
-
-
-def _environments(studies: dict[str, Analysis]) -> list[tuple[dict, int]]:
-    """The distinct ``environment.json`` contents, in order of appearance, with run counts."""
-    paths = (
-        r.path / "environment.json"
-        for analysis in studies.values()
-        for s in analysis.summaries
-        for r in s.group.runs
-    )
-    # Dicts are not hashable: count their JSON text (export writes every file the same way).
-    counts = Counter(json.dumps(json.loads(p.read_text())) for p in paths if p.is_file())
-    return [(json.loads(env), n) for env, n in counts.items()]
+def _sweep_command(study: Path) -> str | None:
+    hydra = (yaml.safe_load((study / "multirun.yaml").read_text()) or {}).get("hydra", {})
+    overrides = hydra.get("overrides", {})
+    words = (overrides.get("task") or []) + [
+        o for o in overrides.get("hydra") or [] if o != "hydra.mode=MULTIRUN"
+    ]
+    return "python examples/ddpg_halfcheetah.py -m " + " ".join(words) if words else None
 
 
 def _what_ran(studies: dict[str, Analysis], out: Path) -> list[str]:
-    header = ["study", "group", "seeds", "frames", "wall time per run (median)"]
-    rows = []
+    """The runs of every study, its command, its skipped runs, and the machines."""
+    rows, lines, machines = [], [], Counter()
     for name, analysis in studies.items():
         for s in analysis.summaries:
             walls = [r.finished.get("wall_time_s") for r in s.group.runs]
             walls = [w for w in walls if isinstance(w, int | float)]
-            wall = f"{np.median(walls) / 60:.0f} min" if walls else "-"
             seeds = ", ".join(sorted((str(r.seed) for r in s.group.runs), key=str))
+            wall = f"{np.median(walls) / 60:.0f} min" if walls else "-"
             rows.append([name, s.group.label, seeds, f"{int(s.frames[-1]):,}", wall])
-    lines = [markdown_table(header, rows), ""]
-    for name, analysis in studies.items():
-        command = _sweep_command(analysis.root)
-        if command:
+            for r in s.group.runs:  # a machine and its software, whatever code they ran
+                if r.record["machine"].get("cpu") is not None:
+                    software = {**r.record["software"], "code": None}
+                    machines[json.dumps([r.record["machine"], software])] += 1
+        if command := _sweep_command(analysis.root):
             lines += [f"{name}: `{command}`", ""]
-        lines += [
-            f"{name} skipped runs (unfinished or unusable): "
-            + (", ".join(f"`{relative(s.path, out)}`" for s in analysis.skipped) or "none"),
-            "",
-        ]
-    for env, n_runs in _environments(studies):
-        pkgs = ", ".join(f"{k} {v}" for k, v in env["packages"].items() if v)
-        lines += [
-            f"Machine of {n_runs} run{'s' * (n_runs != 1)}: {env['cpu']} "
-            f"({env['cpu_count']} cores), {env['platform']}, "
-            f"Python {env['python']}; {pkgs}.",
-            "",
-        ]
-    return lines
+        skipped = ", ".join(f"`{relative(s.path, out)}`" for s in analysis.skipped) or "none"
+        lines += [f"{name} skipped runs (unfinished or unusable): {skipped}", ""]
+    for text, n in machines.items():
+        machine, software = json.loads(text)
+        pkgs = ", ".join(f"{k} {v}" for k, v in (software["packages"] or {}).items() if v)
+        where = f"{machine['cpu']} ({machine['cpu_count']} cores), {machine['platform']}"
+        runs = f"{n} run{'s' * (n != 1)}"
+        lines += [f"Machine of {runs}: {where}, Python {software['python']}; {pkgs}.", ""]
+    header = ["study", "group", "seeds", "frames", "wall time per run (median)"]
+    return [markdown_table(header, rows), "", *lines]
+
+
+def _study_section(name: str, analysis: Analysis, files: dict[str, Path]) -> list[str]:
+    rel = Path("results") / name
+    episodes = {str(r.info.get("eval_episodes")) for s in analysis.summaries for r in s.group.runs}
+    lines = [f"## {name}: learning curves and table", "",
+             f"![learning curves]({rel}/learning_curves.png)", "",
+             f"IQM of the noise-free eval return ({'/'.join(sorted(episodes))} episodes per "
+             "evaluation) across seeds, with a 95% bootstrap band.", "",
+             files["table.md"].read_text().strip(), ""]  # fmt: skip
+    if "batch_reward_hist.png" in files:
+        lines += [f"![batch |reward|]({rel}/batch_reward_hist.png)", ""]
+    return lines + [f"Details and definitions: [{rel}/summary.md]({rel}/summary.md).", ""]
+
+
+def _renders(out: Path) -> list[str]:
+    found = [
+        f"![{a}](results/{n}.png)\n" for n, a in RENDERS if (out / f"results/{n}.png").is_file()
+    ]
+    if not found:
+        return []
+    return ["## A trained cheetah", "", *found,
+            "Not regenerated by the command above (they need the runs' checkpoints, which are "
+            "not committed); how they were made is in docs/results/strip.md.", ""]  # fmt: skip
 
 
 def write_results(
-    runs: Path | str = "docs/runs",
-    out: Path | str = "docs",
-    *,
-    reps: int = 10_000,
-    curve_reps: int = 2_000,
-    seed: int = 0,
-) -> Path:
-    """Analyse every study below ``runs`` and write ``<out>/RESULTS.md``.
+    runs: Path | str = "docs/runs", out: Path | str = "docs", *, reps: int = 10_000,
+    curve_reps: int = 2_000, seed: int = 0,
+) -> Path:  # fmt: skip
+    """Analyses every study below ``runs`` into ``<out>/results/``; writes ``<out>/RESULTS.md``.
 
-    Args:
-        runs: directory holding one directory per study. Defaults to ``"docs/runs"``.
-        out: where ``RESULTS.md`` and ``results/<study>/`` go. Defaults to ``"docs"``.
-        reps: bootstrap replicates for tables and claims. Defaults to ``10_000``.
-        curve_reps: bootstrap replicates for the curve bands. Defaults to ``2_000``.
-        seed: bootstrap seed. Defaults to ``0``.
-
-    Returns:
-        The path of ``RESULTS.md``.
+    Raises:
+        FileNotFoundError: without ``<out>/results/template.md``.
+        NoUsableRunsError: when no study has a finished run.
     """
     runs, out = Path(runs), Path(out)
-    studies: dict[str, Analysis] = {}
-    confirmatory: list[str] = []
+    template = Template((out / "results" / "template.md").read_text())
+    blocks: dict[str, list[str]] = {"confirmatory": [], "claims": [], "studies": []}
+    studies = {}
     for study in sorted(p for p in runs.iterdir() if (p / "multirun.yaml").is_file()):
+        target = out / "results" / study.name
         if is_confirmatory(study):  # its own pre-registered analysis, nothing else
-            confirmatory += confirmatory_section(
-                study, out / "results" / study.name, reps=reps, seed=seed
-            )
+            blocks["confirmatory"] += confirmatory_section(study, target, reps=reps, seed=seed)
             continue
         try:
-            studies[study.name] = analyse(
-                study, out / "results" / study.name, reps=reps, curve_reps=curve_reps, seed=seed
-            )
+            analysis = analyse(study, reps=reps, curve_reps=curve_reps, seed=seed)
         except NoUsableRunsError as err:
             print(f"skipped study {study.name}: {err}", file=sys.stderr)
-    if not studies and not confirmatory:
+            continue
+        studies[study.name] = analysis
+        blocks["claims"] += [f"### {study.name}", "", claims_table(evaluate_claims(analysis)), ""]
+        blocks["studies"] += _study_section(study.name, analysis, write_sweep(analysis, target))
+    if not studies and not blocks["confirmatory"]:
         raise NoUsableRunsError(f"no study below {runs} has a finished run")
-    lines = [
-        "# Results: data selection on HalfCheetah-v5",
-        "",
-        "<!-- Generated by `python -m torchrl_select.analysis.results` from the runs committed "
-        "under docs/runs/; edit docs/results/discussion.md, not this file. -->",
-        "",
-        "Generated by `python -m torchrl_select.analysis.results` from the run data committed "
-        f"under `{runs}/` (small files only: configs, metric CSVs, batch rewards). Every number "
-        "and figure below, except the rendered frames, is rebuilt by that command.",
-        "",
-        *confirmatory,
-        "## What ran",
-        "",
-        *_what_ran(studies, out),
-        "## The report's claims",
-        "",
-        "Each claim compares two arms that share everything else. P(A > B) is the probability "
-        "that a seed of arm A scores above a seed of arm B (ties count half), with a 95% "
-        "percentile interval from a stratified bootstrap over seeds. The rank test is the exact "
-        "permutation test of P(A > B) = 0.5 (one-sided in the claim's direction; two-sided for "
-        "'differ little'). *holds*: the interval lies above 0.5 and p ≤ 0.05; *reversed*: the "
-        "interval lies below 0.5 and the opposite one-sided p ≤ 0.05; *undecided*: neither. "
-        "*too few seeds*: no outcome of this many seeds could give p ≤ 0.05 (2 seeds against "
-        "2: the smallest p is 1/6; 3 against 3: 1/20, so only a complete separation passes), "
-        "although the bootstrap interval can already look tight: when every seed of A beats "
-        "every seed of B, every replicate gives 1. *same seed*: in how many of the seeds both "
-        "arms ran A scored above B; a seed fixes the networks' initial weights and the random "
-        "phase, so both arms start learning from the same buffer (shown for reading, not part of "
-        "the verdict). For "
-        "'differ little', *no difference detected* does not show that the arms are equal.",
-        "",
-    ]
-    for name, analysis in studies.items():
-        lines += [
-            f"### {name}",
-            "",
-            claims_table(evaluate_claims(analysis, reps=reps, seed=seed)),
-            "",
-        ]
-    for name, analysis in studies.items():
-        rel = Path("results") / name
-        summary = (analysis.out / "table.md").read_text().strip()
-        lines += [
-            f"## {name}: learning curves and table",
-            "",
-            f"![learning curves]({rel}/learning_curves.png)",
-            "",
-            f"IQM of the noise-free eval return ({_eval_episodes(analysis)} episodes per "
-            "evaluation) across seeds, with a 95% stratified-bootstrap band.",
-            "",
-            summary,
-            "",
-        ]
-        if "batch_reward_hist" in analysis.files:
-            lines += [f"![batch |reward|]({rel}/batch_reward_hist.png)", ""]
-        lines += [f"Details and definitions: [{rel}/summary.md]({rel}/summary.md).", ""]
-    renders = [
-        (name, alt)
-        for name, alt in (("strip", "rendered frames"), ("stages", "the policy during training"))
-        if (out / "results" / f"{name}.png").is_file()
-    ]
-    if renders:
-        lines += ["## A trained cheetah", ""]
-        for name, alt in renders:
-            lines += [f"![{alt}](results/{name}.png)", ""]
-        lines += [
-            "Not regenerated by the command above (they need the runs' checkpoints, which are not "
-            "committed); how they were made is in docs/results/strip.md.",
-            "",
-        ]
     discussion = out / "results" / "discussion.md"
-    if discussion.is_file():
-        lines += [discussion.read_text().rstrip(), ""]
-    path = out / "RESULTS.md"
-    path.write_text("\n".join(lines))
-    return path
+    blocks |= {"what_ran": _what_ran(studies, out), "renders": _renders(out)}
+    blocks["discussion"] = [discussion.read_text().rstrip()] if discussion.is_file() else []
+    text = template.substitute({k: "\n".join(v) for k, v in blocks.items()}, runs=runs)
+    (out / "RESULTS.md").write_text(text)
+    return out / "RESULTS.md"
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """The command line; returns the exit status."""
-    parser = argparse.ArgumentParser(
-        prog="python -m torchrl_select.analysis.results", description=__doc__.splitlines()[0]
-    )
-    parser.add_argument("--runs", default="docs/runs", help="one directory per study")
-    parser.add_argument("--out", default="docs", help="where RESULTS.md and results/ go")
-    parser.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
-    parser.add_argument("--seed", type=int, default=0, help="bootstrap seed")
-    args = parser.parse_args(argv)
-    try:
-        path = write_results(args.runs, args.out, reps=args.reps, seed=args.seed)
-    except (FileNotFoundError, NoUsableRunsError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 1
-    print(f"wrote {path}")
-    return 0
+if __name__ == "__main__":  # the old spelling: python -m torchrl_select.analysis.results
+    from .cli import main
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(main(["results", *sys.argv[1:]]))

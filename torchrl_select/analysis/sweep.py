@@ -1,0 +1,145 @@
+"""From runs to numbers: :func:`analyse` summarises every group and compares it with the
+uniform arm of its algorithm and environment; :func:`compare` is the one comparison of two arms
+that the group table and the claims share. Nothing here writes a file (see :mod:`.report`).
+
+Per-seed scores: *final*, the return at the last frame compared (for one group, its last grid
+frame); *auc*, the area under the curve over the frames compared divided by their span;
+*batch_median*, the median of every |reward| in the run's ``batch_rewards.csv``.
+"""
+
+import hashlib
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from . import stats
+from .model import Analysis, Comparison, Group, GroupSummary, Settings, SkippedRun
+from .runs import default_threshold, group_runs, load_runs
+
+METRICS = ("final", "auc", "batch_median")
+
+
+class NoUsableRunsError(RuntimeError):
+    """Raised when a directory holds no usable run."""
+
+
+def named_rng(seed: int, *names: str) -> np.random.Generator:
+    """A generator of its own for what ``names`` measure: no interval depends on another's."""
+    digest = hashlib.sha256("\x1f".join(names).encode()).digest()
+    return np.random.default_rng([seed, int.from_bytes(digest[:8], "little")])
+
+
+def summarise_group(group: Group, threshold: float | None, settings: Settings) -> GroupSummary:
+    """A group's curves on one grid, with their IQM band, final return, AUC and the frames
+    where the IQM curve first reaches ``threshold``."""
+    frames, matrix = stats.align_curves([(r.frames, r.returns) for r in group.runs])
+
+    def ci(scores: np.ndarray, name: str, reps: int) -> tuple:
+        rng = named_rng(settings.seed, *group.key, name)
+        return stats.bootstrap_ci(scores, reps=reps, confidence=settings.confidence, rng=rng)
+
+    curve = ci(matrix, "curve", settings.curve_reps)
+    aucs = np.array([stats.normalised_auc(frames, row) for row in matrix])
+    final, auc = ci(matrix[:, -1], "final", settings.reps), ci(aucs, "auc", settings.reps)
+    reached = hits = None
+    if threshold is not None:
+        reached = stats.frames_to_threshold(frames, curve[0], threshold)
+        hits = sum(stats.frames_to_threshold(frames, r, threshold) is not None for r in matrix)
+    return GroupSummary(group, frames, matrix, curve, final, auc, threshold, reached, hits or 0)
+
+
+def _per_seed(s: GroupSummary, metric: str, grid: np.ndarray | None) -> list[tuple]:
+    """``(seed, score)`` of each run of ``s`` that has the score."""
+    if metric == "batch_median":
+        runs = [r for r in s.group.runs if r.batch_rewards is not None]
+        finite = [(r.seed, r.batch_rewards[np.isfinite(r.batch_rewards)]) for r in runs]
+        return [(seed, float(np.median(np.abs(values)))) for seed, values in finite]
+    rows = [np.interp(grid, s.frames, row) for row in s.matrix]
+    scores = [row[-1] if metric == "final" else stats.normalised_auc(grid, row) for row in rows]
+    return [(r.seed, float(v)) for r, v in zip(s.group.runs, scores, strict=True)]
+
+
+def _same_seed_wins(a: list[tuple], b: list[tuple]) -> tuple[int, int]:
+    """(seeds where A beat B, seeds run once in each arm). A seed fixes the initial weights and
+    the random phase, so both arms of a seed start learning from the same buffer."""
+
+    def once(scores: list[tuple]) -> dict:
+        counts = Counter(seed for seed, _ in scores)
+        return {seed: v for seed, v in scores if seed is not None and counts[seed] == 1}
+
+    first, second = once(a), once(b)
+    shared = [seed for seed in first if seed in second]
+    return sum(first[seed] > second[seed] for seed in shared), len(shared)
+
+
+def compare(a: GroupSummary, b: GroupSummary, metric: str, settings: Settings) -> Comparison:
+    """Arm A against arm B on per-seed ``metric`` scores (curves over the frames both cover).
+
+    The generator is seeded from ``settings.seed`` and the names compared, so two arms give the
+    same numbers wherever, and in whatever order, they are compared.
+    """
+    if metric not in METRICS:
+        raise ValueError(f"metric must be one of {METRICS}, got {metric!r}.")
+    grid = frames = None
+    if metric != "batch_median":
+        lo, hi = max(a.frames[0], b.frames[0]), min(a.frames[-1], b.frames[-1])
+        grid = np.union1d(a.frames, b.frames)
+        if not (grid := grid[(grid >= lo) & (grid <= hi)]).size:
+            return Comparison(metric, (0, 0), None, None, None, None)
+        frames = (int(grid[0]), int(grid[-1]))
+    by_seed = _per_seed(a, metric, grid), _per_seed(b, metric, grid)
+    x, y = (np.array([v for _, v in scores]) for scores in by_seed)
+    rng = named_rng(settings.seed, *a.group.key, *b.group.key, metric)
+    poi = test = None
+    if x.size and y.size:
+        ci = {"reps": settings.reps, "confidence": settings.confidence, "rng": rng}
+        poi = stats.probability_of_improvement_ci(x, y, **ci)
+    if min(x.size, y.size) >= 2:
+        test = stats.probability_of_improvement_test(x, y, rng=rng)
+    return Comparison(metric, (x.size, y.size), frames, poi, test, _same_seed_wins(*by_seed))
+
+
+def analyse(
+    root: Path | str, *, threshold: float | None = None, reps: int = 10_000,
+    curve_reps: int = 2_000, confidence: float = 0.95, seed: int = 0,
+) -> Analysis:  # fmt: skip
+    """Loads, groups and summarises every run below ``root``; compares each arm with uniform.
+
+    Args:
+        root: a sweep, or any tree of run directories.
+        threshold: the return of "frames to threshold". Defaults to ``None``: each
+            environment's own (:func:`.runs.default_threshold`).
+        reps: bootstrap replicates of the table's intervals. Defaults to ``10_000``.
+        curve_reps: bootstrap replicates of the curve bands. Defaults to ``2_000``.
+        confidence: interval size. Defaults to ``0.95``.
+        seed: where every generator starts. Defaults to ``0``.
+
+    Raises:
+        FileNotFoundError: if ``root`` is not a directory.
+        NoUsableRunsError: if no run below ``root`` is usable.
+    """
+    root, settings = Path(root), Settings(reps, curve_reps, confidence, seed)
+    if not 0.0 < confidence < 1.0 or min(reps, curve_reps) < 1:
+        raise ValueError(f"confidence must lie in (0, 1) and replicates be >= 1: {settings}.")
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root} is not a directory.")
+    runs, skipped = load_runs(root)
+    if not runs:
+        found = f"{len(skipped)} run directories, none usable" if skipped else "no run directories"
+        details = "".join(f"\n  {s.path}: {s.reason}" for s in skipped)
+        raise NoUsableRunsError(f"{root}: {found} (a run holds run.json or .hydra/).{details}")
+    summaries = []
+    for group in group_runs(runs):
+        level = default_threshold(group.key[1]) if threshold is None else threshold
+        try:
+            summaries.append(summarise_group(group, level, settings))
+        except ValueError as err:  # e.g. seeds whose eval frames do not overlap
+            skipped += [SkippedRun(r.path, f"group {group.label}: {err}") for r in group.runs]
+    if not summaries:
+        raise NoUsableRunsError(f"{root}: no group could be summarised: {skipped[-1].reason}")
+    uniform = {s.group.key[:2]: s for s in summaries if s.group.is_uniform}
+    for s in summaries:
+        if not s.group.is_uniform and (ref := uniform.get(s.group.key[:2])) is not None:
+            s.reference, s.improvement = ref, compare(s, ref, "final", settings)
+    return Analysis(root, summaries, skipped, settings)
