@@ -4,7 +4,6 @@ The metrics in these runs are FABRICATED test fixtures with answers known by con
 curves, offsets per seed); nothing here is a result, and no output of these tests is kept.
 """
 
-import csv
 import json
 import math
 import re
@@ -141,22 +140,15 @@ def test_outputs_written_and_summary_embeds_them(tmp_path):
     analysis = analyse(sweep, reps=500, curve_reps=200)
     out = tmp_path / "out"
     files = write_sweep(analysis, out)
-    for name in ("learning_curves.png", "batch_reward_hist.png", "table.md", "table.csv"):
-        assert (out / name).stat().st_size > 0, name
+    for name in ("learning_curves.png", "batch_reward_hist.png", "table.md", "summary.md"):
+        assert files[name] == out / name and (out / name).stat().st_size > 0, name
     summary = files["summary.md"].read_text()
     assert "![learning curves](learning_curves.png)" in summary
     assert "![batch reward histogram](batch_reward_hist.png)" in summary
     assert (out / "table.md").read_text().strip() in summary
     assert "| DDPG · top-k T=2 | 5 | 3,000 | -298.0 [" in summary
     assert "not reached" in summary  # default Pendulum threshold -200 is never reached
-    with (out / "table.csv").open(newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    assert [r["group"] for r in rows] == list(by_label(analysis))
-    assert [r["arm"] for r in rows] == ["uniform", "topk2"]
-    assert float(rows[1]["final_iqm"]) == pytest.approx(-298.0)
-    assert rows[1]["poi"] == "1.0" and rows[1]["reference"] == rows[0]["group"]
-    curves = (out / "curves.csv").read_text().splitlines()
-    assert len(curves) == 1 + 2 * len(FRAMES)
+    assert "(algorithm ddpg, env Pendulum-v1, arm topk2)" in summary
 
 
 def test_a_second_analysis_does_not_read_its_own_output(tmp_path):

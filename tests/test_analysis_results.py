@@ -125,7 +125,7 @@ def test_the_group_table_and_the_claims_print_one_number(tmp_path):
     analysis = analyse(make_study(tmp_path / "s", leads=leads), reps=300, curve_reps=20)
     claim = Claim("t", "topk2", "uniform", "final")
     (test,) = evaluate_claims(analysis, [claim])
-    topk2 = next(s for s in analysis.summaries if s.group.arm == "topk2")
+    topk2 = next(s for s in analysis.summaries if s.group.key[2] == "topk2")
     assert test.comparison == topk2.improvement  # the same interval, whatever came first
     (alone,) = evaluate_claims(analysis, [claim])
     assert alone.comparison == test.comparison

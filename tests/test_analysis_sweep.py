@@ -3,13 +3,13 @@
 Pendulum, 2 samplers x 2 seeds, 600 frames each: real numbers, only tiny (about 40 s on 2 cores).
 """
 
-import csv
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from torchrl_select.analysis import analyse
 from torchrl_select.analysis.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -40,15 +40,14 @@ def test_tiny_pendulum_sweep_then_analysis(tmp_path, capsys):
     assert main([str(sweep), "--reps", "1000", "--curve-reps", "300"]) == 0
     assert "4 runs in 2 group(s), 0 skipped" in capsys.readouterr().out
     out = sweep / "analysis"
-    with (out / "table.csv").open(newline="") as fh:
-        rows = {r["sampler"]: r for r in csv.DictReader(fh)}
-    assert set(rows) == {"uniform", "topk"}
-    for row in rows.values():
-        assert row["n_seeds"] == "2" and row["seeds"] == "0 1"
-        assert row["last_frame"] == "600"
-        assert -2000.0 < float(row["final_iqm"]) < 0.0  # Pendulum returns are negative
-        assert row["threshold"] == "-200.0"  # the Pendulum default
-    assert rows["uniform"]["poi"] == "" and 0.0 <= float(rows["topk"]["poi"]) <= 1.0
+    groups = {s.group.key[2]: s for s in analyse(sweep, reps=200, curve_reps=50).summaries}
+    assert set(groups) == {"uniform", "topk2"}  # sampler=topk: T defaults to 2
+    for s in groups.values():
+        assert [r.seed for r in s.group.runs] == [0, 1] and s.frames[-1] == 600
+        assert -2000.0 < s.final[0] < 0.0  # Pendulum returns are negative
+        assert s.threshold == -200.0  # the Pendulum default
+    assert groups["uniform"].improvement is None
+    assert 0.0 <= groups["topk2"].improvement.poi[0] <= 1.0
     summary = (out / "summary.md").read_text()
     assert "![batch reward histogram](batch_reward_hist.png)" in summary
     assert (out / "learning_curves.png").stat().st_size > 0

@@ -56,6 +56,7 @@ def _areas(n: int, lead: float, rng: int = 0) -> dict[str, dict[int, float]]:
 
 def _section(tmp_path: Path, areas) -> str:
     study = fabricate(tmp_path / "confirm_study", areas)
+    shutil.copy(ROOT / "docs" / "results" / "template.md", tmp_path)  # the section's words
     return "\n".join(confirmatory_section(study, tmp_path / "out", reps=500))
 
 

@@ -6,7 +6,6 @@ The Slurm preset can only be composed here (``--cfg hydra``).
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import shutil
@@ -20,6 +19,7 @@ from _tiny import CONF, ROOT, TINY_PENDULUM, compose
 from hydra.errors import ConfigCompositionException
 
 import torchrl_select.training  # noqa: F401  (registers the config schema)
+from torchrl_select.analysis import analyse as analysis_of
 from torchrl_select.analysis.cli import main as analyse
 
 EXAMPLES = ROOT / "examples"
@@ -33,9 +33,13 @@ def _run(script: str, args: list[str], cwd: Path, timeout: int = 300):
     return subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
 
 
-def _table(sweep: Path) -> list[dict[str, str]]:
-    with (sweep / "analysis" / "table.csv").open(newline="") as fh:
-        return list(csv.DictReader(fh))
+def _table(sweep: Path) -> list[dict]:
+    """The group table's numbers, by group: its arm, seeds, last frame and final return IQM."""
+    return [
+        {"arm": s.group.key[2], "n_seeds": s.n_seeds, "seeds": [r.seed for r in s.group.runs],
+         "last_frame": int(s.frames[-1]), "final_iqm": s.final[0]}
+        for s in analysis_of(sweep, reps=200, curve_reps=50).summaries
+    ]  # fmt: skip
 
 
 def test_seed_study_sweeps_the_report_arms_and_five_seeds():
@@ -146,11 +150,11 @@ def test_joblib_seed_study_sweep_then_analysis(tmp_path, capsys):
 
     assert analyse([str(sweep), "--reps", "500", "--curve-reps", "200"]) == 0
     assert "2 runs in 2 group(s), 0 skipped" in capsys.readouterr().out
-    rows = {r["sampler"]: r for r in _table(sweep)}
+    rows = {r["arm"]: r for r in _table(sweep)}
     assert set(rows) == {"uniform", "topk2"}
     for row in rows.values():
-        assert row["n_seeds"] == "1" and row["last_frame"] == "400"
-        assert -2000.0 < float(row["final_iqm"]) < 0.0  # Pendulum returns are negative
+        assert row["n_seeds"] == 1 and row["last_frame"] == 400
+        assert -2000.0 < row["final_iqm"] < 0.0  # Pendulum returns are negative
     assert (sweep / "analysis" / "summary.md").is_file()
 
 
@@ -177,8 +181,8 @@ def test_submitit_local_sac_sweep_then_analysis(tmp_path, capsys):
     assert analyse([str(sweep), "--reps", "500", "--curve-reps", "200"]) == 0
     assert "2 runs in 1 group(s), 0 skipped" in capsys.readouterr().out
     (row,) = _table(sweep)
-    assert row["sampler"] == "uniform" and row["n_seeds"] == "2" and row["seeds"] == "0 1"
-    assert -2000.0 < float(row["final_iqm"]) < 0.0
+    assert row["arm"] == "uniform" and row["n_seeds"] == 2 and row["seeds"] == [0, 1]
+    assert -2000.0 < row["final_iqm"] < 0.0
 
 
 @pytest.mark.parametrize("algo", ["td3", "sac"])

@@ -1,10 +1,5 @@
-"""The command line: one program, four subcommands.
-
-python -m torchrl_select.analysis sweep DIR [--out OUT] [--threshold X]  (or just: ... DIR)
-python -m torchrl_select.analysis export SRC DST      (or: python -m ....analysis.export)
-python -m torchrl_select.analysis results             (or: python -m ....analysis.results)
-python -m torchrl_select.analysis migrate DIR         (run.json for runs made before it)
-"""
+"""``python -m torchrl_select.analysis {sweep,export,results,migrate}``; the old spellings
+(``... DIR``, ``python -m torchrl_select.analysis.export`` and ``.results``) still work."""
 
 import argparse
 import sys
@@ -20,17 +15,10 @@ COMMANDS = ("sweep", "export", "results", "migrate")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The parser of every subcommand.
-
-    Examples:
-        >>> args = build_parser().parse_args(["sweep", "multirun/x", "--threshold", "-300"])
-        >>> args.threshold, args.out, args.reps
-        (-300.0, None, 10000)
-    """
-    parser = argparse.ArgumentParser(prog="python -m torchrl_select.analysis", description=__doc__)
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    """The parser of every subcommand (``sweep DIR`` is also ``DIR``: see :func:`main`)."""
+    parser = argparse.ArgumentParser(prog="python -m torchrl_select.analysis")
     commands = parser.add_subparsers(dest="command", required=True)
-    sweep = commands.add_parser("sweep", help="analyse a sweep, or any tree of runs")
+    sweep = commands.add_parser("sweep", help="analyse a Hydra sweep, or any tree of runs")
     sweep.add_argument("runs_dir", help="a Hydra multirun directory, or any directory of runs")
     sweep.add_argument("--out", help="output directory (default: RUNS_DIR/analysis)")
     sweep.add_argument("--threshold", type=float, help="return to reach (default: the env's)")
@@ -46,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
         command.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
         command.add_argument("--seed", type=int, default=0, help="bootstrap seed (0)")
     migrate_ = commands.add_parser("migrate", help="write run.json where a run has none")
-    migrate_.add_argument("runs_dir", help="a directory of runs, e.g. docs/runs")
+    migrate_.add_argument("runs_dir", help="a directory of runs, e.g. docs")
     return parser
 
 
@@ -55,14 +43,13 @@ def _run(args: argparse.Namespace) -> list[str]:
         keys = ("threshold", "reps", "curve_reps", "confidence", "seed")
         analysis = analyse(args.runs_dir, **{k: getattr(args, k) for k in keys})
         summary = write_sweep(analysis, args.out or analysis.root / "analysis")["summary.md"]
-        n_runs = sum(s.n_seeds for s in analysis.summaries)
-        return [f"{n_runs} runs in {len(analysis.summaries)} group(s), {len(analysis.skipped)} "
-                f"skipped; wrote {summary}",
-                *(f"  skipped {s.path}: {s.reason}" for s in analysis.skipped)]  # fmt: skip
+        n_runs, skipped = sum(s.n_seeds for s in analysis.summaries), analysis.skipped
+        done = f"{n_runs} runs in {len(analysis.summaries)} group(s), {len(skipped)} skipped"
+        return [f"{done}; wrote {summary}", *(f"  skipped {s.path}: {s.reason}" for s in skipped)]
     if args.command == "export":
         copied, unfinished = export_runs(args.source, args.target)
-        return [f"copied {len(copied)} finished run(s) to {args.target}",
-                *(f"  not finished, left out: {run}" for run in unfinished)]  # fmt: skip
+        left_out = (f"  not finished, left out: {run}" for run in unfinished)
+        return [f"copied {len(copied)} finished run(s) to {args.target}", *left_out]
     if args.command == "results":
         return [f"wrote {write_results(args.runs, args.out, reps=args.reps, seed=args.seed)}"]
     written = migrate(args.runs_dir)
@@ -70,7 +57,7 @@ def _run(args: argparse.Namespace) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Runs the command line; ``DIR`` alone means ``sweep DIR``. Returns the exit status."""
+    """Runs the command line; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and not argv[0].startswith("-") and argv[0] not in COMMANDS:
         argv.insert(0, "sweep")  # the old spelling: python -m torchrl_select.analysis DIR

@@ -1,10 +1,7 @@
-"""The confirmatory study's pre-registered analysis: one rank test, one interim look.
-
-A study holding ``PREREGISTRATION.md`` is confirmatory; its ``design.yaml`` gives code the
-pre-registered figures. :func:`confirmatory_section` writes its section of ``docs/RESULTS.md``
-at the stage its runs reached, never more: before the interim look only the progress (no
-peeking); at it (the first ``interim_seeds`` seeds finished in both arms) that test and, if it
-stopped the study, the verdict; with every seed finished the final test, verdict and figures.
+"""The pre-registered analysis of a study holding ``PREREGISTRATION.md`` (figures in
+``design.yaml``): :func:`confirmatory_section` shows the stage its runs reached, never more:
+the progress only before the interim look (no peeking), then the interim test (and, if it
+stopped the study, the verdict), with every seed the final test and figures.
 
 Examples:
     >>> design = Design(seeds=tuple(range(100, 134)), interim_seeds=17)
@@ -21,16 +18,19 @@ import numpy as np
 import yaml
 from scipy import stats
 
-from . import plots
 from . import stats as ours
 from .model import Group, Run, Settings
-from .report import markdown_table
+from .report import markdown_table, plot_learning_curves, read_template
 from .runs import load_runs
 from .sweep import summarise_group
 
 PREREGISTRATION = "PREREGISTRATION.md"
 DESIGN = "design.yaml"
 SCORES = (("area under the curve (primary)", "area"), ("return at the budget", "return"))
+INTERIM = ("**stopped for efficacy**.", "not stopped for efficacy; the futility rule (mean "
+           "difference ≤ 0, non-binding) was met.", "not stopped for efficacy; the futility rule "
+           "(mean difference ≤ 0) was not met.")  # fmt: skip
+OTHER_WAY = " The estimate points the other way; that is an effect size, not a verdict."
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,14 +73,8 @@ class Design:
         return done
 
 
-def is_confirmatory(study_dir: Path | str) -> bool:
-    """Whether ``study_dir`` is a pre-registered study (it holds ``PREREGISTRATION.md``)."""
-    return (Path(study_dir) / PREREGISTRATION).is_file()
-
-
 def rank_test(a: np.ndarray, b: np.ndarray) -> float:
-    """The pre-registered one-sided p of ``a`` above ``b``: Mann-Whitney, exact, or on tied
-    scores ``PermutationMethod(n_resamples=100_000, rng=0)``."""
+    """The pre-registered one-sided Mann-Whitney p of ``a`` above ``b`` (ties: permutations)."""
     return ours.probability_of_improvement_test(a, b, rng=0).p_greater
 
 
@@ -113,12 +107,8 @@ def simulate_design(
     design: Design, n: int, poi: float, *, spread_ratio: float = 1.0, replicates: int = 20_000,
     rng: np.random.Generator | int | None = None,
 ) -> dict[str, float]:  # fmt: skip
-    """Rejection rates of the design at ``n`` seeds per arm, by simulation.
-
-    Both arms are normal, A's spread ``spread_ratio`` times B's, A shifted so that
-    P(A > B) = ``poi``. The interim look uses the first ``n // 2`` seeds; the futility rule is
-    non-binding and ignored, except in ``reject_if_futility_binding``.
-    """
+    """Rejection rates at ``n`` seeds per arm, by simulation: normal arms, A's spread
+    ``spread_ratio`` times B's, A shifted to P(A > B) = ``poi``; interim look at ``n // 2``."""
     rng = np.random.default_rng(rng)
     b = rng.normal(0.0, 1.0, size=(replicates, n))
     shift = np.hypot(spread_ratio, 1.0) * stats.norm.ppf(poi)
@@ -143,20 +133,16 @@ def _area(run: Run, frames: tuple[int, int]) -> float:
     return ours.normalised_auc(got, run.returns[keep])
 
 
-def _frames_to(run: Run, threshold: float) -> float:
-    """First eval frame at ``threshold``; never reached: +inf (censored, ties below all)."""
-    reached = ours.frames_to_threshold(run.frames, run.returns, threshold)
-    return float("inf") if reached is None else float(reached)
-
-
 def _scores(runs: dict[str, dict[int, Run]], seeds: list[int], design: Design) -> dict:
     out, budget = {}, design.area_frames[1]
     for arm in design.arms:
         chosen = [runs[arm][s] for s in seeds]
+        reached = [ours.frames_to_threshold(r.frames, r.returns, design.threshold) for r in chosen]
         out[arm] = {
             "area": np.array([_area(r, design.area_frames) for r in chosen]),
             "return": np.array([np.interp(budget, r.frames, r.returns) for r in chosen]),
-            "frames_to": np.array([_frames_to(r, design.threshold) for r in chosen]),
+            # never reached: +inf, censored (all such runs tie, below every run that reached it)
+            "frames_to": np.array([np.inf if f is None else f for f in reached], dtype=float),
         }
     return out
 
@@ -204,113 +190,68 @@ def _table(scores: dict, design: Design, reps: int, seed: int) -> str:
     return markdown_table(header, rows)
 
 
-def _curves(runs: dict[str, dict[int, Run]], seeds: list[int], design: Design, out: Path) -> Path:
-    bands = []
+def _curves(runs: dict[str, dict[int, Run]], seeds: list[int], design: Design, out: Path) -> None:
+    summaries = []
     for arm in design.arms:
         chosen = [runs[arm][s] for s in seeds]
-        s = summarise_group(Group(chosen[0].key, chosen, arm), design.threshold, Settings(reps=200))
-        bands.append(plots.CurveBand(arm, s.frames, *s.curve, len(seeds)))
+        group = Group(chosen[0].key, chosen, arm)
+        summaries.append(summarise_group(group, design.threshold, Settings(reps=200)))
     out.mkdir(parents=True, exist_ok=True)
-    return plots.plot_learning_curves(bands, out / "learning_curves.png", {"": design.threshold})
+    plot_learning_curves(summaries, out / "learning_curves.png")
 
 
-def _reruns(study_dir: Path) -> list[str]:
-    text = (study_dir / "RUNS.md").read_text() if (study_dir / "RUNS.md").is_file() else ""
-    section = text.partition("## Reruns")[2].split("\n## ")[0].strip()
-    return [f"Reruns (from [RUNS.md](runs/{study_dir.name}/RUNS.md)): {section or '(none)'}", ""]
-
-
-def _header(study_dir: Path, design: Design, k: int, n_jobs: int, n_skipped: int) -> list[str]:
-    prereg = f"{study_dir.name}/{PREREGISTRATION}"
-    return [
-        f"## Confirmatory study: does {design.higher} learn faster than {design.lower}?", "",
-        f"Pre-registered in [{PREREGISTRATION}](runs/{prereg}) before its first job: DDPG, "
-        f"{len(design.seeds)} seeds per arm ({design.seeds[0]}–{design.seeds[-1]}), primary "
-        f"score the area under the eval curve (frames {design.area_frames[0]:,}–"
-        f"{design.area_frames[1]:,}), one-sided rank test, one interim look at "
-        f"{design.interim_seeds} seeds (stop if p < {design.interim_p}), final α = "
-        f"{design.final_alpha}.", "",
-        f"Progress: {n_jobs} of {2 * len(design.seeds)} jobs finished; seeds finished in both "
-        f"arms, counted in run order: {k}"
-        + (f"; {n_skipped} run(s) unusable." if n_skipped else "."),
-        "",
-    ]  # fmt: skip
-
-
-def _interim(c: Comparison, design: Design) -> list[str]:
-    stopped = c.rank_p < design.interim_p
-    futility = "; the futility rule (mean difference ≤ 0, non-binding) was met."
-    if c.mean_difference > 0:
-        futility = "; the futility rule (mean difference ≤ 0) was not met."
-    return [
-        f"**Interim look** ({design.interim_seeds} against {design.interim_seeds}, area): rank "
-        f"p = {_fmt_p(c.rank_p)} ({c.rank_method}) against the boundary {design.interim_p}, "
-        f"P(A > B) = {c.poi:.2f}, mean difference {c.mean_difference:+.0f}: "
-        + ("**stopped for efficacy**." if stopped else "not stopped for efficacy" + futility),
-        "",
-    ]  # fmt: skip
-
-
-def _verdict(c: Comparison, design: Design, stopped: bool, n: int) -> str:
+def _verdict(c: Comparison, design: Design, stopped: bool) -> dict[str, str]:
     holds = stopped or c.rank_p <= design.final_alpha
-    level = design.interim_p if stopped else design.final_alpha
     claim = f"{design.higher} learns faster than {design.lower}"
-    text = (
-        f"**Verdict: {'holds' if holds else 'not shown'}.** "
-        + (f"{claim}: " if holds else f"The pre-registered test does not show that {claim}: ")
-        + f"rank test p = {_fmt_p(c.rank_p)} ({c.rank_method}; {'<' if stopped else '≤'} {level} "
-        f"needed), P(A > B) = {c.poi:.2f} [{c.poi_ci[0]:.2f}, {c.poi_ci[1]:.2f}], mean "
-        f"difference in area {c.mean_difference:+.0f} [{c.difference_ci[0]:+.0f}, "
-        f"{c.difference_ci[1]:+.0f}], {n} seeds per arm."
-    )  # fmt: skip
-    if not holds and c.mean_difference < 0:
-        text += " The estimate points the other way; that is an effect size, not a verdict."
-    return text
+    ci = f"[{c.difference_ci[0]:+.0f}, {c.difference_ci[1]:+.0f}]"
+    return {
+        "verdict": "holds" if holds else "not shown",
+        "claim": claim if holds else f"The pre-registered test does not show that {claim}",
+        "needed": f"< {design.interim_p}" if stopped else f"≤ {design.final_alpha}",
+        "poi": f"{c.poi:.2f} [{c.poi_ci[0]:.2f}, {c.poi_ci[1]:.2f}]",
+        "difference": f"{c.mean_difference:+.0f} {ci}",
+        "other_way": OTHER_WAY if not holds and c.mean_difference < 0 else "",
+    }
 
 
 def confirmatory_section(
     study_dir: Path | str, out: Path | str, *, reps: int = 10_000, seed: int = 0
 ) -> list[str]:
-    """The markdown lines of a pre-registered study's section, at the stage its runs reached.
-
-    Args:
-        study_dir: the study's committed runs, with ``PREREGISTRATION.md`` and ``design.yaml``.
-        out: where its figures go (``docs/results/<study>``).
-        reps: bootstrap replicates. Defaults to ``10_000``.
-        seed: bootstrap seed. Defaults to ``0``.
-    """
+    """The section's lines at its runs' stage, in the ``confirm-*`` words of out/../template.md."""
     study_dir, out = Path(study_dir), Path(out)
-    design = Design.load(study_dir / DESIGN)
+    design, snippets = Design.load(study_dir / DESIGN), read_template(out.parent / "template.md")
     runs, n_skipped = _by_arm(study_dir, design)
+    runs_md = (study_dir / "RUNS.md").read_text() if (study_dir / "RUNS.md").is_file() else ""
+    reruns = runs_md.partition("## Reruns")[2].split("\n## ")[0].strip() or "(none)"
     k = design.stage({arm: set(r) for arm, r in runs.items()})
-    lines = _header(study_dir, design, k, sum(len(r) for r in runs.values()), n_skipped)
+    common = {**dataclasses.asdict(design), "study": study_dir.name, "k": k,
+              "n_seeds": len(design.seeds), "first_seed": design.seeds[0],
+              "last_seed": design.seeds[-1], "interim_last": design.seeds[design.interim_seeds - 1],
+              "area_start": f"{design.area_frames[0]:,}", "area_stop": f"{design.area_frames[1]:,}",
+              "n_jobs": sum(map(len, runs.values())), "n_all": 2 * len(design.seeds),
+              "unusable": f"; {n_skipped} run(s) unusable." if n_skipped else ".",
+              "reruns": reruns}  # fmt: skip
+
+    def say(*names: str, **values: object) -> list[str]:
+        texts = (snippets[f"confirm-{name}"].substitute(common, **values) for name in names)
+        return [line for text in texts for line in text.split("\n")]
+
     if k < design.interim_seeds:
-        return lines + [
-            f"**No verdict yet.** The interim look comes once seeds {design.seeds[0]}–"
-            f"{design.seeds[design.interim_seeds - 1]} are finished in both arms. Until then the "
-            "pre-registration allows no effect size or p-value of this study, so none is shown.",
-            "", *_reruns(study_dir),
-        ]  # fmt: skip
+        return say("header", "before-interim", "reruns")
     first = list(design.seeds[: design.interim_seeds])
     early = _scores(runs, first, design)
-    interim = compare(*(early[arm]["area"] for arm in design.arms), reps=reps, seed=seed)
-    lines += _interim(interim, design)
-    if not (stopped := interim.rank_p < design.interim_p) and k < len(design.seeds):
-        return lines + [
-            f"**No verdict yet.** The final test comes with all {len(design.seeds)} seeds; until "
-            "then nothing more of this study is computed.", "", *_reruns(study_dir),
-        ]  # fmt: skip
+    c = compare(*(early[arm]["area"] for arm in design.arms), reps=reps, seed=seed)
+    stopped = c.rank_p < design.interim_p
+    outcome = INTERIM[0 if stopped else 1 if c.mean_difference <= 0 else 2]
+    lines = say("header", "interim", p=_fmt_p(c.rank_p), method=c.rank_method, poi=f"{c.poi:.2f}",
+                difference=f"{c.mean_difference:+.0f}", outcome=outcome)  # fmt: skip
+    if not stopped and k < len(design.seeds):
+        return lines + say("before-final", "reruns")
     tested = first if stopped else list(design.seeds)
     scores = _scores(runs, tested, design)
     c = compare(*(scores[arm]["area"] for arm in design.arms), reps=reps, seed=seed)
     power = simulate_design(design, len(design.seeds), design.assumed_poi, rng=0)["reject"]
-    figure = _curves(runs, tested, design, out)
-    return lines + [
-        _verdict(c, design, stopped, len(tested)), "",
-        f"![confirmatory learning curves](results/{out.name}/{figure.name})", "",
-        "IQM of the eval return across seeds with 95 % stratified-bootstrap bands.", "",
-        _table(scores, design, reps, seed), "",
-        f"The design's power for the assumed effect (P(A > B) = {design.assumed_poi}) at "
-        f"{len(design.seeds)} seeds per arm, with the interim look: {power:.2f} (simulated).",
-        "", *_reruns(study_dir),
-    ]  # fmt: skip
+    _curves(runs, tested, design, out)
+    return lines + say("verdict", "final", "reruns", p=_fmt_p(c.rank_p), method=c.rank_method,
+                       n=len(tested), table=_table(scores, design, reps, seed),
+                       power=f"{power:.2f}", **_verdict(c, design, stopped))  # fmt: skip

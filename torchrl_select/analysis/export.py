@@ -1,12 +1,5 @@
-"""Copies the finished runs of a sweep, small files only, to where results are kept:
-``python -m torchrl_select.analysis export multirun/seed_study/main docs/runs/seed_study``.
-
-Only :data:`torchrl_select.rundir.EXPORTED` is copied (never ``checkpoints/``, which hold the
-replay buffer), with the sweep's ``multirun.yaml``. A run made before ``run.json`` gets
-``environment.json`` (this machine's versions and CPU: export where the sweep ran) and a
-``run.json`` built from it (:func:`.runs.migrate`). A copied run is copied again only when its
-``finished.json`` changed (an extended run).
-"""
+"""``python -m torchrl_select.analysis export SWEEP docs/runs/STUDY``: the finished runs' small
+files (:data:`torchrl_select.rundir.EXPORTED`, never checkpoints) and ``multirun.yaml``."""
 
 import json
 import shutil
@@ -19,8 +12,8 @@ from .runs import find_run_dirs, migrate
 
 
 def export_runs(source: Path | str, target: Path | str) -> tuple[list[Path], list[Path]]:
-    """Copies every finished run below ``source`` to ``target``; returns ``(copied, unfinished)``:
-    the run directories copied now (under ``target``) and those left out (under ``source``)."""
+    """Copies the finished runs below ``source`` that are new to ``target``; a run older than
+    ``run.json`` gets this machine's ``environment.json`` and a ``run.json`` built from it."""
     source, target = Path(source), Path(target)
     if not source.is_dir():
         raise FileNotFoundError(f"{source} is not a directory.")

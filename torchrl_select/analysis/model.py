@@ -1,7 +1,5 @@
 """The data of an analysis: runs, groups of runs, and what is computed from them."""
 
-from __future__ import annotations
-
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,8 +13,7 @@ Interval = tuple[float, float, float]  # (estimate, low, high)
 
 @dataclass(frozen=True)
 class Settings:
-    """Bootstrap replicates of the tables and of the curve bands, interval size, and the seed
-    every generator starts from (each also seeded from the names of what it measures)."""
+    """Bootstrap replicates (tables, curve bands), interval size, and the generators' seed."""
 
     reps: int = 10_000
     curve_reps: int = 2_000
@@ -37,8 +34,7 @@ class Run:
     notes: list[str] = field(default_factory=list)
 
     @property
-    def info(self) -> dict[str, Any]:
-        """What the run is: algorithm, env, arm, sampler, seed, total_frames, eval_episodes."""
+    def info(self) -> dict[str, Any]:  # algorithm, env, arm, sampler, seed, total_frames, ...
         return self.record["run"]
 
     @property
@@ -46,15 +42,14 @@ class Run:
         return self.info.get("seed")
 
     @property
-    def key(self) -> tuple[str, str, str]:
-        """``(algorithm, env, arm)``: the runs of one key are seeds of one configuration."""
+    def key(self) -> tuple[str, str, str]:  # the runs of one key are seeds of one configuration
         return str(self.info["algorithm"]), str(self.info["env"]), str(self.info["arm"])
 
 
 @dataclass
 class SkippedRun:
     path: Path
-    reason: str
+    reason: str  # why it was not used
 
 
 @dataclass
@@ -66,12 +61,8 @@ class Group:
     label: str
 
     @property
-    def arm(self) -> str:
-        return self.key[2]
-
-    @property
     def is_uniform(self) -> bool:
-        return self.arm == "uniform"
+        return self.key[2] == "uniform"
 
 
 @dataclass(frozen=True)
@@ -88,7 +79,7 @@ class Comparison:
 
 @dataclass(eq=False)
 class GroupSummary:
-    """The numbers of one group."""
+    """The numbers of one group (:func:`~.sweep.summarise_group`)."""
 
     group: Group
     frames: np.ndarray
@@ -99,7 +90,7 @@ class GroupSummary:
     threshold: float | None
     frames_to_threshold: int | None  # where the IQM curve first reaches the threshold
     seeds_reached: int  # how many seeds' own curves reach it
-    reference: GroupSummary | None = None  # the uniform group of its algorithm and env
+    reference: "GroupSummary | None" = None  # the uniform group of its algorithm and env
     improvement: Comparison | None = None  # its final return against the reference's
 
     @property

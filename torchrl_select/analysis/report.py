@@ -1,44 +1,56 @@
-"""Writing a sweep's analysis down: :func:`write_sweep` draws and tabulates what
-:func:`.sweep.analyse` computed (``learning_curves.png`` and its numbers ``curves.csv``,
-``table.md``, ``table.csv``, ``batch_reward_hist.png``) and writes ``summary.md`` around them.
+"""Writing a sweep's analysis down (:func:`write_sweep`): ``learning_curves.png``, ``table.md``,
+``batch_reward_hist.png`` and ``summary.md`` around them. Figures are drawn on
+``matplotlib.figure.Figure``, not pyplot, so a notebook's backend is left alone.
 """
 
-import csv
+import os
+import re
 from pathlib import Path
+from string import Template
 
 import numpy as np
+from matplotlib import colormaps
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
-from . import plots
 from .model import Analysis, Comparison, GroupSummary
 
 SMALL_REWARD = 0.5  # the report's Fig. 6: "rewards smaller than 0.5 are filtered out"
-TABLE_CSV = """group algorithm env arm n_seeds seeds last_frame final_iqm final_ci_low final_ci_high
-auc_iqm auc_ci_low auc_ci_high threshold frames_to_threshold seeds_reached reference poi
-poi_ci_low poi_ci_high poi_frame"""  # the columns of table.csv
-DEFINITIONS = """## Definitions
+BATCH_HEADER = ["group", "batches", "transitions", "mean", "median", "10th pct",
+                f"share below {SMALL_REWARD} (report's cut)"]  # fmt: skip
+SUMMARY = Template("""# Sweep analysis: `$root`
 
-- Groups: the runs of one algorithm, environment and sampler arm (each run's `run.json`), \
-seeds pooled.
-- Curves of one group are put on one frame grid: the union of the seeds' eval frames, over the \
-range all seeds cover, each seed linearly interpolated (no extrapolation).
-- Final return: each seed's return at the group's last grid frame. AUC: area under each seed's \
-aligned curve divided by the frame span (mean return over training).
-- Frames to threshold: first grid frame where the IQM curve reaches the threshold: Gymnasium's \
-registered `reward_threshold`, else the project's (Pendulum-v1: -200); `--threshold` overrides.
-- P(improvement): P(X > Y) + P(X = Y)/2 over all seed pairs of the group's (X) and the uniform \
-group's (Y) returns at the earlier of their last grid frames. Its interval is a bootstrap, which \
-collapses to [1, 1] whenever every seed of X beats every seed of Y, however few they are: the \
-claims in RESULTS.md add a rank test for that reason.
+$n_runs usable runs in $n_groups group(s); $n_skipped skipped (listed below, never averaged in).
+
+![learning curves](learning_curves.png)
+
+$table
+
+IQM across seeds with $pct percentile-bootstrap intervals over seeds ($reps replicates, \
+$curve_reps for the bands, which resample whole curves; rng seed $seed and the names of what is \
+measured); unrounded from Python: `analyse()`.
+
+$warnings$batches## Groups
+
+$groups
+## Skipped runs
+
+$skipped
+
+Definitions: README.md, "Analysing a sweep".
+""")
+BATCHES = """## Batch |reward| (the report's Fig. 6)
+
+![batch reward histogram](batch_reward_hist.png)
+
+Every recorded training batch (the batches drawn before each evaluation: one, or an interval \
+sampler's whole cycle) of every seed, pooled per group; densities over shared bins.
+
 """
 
 
 def format_ci(triple: tuple | None, n: int, digits: int = 1) -> str:
-    """``est [low, high]``; ``n/a`` for ``None``; no interval with fewer than 2 seeds.
-
-    Examples:
-        >>> format_ci((1.0, 0.5, 1.5), n=5), format_ci((1.0, 1.0, 1.0), n=1), format_ci(None, 3)
-        ('1.0 [0.5, 1.5]', '1.0 (1 seed: no CI)', 'n/a')
-    """
+    """``est [low, high]``; ``n/a`` for ``None``; no interval with fewer than 2 seeds."""
     if triple is None:
         return "n/a"
     est, low, high = triple
@@ -53,14 +65,7 @@ def format_poi(c: Comparison | None) -> str:
 
 
 def markdown_table(header: list[str], rows: list[list[str]]) -> str:
-    """A GitHub-markdown table; ``|`` inside cells is escaped.
-
-    Examples:
-        >>> print(markdown_table(["a", "b"], [["1", "x|y"]]))
-        | a | b |
-        | --- | --- |
-        | 1 | x\\|y |
-    """
+    """A GitHub-markdown table; ``|`` inside cells is escaped."""
 
     def line(cells: list[str]) -> str:
         return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
@@ -68,9 +73,11 @@ def markdown_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join([line(header), line(["---"] * len(header)), *map(line, rows)])
 
 
-def relative(path: Path, root: Path) -> str:
-    """``path`` relative to ``root`` when below it, else as is."""
-    return str(path.relative_to(root)) if path.is_relative_to(root) else str(path)
+def read_template(path: Path) -> dict[str, Template]:
+    """A page template (key ``page``) and the ``<!-- snippet NAME -->`` texts after it, by name."""
+    page, *parts = re.split(r"^<!-- snippet ([\w-]+)[^\n]*-->\n", path.read_text(), flags=re.M)
+    snippets = zip(parts[::2], parts[1::2], strict=True)
+    return {"page": Template(page), **{name: Template(text[:-1]) for name, text in snippets}}
 
 
 def _cells(s: GroupSummary) -> list[str]:
@@ -97,28 +104,6 @@ def group_table(summaries: list[GroupSummary], confidence: float) -> str:
     return markdown_table(header, [_cells(s) for s in summaries])
 
 
-def _write_csvs(summaries: list[GroupSummary], out: Path) -> None:
-    """``table.csv`` (unrounded; empty where a value does not exist) and ``curves.csv``."""
-    with (out / "table.csv").open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(TABLE_CSV.split())
-        for s in summaries:
-            c = s.improvement if s.improvement and s.improvement.poi else None
-            writer.writerow([s.group.label, *s.group.key, s.n_seeds,
-                             " ".join(str(r.seed) for r in s.group.runs), int(s.frames[-1]),
-                             *s.final, *s.auc, s.threshold, s.frames_to_threshold,
-                             s.seeds_reached if s.threshold is not None else None,
-                             s.reference.group.label if s.reference else None,
-                             *(c.poi if c else (None,) * 3),
-                             c.frames[1] if c else None])  # fmt: skip
-    with (out / "curves.csv").open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(["group", "frame", "iqm", "ci_low", "ci_high", "n_seeds"])
-        for s in summaries:
-            for frame, est, low, high in zip(s.frames, *s.curve, strict=True):
-                writer.writerow([s.group.label, int(frame), est, low, high, s.n_seeds])
-
-
 def _batches(summaries: list[GroupSummary]) -> list[tuple]:
     """``(colour, summary, pooled finite |reward|, batches)`` of each group with records."""
     out = []
@@ -130,83 +115,101 @@ def _batches(summaries: list[GroupSummary]) -> list[tuple]:
     return out
 
 
-def _batch_table(batches: list[tuple]) -> str:
-    header = ["group", "batches", "transitions", "mean", "median", "10th pct",
-              f"share below {SMALL_REWARD} (report's cut)"]  # fmt: skip
-    rows = [[s.group.label, str(n), str(v.size), f"{v.mean():.3f}", f"{np.median(v):.3f}",
-             f"{np.percentile(v, 10):.3f}", f"{(v < SMALL_REWARD).mean():.1%}"]
-            for _, s, v, n in batches]  # fmt: skip
-    return markdown_table(header, rows)
-
-
-def _warnings(summaries: list[GroupSummary]) -> list[str]:
-    """What a reader must know about the pooling: few seeds, repeated seeds, unequal runs."""
+def _warnings(summaries: list[GroupSummary]) -> str:
+    """What a reader must know about the pooling: repeated seeds, runs of unequal budgets."""
     lines = []
-    if (fewest := min(s.n_seeds for s in summaries)) < 5:
-        lines += [f"Caution: a group has only {fewest} seed(s). A percentile bootstrap over so "
-                  "few seeds undercovers (with 2 seeds the interval is roughly their range), "
-                  "and with 1 seed there is none; read these intervals as rough.", ""]  # fmt: skip
     for s in summaries:
         seeds = [r.seed for r in s.group.runs]
         if repeated := sorted({str(x) for x in seeds if seeds.count(x) > 1}):
             same = f"the same seed ({', '.join(repeated)}); they count as separate seeds above"
-            lines += [f"Warning: group **{s.group.label}** pools runs with {same}.", ""]
+            lines.append(f"Warning: group **{s.group.label}** pools runs with {same}.")
         for field in ("total_frames", "eval_episodes"):
             if len(values := sorted({str(r.info.get(field)) for r in s.group.runs})) > 1:
                 what = f"{field} ({', '.join(values)})"
-                lines += [f"Warning: group **{s.group.label}** pools runs of different {what}.", ""]
-    return lines
+                lines.append(f"Warning: group **{s.group.label}** pools runs of different {what}.")
+    return "".join(line + "\n\n" for line in lines)
 
 
-def _summary_md(analysis: Analysis, table: str, batches: str | None) -> str:
+def _summary_md(analysis: Analysis, table: str, batches: list[tuple]) -> str:
     root, summaries, skipped = analysis.root, analysis.summaries, analysis.skipped
-    opts, pct = analysis.settings, f"{analysis.settings.confidence:.0%}"
-    lines = [f"# Sweep analysis: `{root}`", "",
-             f"{sum(s.n_seeds for s in summaries)} usable runs in {len(summaries)} group(s); "
-             f"{len(skipped)} skipped (listed below, never averaged in).", "",
-             "## Learning curves", "", "![learning curves](learning_curves.png)", "",
-             f"Line: IQM of the eval return across seeds; band: {pct} bootstrap CI (percentile, "
-             f"{opts.curve_reps:,} replicates, whole curves resampled by seed). Numbers in "
-             "`curves.csv`.", "", "## Table", "", table, "",
-             f"Intervals: {pct} percentile bootstrap over seeds, {opts.reps:,} replicates (rng "
-             f"seed {opts.seed} and the names of what is measured). Also in `table.csv`.", "",
-             *_warnings(summaries)]  # fmt: skip
-    if batches is not None:
-        lines += ["## Batch |reward| (the report's Fig. 6)", "",
-                  "![batch reward histogram](batch_reward_hist.png)", "",
-                  "Every row of every seed's `batch_rewards.csv` (the training batches drawn "
-                  "before each evaluation: one, or an interval sampler's whole cycle) pooled per "
-                  "group; densities over shared bins.", "", batches, ""]  # fmt: skip
-    lines += ["## Groups", ""]
+    opts = analysis.settings
+    groups = []
     for s in summaries:
         algorithm, env, arm = s.group.key
-        lines.append(f"- **{s.group.label}** (algorithm {algorithm}, env {env}, arm {arm}):")
-        lines += [f"  - `{relative(r.path, root)}` (seed {r.seed})" for r in s.group.runs]
+        groups.append(f"- **{s.group.label}** (algorithm {algorithm}, env {env}, arm {arm}):")
+        groups += [f"  - `{os.path.relpath(r.path, root)}` (seed {r.seed})" for r in s.group.runs]
     if notes := [(r, n) for s in summaries for r in s.group.runs for n in r.notes]:
-        lines += ["", "Notes on used runs:", ""]
-        lines += [f"- `{relative(r.path, root)}`: {n}" for r, n in notes]
-    lines += ["", "## Skipped runs", ""]
-    lines += [f"- `{relative(s.path, root)}`: {s.reason}" for s in skipped] or ["None."]
-    return "\n".join([*lines, "", DEFINITIONS])
+        groups += ["", "Notes on used runs:", ""]
+        groups += [f"- `{os.path.relpath(r.path, root)}`: {n}" for r, n in notes]
+    return SUMMARY.substitute(
+        root=root, n_runs=sum(s.n_seeds for s in summaries), n_groups=len(summaries),
+        n_skipped=len(skipped), pct=f"{opts.confidence:.0%}", curve_reps=f"{opts.curve_reps:,}",
+        reps=f"{opts.reps:,}", seed=opts.seed, table=table, warnings=_warnings(summaries),
+        batches=BATCHES + markdown_table(BATCH_HEADER, [
+            [s.group.label, str(n), str(v.size), f"{v.mean():.3f}", f"{np.median(v):.3f}",
+             f"{np.percentile(v, 10):.3f}", f"{(v < SMALL_REWARD).mean():.1%}"]
+            for _, s, v, n in batches]) + "\n\n" if batches else "",
+        groups="\n".join(groups) + "\n",
+        skipped="\n".join(f"- `{os.path.relpath(s.path, root)}`: {s.reason}" for s in skipped)
+        or "None.",
+    )  # fmt: skip
+
+
+def plot_learning_curves(
+    summaries: list[GroupSummary], path: Path, confidence: float = 0.95
+) -> Path:
+    """IQM eval return and band against frames, a panel per environment, thresholds dotted."""
+    panels = list(dict.fromkeys(s.group.key[1] for s in summaries))
+    fig = Figure(figsize=(6.4 * len(panels), 4.4), layout="constrained")
+    for ax, panel in zip(fig.subplots(1, len(panels), squeeze=False)[0], panels, strict=True):
+        shown = [(i, s) for i, s in enumerate(summaries) if s.group.key[1] == panel]
+        for i, s in shown:
+            colour = colormaps["tab10"](i % 10)
+            ax.plot(s.frames, s.curve[0], color=colour, marker="o", ms=2.5,
+                    label=f"{s.group.label} (n={s.n_seeds})")  # fmt: skip
+            ax.fill_between(s.frames, *s.curve[1:], color=colour, alpha=0.2, lw=0)
+        low = min(s.curve[1].min() for _, s in shown)
+        high = max(s.curve[2].max() for _, s in shown)
+        threshold, margin = shown[0][1].threshold, 0.25 * max(high - low, 1e-9)
+        if threshold is not None and low - margin <= threshold <= high + margin:
+            ax.axhline(threshold, color="0.4", ls=":", lw=1, label=f"threshold {threshold:g}")
+        title = panel if len(panels) > 1 else f"IQM, {confidence:.0%} bootstrap CI"
+        _finish(ax, "collected frames", "eval return (IQM across seeds)", title)
+    fig.savefig(path, dpi=120)
+    return path
+
+
+def _finish(ax: Axes, xlabel: str, ylabel: str, title: str) -> None:
+    ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+
+
+def _plot_batches(batches: list[tuple], path: Path, bins: int = 40) -> Path:
+    """Densities of each group's batch |reward| over shared bins (the report's Fig. 6)."""
+    edges = np.histogram_bin_edges(np.concatenate([v for _, _, v, _ in batches]), bins)
+    fig = Figure(figsize=(6.4, 4.4), layout="constrained")
+    ax = fig.subplots()
+    for i, s, values, n in batches:
+        label, colour = f"{s.group.label} ({n} batches)", colormaps["tab10"](i % 10)
+        ax.hist(
+            values, bins=edges, density=True, histtype="step", lw=1.6, color=colour, label=label
+        )
+    title = "Batch |reward|, all evaluations and seeds pooled"
+    _finish(ax, "|reward| of a sampled training transition", "density", title)
+    fig.savefig(path, dpi=120)
+    return path
 
 
 def write_sweep(analysis: Analysis, out: Path | str) -> dict[str, Path]:
     """Draws and writes ``analysis`` into ``out``; returns the files written, by name."""
     out, summaries, confidence = Path(out), analysis.summaries, analysis.settings.confidence
     out.mkdir(parents=True, exist_ok=True)
-    several_envs = len({s.group.key[1] for s in summaries}) > 1
-    panels = [s.group.key[1] if several_envs else "" for s in summaries]
-    bands = [plots.CurveBand(s.group.label, s.frames, *s.curve, s.n_seeds, panel, i)
-             for i, (s, panel) in enumerate(zip(summaries, panels, strict=True))]  # fmt: skip
-    thresholds = {p: s.threshold for s, p in zip(summaries, panels, strict=True)}
-    files = [plots.plot_learning_curves(bands, out / "learning_curves.png", thresholds, confidence)]
+    files = [plot_learning_curves(summaries, out / "learning_curves.png", confidence)]
     if batches := _batches(summaries):
-        series = [(f"{s.group.label} ({n} batches)", v, i) for i, s, v, n in batches]
-        files.append(plots.plot_batch_reward_histogram(series, out / "batch_reward_hist.png"))
-    _write_csvs(summaries, out)
+        files.append(_plot_batches(batches, out / "batch_reward_hist.png"))
     table = group_table(summaries, confidence)
     (out / "table.md").write_text(table + "\n")
-    summary = _summary_md(analysis, table, _batch_table(batches) if batches else None)
-    (out / "summary.md").write_text(summary)
-    files += [out / name for name in ("table.md", "table.csv", "curves.csv", "summary.md")]
+    (out / "summary.md").write_text(_summary_md(analysis, table, batches))
+    files += [out / name for name in ("table.md", "summary.md")]
     return {path.name: path for path in files}

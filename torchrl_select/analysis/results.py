@@ -1,27 +1,20 @@
-"""``docs/RESULTS.md`` from the committed runs: ``python -m torchrl_select.analysis results``.
-
-A pre-registered study (one holding ``PREREGISTRATION.md``) gets only its own section, on top,
-from :mod:`.confirm`. Every other study (a directory with ``multirun.yaml``) is analysed into
-``<out>/results/<study>/`` and each of the report's :data:`CLAIMS` is tested wherever its two
-arms ran side by side, with :func:`.sweep.compare` (the group table's comparison too). The
-page's fixed prose is ``<out>/results/template.md``; it ends with ``discussion.md``.
-"""
+"""``docs/RESULTS.md``: a pre-registered study's section (:mod:`.confirm`), then every other
+study analysed and the report's :data:`CLAIMS` tested, in the words of ``template.md``."""
 
 import json
 import math
+import os
 import sys
 from collections import Counter
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from string import Template
 
 import numpy as np
 import yaml
 
-from .confirm import confirmatory_section, is_confirmatory
+from .confirm import PREREGISTRATION, confirmatory_section
 from .model import Analysis, Comparison
-from .report import format_poi, markdown_table, relative, write_sweep
+from .report import format_poi, markdown_table, read_template, write_sweep
 from .sweep import NoUsableRunsError, analyse, compare
 
 SCORES = {"auc": "area under the curve", "final": "return", "batch_median": "median batch |reward|"}
@@ -30,8 +23,7 @@ RENDERS = (("strip", "rendered frames"), ("stages", "the policy during training"
 
 @dataclass(frozen=True)
 class Claim:
-    """Arm ``higher`` scores above arm ``lower`` on ``metric`` (a key of :data:`SCORES`); with
-    ``expect="equal"``, they do not differ. Arms as in ``run.json`` (``topk2``: top-k, T=2)."""
+    """Arm ``higher`` (as in ``run.json``) beats ``lower`` on ``metric``, or equals it."""
 
     text: str
     higher: str
@@ -53,59 +45,49 @@ CLAIMS = (
 )
 
 
-@dataclass
+@dataclass(frozen=True)
 class ClaimTest:
-    """A claim tested in one context (``DDPG, HalfCheetah-v5``)."""
+    """A claim tested in one context (``DDPG, HalfCheetah-v5``), with :func:`verdict`'s output."""
 
     claim: Claim
     context: str
     comparison: Comparison
-    level: float = 0.05
-
-    @property
-    def p_value(self) -> float | None:
-        """The rank test's p in the claim's direction (two-sided for ``equal``)."""
-        if (test := self.comparison.test) is None:
-            return None
-        if self.claim.expect == "equal":
-            return min(1.0, 2 * min(test.p_greater, test.p_less))
-        return test.p_greater
-
-    @property
-    def verdict(self) -> str:
-        """``holds``/``reversed`` (``differs`` for ``equal``) when the interval of P(A > B)
-        excludes 0.5 *and* the rank test rejects 0.5 at ``level``; else ``undecided`` (``no
-        difference detected``); ``too few seeds`` when no outcome of so few could pass."""
-        c = self.comparison
-        smallest = (2 if self.claim.expect == "equal" else 1) / math.comb(sum(c.n), c.n[0])
-        if c.poi is None or c.test is None or not self._rejects(smallest):
-            return "too few seeds"
-        _, low, high = c.poi
-        if self.claim.expect == "equal":
-            differs = not low <= 0.5 <= high and self._rejects(self.p_value)
-            return "differs" if differs else "no difference detected"
-        if low > 0.5 and self._rejects(c.test.p_greater):
-            return "holds"
-        if high < 0.5 and self._rejects(c.test.p_less):
-            return "reversed"
-        return "undecided"
-
-    def _rejects(self, p: float) -> bool:
-        return p <= self.level * (1 + 1e-9)  # 1/20 must pass at 0.05 despite rounding
+    p_value: float | None
+    verdict: str
 
 
-def evaluate_claims(analysis: Analysis, claims: Sequence[Claim] = CLAIMS) -> list[ClaimTest]:
+def verdict(claim: Claim, c: Comparison, level: float = 0.05) -> tuple[float | None, str]:
+    """``(p, verdict)``: *holds*/*reversed* (*differs*) when P(A > B)'s interval excludes 0.5
+    and the rank test rejects 0.5; *too few seeds* when no outcome of so few could pass."""
+
+    def rejects(p: float) -> bool:
+        return p <= level * (1 + 1e-9)  # 1/20 must pass at 0.05 despite rounding
+
+    if c.poi is None or c.test is None:
+        return None, "too few seeds"
+    equal = claim.expect == "equal"
+    p = min(1.0, 2 * min(c.test.p_greater, c.test.p_less)) if equal else c.test.p_greater
+    if not rejects((1 + equal) / math.comb(sum(c.n), c.n[0])):  # the smallest p of one split
+        return p, "too few seeds"
+    _, low, high = c.poi
+    if equal:
+        return p, "differs" if not low <= 0.5 <= high and rejects(p) else "no difference detected"
+    if low > 0.5 and rejects(c.test.p_greater):
+        return p, "holds"
+    return p, "reversed" if high < 0.5 and rejects(c.test.p_less) else "undecided"
+
+
+def evaluate_claims(analysis: Analysis, claims: tuple[Claim, ...] = CLAIMS) -> list[ClaimTest]:
     """One :class:`ClaimTest` per claim and context where both of its arms ran."""
     contexts: dict[tuple[str, str], dict] = {}
     for s in analysis.summaries:
-        contexts.setdefault(s.group.key[:2], {})[s.group.arm] = s
+        contexts.setdefault(s.group.key[:2], {})[s.group.key[2]] = s
     tests, settings = [], analysis.settings
     for (algorithm, env), arms in contexts.items():
-        for claim in claims:
-            if claim.higher in arms and claim.lower in arms:
-                c = compare(arms[claim.higher], arms[claim.lower], claim.metric, settings)
-                context = f"{algorithm.upper()}, {env}"
-                tests.append(ClaimTest(claim, context, c, 1 - settings.confidence))
+        for claim in (c for c in claims if c.higher in arms and c.lower in arms):
+            c = compare(arms[claim.higher], arms[claim.lower], claim.metric, settings)
+            p, found = verdict(claim, c, 1 - settings.confidence)
+            tests.append(ClaimTest(claim, f"{algorithm.upper()}, {env}", c, p, found))
     return tests
 
 
@@ -126,17 +108,8 @@ def claims_table(tests: list[ClaimTest]) -> str:
     return markdown_table(header, rows)
 
 
-def _sweep_command(study: Path) -> str | None:
-    hydra = (yaml.safe_load((study / "multirun.yaml").read_text()) or {}).get("hydra", {})
-    overrides = hydra.get("overrides", {})
-    words = (overrides.get("task") or []) + [
-        o for o in overrides.get("hydra") or [] if o != "hydra.mode=MULTIRUN"
-    ]
-    return "python examples/ddpg_halfcheetah.py -m " + " ".join(words) if words else None
-
-
 def _what_ran(studies: dict[str, Analysis], out: Path) -> list[str]:
-    """The runs of every study, its command, its skipped runs, and the machines."""
+    """The runs of every study, its command and skipped runs, and the machines."""
     rows, lines, machines = [], [], Counter()
     for name, analysis in studies.items():
         for s in analysis.summaries:
@@ -149,9 +122,13 @@ def _what_ran(studies: dict[str, Analysis], out: Path) -> list[str]:
                 if r.record["machine"].get("cpu") is not None:
                     software = {**r.record["software"], "code": None}
                     machines[json.dumps([r.record["machine"], software])] += 1
-        if command := _sweep_command(analysis.root):
-            lines += [f"{name}: `{command}`", ""]
-        skipped = ", ".join(f"`{relative(s.path, out)}`" for s in analysis.skipped) or "none"
+        skipped = ", ".join(f"`{os.path.relpath(s.path, out)}`" for s in analysis.skipped)
+        skipped = skipped or "none"
+        hydra = yaml.safe_load((analysis.root / "multirun.yaml").read_text()) or {}
+        overrides = hydra.get("hydra", {}).get("overrides", {})
+        words = (overrides.get("task") or []) + (overrides.get("hydra") or [])
+        if words := [w for w in words if w != "hydra.mode=MULTIRUN"]:
+            lines += [f"{name}: `python examples/ddpg_halfcheetah.py -m {' '.join(words)}`", ""]
         lines += [f"{name} skipped runs (unfinished or unusable): {skipped}", ""]
     for text, n in machines.items():
         machine, software = json.loads(text)
@@ -163,65 +140,44 @@ def _what_ran(studies: dict[str, Analysis], out: Path) -> list[str]:
     return [markdown_table(header, rows), "", *lines]
 
 
-def _study_section(name: str, analysis: Analysis, files: dict[str, Path]) -> list[str]:
-    rel = Path("results") / name
-    episodes = {str(r.info.get("eval_episodes")) for s in analysis.summaries for r in s.group.runs}
-    lines = [f"## {name}: learning curves and table", "",
-             f"![learning curves]({rel}/learning_curves.png)", "",
-             f"IQM of the noise-free eval return ({'/'.join(sorted(episodes))} episodes per "
-             "evaluation) across seeds, with a 95% bootstrap band.", "",
-             files["table.md"].read_text().strip(), ""]  # fmt: skip
-    if "batch_reward_hist.png" in files:
-        lines += [f"![batch |reward|]({rel}/batch_reward_hist.png)", ""]
-    return lines + [f"Details and definitions: [{rel}/summary.md]({rel}/summary.md).", ""]
-
-
-def _renders(out: Path) -> list[str]:
-    found = [
-        f"![{a}](results/{n}.png)\n" for n, a in RENDERS if (out / f"results/{n}.png").is_file()
-    ]
-    if not found:
-        return []
-    return ["## A trained cheetah", "", *found,
-            "Not regenerated by the command above (they need the runs' checkpoints, which are "
-            "not committed); how they were made is in docs/results/strip.md.", ""]  # fmt: skip
-
-
 def write_results(
     runs: Path | str = "docs/runs", out: Path | str = "docs", *, reps: int = 10_000,
     curve_reps: int = 2_000, seed: int = 0,
 ) -> Path:  # fmt: skip
-    """Analyses every study below ``runs`` into ``<out>/results/``; writes ``<out>/RESULTS.md``.
-
-    Raises:
-        FileNotFoundError: without ``<out>/results/template.md``.
-        NoUsableRunsError: when no study has a finished run.
-    """
-    runs, out = Path(runs), Path(out)
-    template = Template((out / "results" / "template.md").read_text())
+    """Analyses every study below ``runs`` into ``<out>/results/``; writes ``<out>/RESULTS.md``."""
+    runs, results = Path(runs), Path(out) / "results"
+    template = read_template(results / "template.md")
     blocks: dict[str, list[str]] = {"confirmatory": [], "claims": [], "studies": []}
     studies = {}
     for study in sorted(p for p in runs.iterdir() if (p / "multirun.yaml").is_file()):
-        target = out / "results" / study.name
-        if is_confirmatory(study):  # its own pre-registered analysis, nothing else
-            blocks["confirmatory"] += confirmatory_section(study, target, reps=reps, seed=seed)
+        if (study / PREREGISTRATION).is_file():  # its own pre-registered analysis, only
+            section = confirmatory_section(study, results / study.name, reps=reps, seed=seed)
+            blocks["confirmatory"] += section
             continue
         try:
-            analysis = analyse(study, reps=reps, curve_reps=curve_reps, seed=seed)
+            studies[study.name] = a = analyse(study, reps=reps, curve_reps=curve_reps, seed=seed)
         except NoUsableRunsError as err:
             print(f"skipped study {study.name}: {err}", file=sys.stderr)
             continue
-        studies[study.name] = analysis
-        blocks["claims"] += [f"### {study.name}", "", claims_table(evaluate_claims(analysis)), ""]
-        blocks["studies"] += _study_section(study.name, analysis, write_sweep(analysis, target))
+        files = write_sweep(a, results / study.name)
+        episodes = {str(r.info.get("eval_episodes")) for s in a.summaries for r in s.group.runs}
+        histogram = f"![batch |reward|](results/{study.name}/batch_reward_hist.png)\n\n"
+        blocks["claims"] += [f"### {study.name}", "", claims_table(evaluate_claims(a)), ""]
+        blocks["studies"].append(template["study"].substitute(
+            name=study.name, episodes="/".join(sorted(episodes)),
+            table=files["table.md"].read_text().strip(),
+            histogram=histogram if "batch_reward_hist.png" in files else ""))  # fmt: skip
     if not studies and not blocks["confirmatory"]:
         raise NoUsableRunsError(f"no study below {runs} has a finished run")
-    discussion = out / "results" / "discussion.md"
-    blocks |= {"what_ran": _what_ran(studies, out), "renders": _renders(out)}
+    found = [(n, alt) for n, alt in RENDERS if (results / f"{n}.png").is_file()]
+    images = "\n".join(f"![{alt}](results/{n}.png)\n" for n, alt in found)
+    blocks["renders"] = [template["renders"].substitute(images=images)] if images else []
+    discussion = results / "discussion.md"
     blocks["discussion"] = [discussion.read_text().rstrip()] if discussion.is_file() else []
-    text = template.substitute({k: "\n".join(v) for k, v in blocks.items()}, runs=runs)
-    (out / "RESULTS.md").write_text(text)
-    return out / "RESULTS.md"
+    blocks["what_ran"] = _what_ran(studies, Path(out))
+    text = template["page"].substitute({k: "\n".join(v) for k, v in blocks.items()}, runs=runs)
+    (Path(out) / "RESULTS.md").write_text(text)
+    return Path(out) / "RESULTS.md"
 
 
 if __name__ == "__main__":  # the old spelling: python -m torchrl_select.analysis.results

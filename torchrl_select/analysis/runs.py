@@ -1,12 +1,5 @@
-"""Reading run directories (their layout: :mod:`torchrl_select.rundir`) and grouping them.
-
-A run directory holds ``run.json`` or ``.hydra/``; a sweep, or any tree of them, is searched
-recursively. A run is *usable* when ``finished.json`` parses and its eval curve has a point and
-no non-finite value; any other is a :class:`SkippedRun` with its reason, never averaged in (a
-missing or broken ``batch_rewards.csv`` is only noted). A run made before ``run.json`` existed
-is described from ``.hydra/config.yaml`` as training would describe it, with a note;
-:func:`migrate` writes that description down as its ``run.json``, once.
-"""
+"""Reading run directories (layout: :mod:`torchrl_select.rundir`) and grouping them. A run
+without ``finished.json`` or a whole, finite eval curve is skipped with its reason."""
 
 import csv
 import json
@@ -32,12 +25,7 @@ class RunSkipped(Exception):
 
 
 def default_threshold(env_id: str) -> float | None:
-    """Gymnasium's registered ``reward_threshold`` of ``env_id``, else :data:`THRESHOLDS`'s.
-
-    Examples:
-        >>> default_threshold("HalfCheetah-v5"), default_threshold("Pendulum-v1")
-        (4800.0, -200.0)
-    """
+    """Gymnasium's registered ``reward_threshold`` of ``env_id``, else :data:`THRESHOLDS`'s."""
     try:
         import gymnasium
     except ImportError:
@@ -63,25 +51,14 @@ def arm_label(arm: str) -> str:
 
 
 def find_run_dirs(root: Path | str) -> list[Path]:
-    """The directories at or below ``root`` holding ``run.json`` or ``.hydra/``, 2 before 10.
-
-    Examples:
-        >>> import tempfile
-        >>> with tempfile.TemporaryDirectory() as tmp:
-        ...     for name in ("10", "2", "a/0"):
-        ...         (Path(tmp) / name / ".hydra").mkdir(parents=True)
-        ...     [str(p.relative_to(tmp)) for p in find_run_dirs(tmp)]
-        ['2', '10', 'a/0']
-    """
+    """The directories at or below ``root`` holding ``run.json`` or ``.hydra/``, 2 before 10."""
     found = {p.parent for p in Path(root).rglob(rundir.HYDRA) if p.is_dir()}
     found |= {p.parent for p in Path(root).rglob(rundir.RUN_RECORD) if p.is_file()}
     return sorted(found, key=lambda p: [int(t) if t.isdigit() else t for t in DIGITS.split(str(p))])
 
 
 def record_of(run_dir: Path) -> tuple[dict[str, Any], bool]:
-    """The run's record, and whether it is its ``run.json``; else it is built from
-    ``.hydra/config.yaml``, the ``environment.json`` an export added and the code commit of
-    the first attempt (:func:`torchrl_select.rundir.record_from_config`)."""
+    """``(record, from run.json)``; else built from the run's Hydra config as training would."""
     try:
         if (record := rundir.read_record(run_dir)) is not None:
             return record, True
@@ -97,8 +74,7 @@ def record_of(run_dir: Path) -> tuple[dict[str, Any], bool]:
 
 
 def migrate(root: Path | str) -> list[Path]:
-    """Writes ``run.json`` into every run below ``root`` that has none (and a readable config);
-    returns their paths. Run again, it writes nothing."""
+    """Writes :func:`record_of` as ``run.json`` where a run has none; returns the files."""
     written = []
     for run_dir in find_run_dirs(root):
         try:
@@ -111,8 +87,7 @@ def migrate(root: Path | str) -> list[Path]:
 
 
 def read_eval_curve(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """``(frames, returns)`` of a ``step,value`` CSV (a step logged twice keeps its last value);
-    :class:`RunSkipped` if it is missing, empty, malformed or holds a non-finite value."""
+    """``(frames, returns)`` of a ``step,value`` CSV; a step logged twice keeps its last value."""
     name, points = rundir.EVAL_RETURN, {}
     if not path.is_file():
         raise RunSkipped(f"missing {name}")
@@ -133,23 +108,6 @@ def read_eval_curve(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return frames, np.array([points[f] for f in frames])
 
 
-def _read_batch_rewards(path: Path) -> np.ndarray:
-    """The ``(n_batches, batch_size)`` |reward| values of ``batch_rewards.csv``."""
-    name = rundir.BATCH_REWARDS
-    if not path.is_file():
-        raise ValueError(f"no {name}")
-    with path.open(newline="") as fh:
-        rows = [row for row in csv.reader(fh) if row]
-    if len(rows) < 2 or rows[0][0].strip() != "frame":
-        raise ValueError(f"{name} has no header and data rows")
-    if any(len(row) != len(rows[0]) for row in rows[1:]):
-        raise ValueError(f"{name} has rows of unequal length")
-    try:
-        return np.array(rows[1:], dtype=float)[:, 1:]
-    except ValueError as err:
-        raise ValueError(f"{name} is malformed: {err}") from None
-
-
 def load_run(run_dir: Path | str) -> Run:
     """One run directory; :class:`RunSkipped` with the reason when it cannot be used."""
     run_dir, name = Path(run_dir), rundir.FINISHED
@@ -165,10 +123,15 @@ def load_run(run_dir: Path | str) -> Run:
     run = Run(run_dir, record, finished, *read_eval_curve(run_dir / rundir.EVAL_RETURN))
     if not recorded:
         run.notes.append(f"no {rundir.RUN_RECORD}: described from {rundir.HYDRA_CONFIG}")
-    try:
-        run.batch_rewards = _read_batch_rewards(run_dir / rundir.BATCH_REWARDS)
-    except ValueError as err:
-        run.notes.append(f"{err}: not in the batch-reward histogram")
+    batches = run_dir / rundir.BATCH_REWARDS
+    text = batches.read_text().splitlines() if batches.is_file() else []
+    rows = [row for row in csv.reader(text) if row]
+    try:  # a header, then rows of equal length: frame and the |reward| of one batch each
+        assert len(rows) > 1 and rows[0][0] == "frame"
+        run.batch_rewards = np.array(rows[1:], dtype=float)[:, 1:]
+    except (AssertionError, ValueError):
+        problem = "malformed" if rows else "no"
+        run.notes.append(f"{problem} {rundir.BATCH_REWARDS}: not in the batch-reward histogram")
     return run
 
 
@@ -184,8 +147,7 @@ def load_runs(root: Path | str) -> tuple[list[Run], list[SkippedRun]]:
 
 
 def group_runs(runs: list[Run]) -> list[Group]:
-    """The seeds of one ``(algorithm, env, arm)`` pooled and labelled ``DDPG · top-k T=2`` (with
-    the environment when there are several); by environment, algorithm, uniform first, arm."""
+    """The seeds of one ``(algorithm, env, arm)`` pooled, labelled ``DDPG · top-k T=2 [· env]``."""
     by_key: dict[tuple[str, str, str], list[Run]] = {}
     for run in runs:
         by_key.setdefault(run.key, []).append(run)
@@ -194,4 +156,4 @@ def group_runs(runs: list[Run]) -> list[Group]:
     for (algorithm, env, arm), members in by_key.items():
         label = f"{algorithm.upper()} · {arm_label(arm)}" + (f" · {env}" if several_envs else "")
         groups.append(Group((algorithm, env, arm), members, label))
-    return sorted(groups, key=lambda g: (g.key[1], g.key[0], not g.is_uniform, g.arm))
+    return sorted(groups, key=lambda g: (g.key[1], g.key[0], not g.is_uniform, g.key[2]))

@@ -1,13 +1,5 @@
-"""The statistics across seeds, on ``scipy.stats`` (rliable's definitions, one task).
-
-IQM: ``trim_mean(x, 0.25)``. Interval: ``bootstrap(..., axis=0, method="percentile")`` over
-seeds (a curve is a row, so a band resamples whole curves). P(A > B): Mann-Whitney's U over
-``n·m``, ties counting half; its interval bootstraps the arms independently. Rank test of
-P(A > B) = 0.5: ``mannwhitneyu``, exact over all ``C(n + m, n)`` splits unless scores tie and
-there are more than ``permutations`` of them (then Monte Carlo); :class:`RankTest` says which.
-With 2 seeds a side a complete separation has p = 1/6, though every bootstrap replicate then
-gives P(A > B) = 1: hence the test beside the interval.
-"""
+"""The statistics across seeds, on ``scipy.stats`` (rliable's definitions, one task). Two seeds
+a side that separate completely give P(A > B) = 1 in every bootstrap, but rank-test p = 1/6."""
 
 import math
 from collections.abc import Callable, Sequence
@@ -37,15 +29,8 @@ def bootstrap_ci(
     scores: Scores, statistic: Callable = iqm, *, reps: int = 10_000, confidence: float = 0.95,
     rng: Rng = None,
 ) -> tuple:  # fmt: skip
-    """``(estimate, low, high)`` of ``statistic`` (called with ``axis=``) over seeds, with its
-    percentile-bootstrap interval; ``scores`` is ``(n_seeds,)`` or ``(n_seeds, n_frames)``
-    (curves, resampled whole). With one seed there is no interval: low and high are the estimate.
-
-    Examples:
-        >>> est, low, high = bootstrap_ci([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], reps=2000, rng=0)
-        >>> est, bool(1.0 <= low < est < high <= 6.0)
-        (3.5, True)
-    """
+    """``(estimate, low, high)``: ``bootstrap(..., axis=0, method="percentile")`` over seeds of
+    ``(n_seeds,)`` scores or ``(n_seeds, n_frames)`` curves; one seed has no interval."""
     x = np.asarray(scores, dtype=float)
     estimate = statistic(x, axis=0)
     if len(x) < 2:
@@ -58,12 +43,7 @@ def bootstrap_ci(
 
 
 def probability_of_improvement(x: Scores, y: Scores, axis: int = -1) -> np.ndarray | float:
-    """P(X > Y) + P(X = Y) / 2 over all pairs of scores: Mann-Whitney's U over ``n·m``.
-
-    Examples:
-        >>> probability_of_improvement([1.0, 3.0], [2.0])
-        0.5
-    """
+    """P(X > Y) + P(X = Y) / 2 over all pairs of scores: Mann-Whitney's U over ``n·m``."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     u = stats.mannwhitneyu(x, y, axis=axis, method="asymptotic").statistic
     share = u / (x.shape[axis] * y.shape[axis])
@@ -73,12 +53,7 @@ def probability_of_improvement(x: Scores, y: Scores, axis: int = -1) -> np.ndarr
 def probability_of_improvement_ci(
     x: Scores, y: Scores, *, reps: int = 10_000, confidence: float = 0.95, rng: Rng = None
 ) -> tuple[float, float, float]:
-    """P(X > Y) with the percentile interval of bootstrapping X and Y independently.
-
-    Examples:
-        >>> probability_of_improvement_ci([5.0, 6.0, 7.0], [1.0, 2.0, 3.0], rng=0)
-        (1.0, 1.0, 1.0)
-    """
+    """P(X > Y) with the percentile interval of bootstrapping the two arms independently."""
     estimate = probability_of_improvement(x, y)
     if min(len(x), len(y)) < 2:
         return estimate, estimate, estimate
@@ -99,9 +74,8 @@ class RankTest:
 def probability_of_improvement_test(
     x: Scores, y: Scores, *, permutations: int = 100_000, rng: Rng = None
 ) -> RankTest:
-    """The Mann-Whitney test of P(X > Y) = 0.5, both ways, on 2 or more scores a side. With
-    tied scores, ``scipy.stats.PermutationMethod(n_resamples=permutations, rng=rng)``: exact up
-    to ``permutations`` splits, Monte Carlo above.
+    """Mann-Whitney's test of P(X > Y) = 0.5 both ways: exact over all ``C(n + m, n)`` splits or,
+    on tied scores, ``PermutationMethod(permutations, rng)`` (Monte Carlo above that many).
 
     Examples:
         >>> probability_of_improvement_test([5.0, 6.0, 7.0], [1.0, 2.0, 3.0])  # 1 split in 20
@@ -121,17 +95,7 @@ def probability_of_improvement_test(
 
 
 def align_curves(curves: Sequence[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, ...]:
-    """``(grid, values)``: the curves on the union of their frames over the range all of them
-    cover, each interpolated linearly, never extrapolated (``values`` is ``(n_curves, grid)``).
-
-    Examples:
-        >>> grid, m = align_curves([(np.array([0, 10, 20]), np.array([0.0, 1.0, 2.0])),
-        ...                         (np.array([0, 11, 21]), np.array([0.0, 2.2, 4.2]))])
-        >>> grid.tolist(), m.round(2).tolist()
-        ([0, 10, 11, 20], [[0.0, 1.0, 1.1, 2.0], [0.0, 2.0, 2.2, 4.0]])
-    """
-    if not curves:
-        raise ValueError("no curves to align.")
+    """``(grid, values)``: curves interpolated on the union of their frames where all overlap."""
     start, stop = max(f[0] for f, _ in curves), min(f[-1] for f, _ in curves)
     if start > stop:
         raise ValueError(f"curves share no frame range (latest start {start} > end {stop}).")
@@ -141,23 +105,13 @@ def align_curves(curves: Sequence[tuple[np.ndarray, np.ndarray]]) -> tuple[np.nd
 
 
 def normalised_auc(frames: np.ndarray, values: np.ndarray) -> float:
-    """Area under a curve (trapezoids) over its frame span: the mean return over training.
-
-    Examples:
-        >>> normalised_auc(np.array([0, 10, 20]), np.array([0.0, 10.0, 10.0]))
-        7.5
-    """
+    """Area under a curve (trapezoids) over its frame span: the mean return over training."""
     if len(frames) == 1:
         return float(values[0])
     return float(np.trapezoid(values, frames) / (frames[-1] - frames[0]))
 
 
 def frames_to_threshold(frames: np.ndarray, values: np.ndarray, threshold: float) -> int | None:
-    """The first frame whose value reaches ``threshold``, or ``None``.
-
-    Examples:
-        >>> frames_to_threshold(np.array([0, 10, 20]), np.array([-5.0, 1.0, 3.0]), 1.0)
-        10
-    """
+    """The first frame whose value reaches ``threshold``, or ``None``."""
     hits = np.flatnonzero(np.asarray(values) >= threshold)
     return int(frames[hits[0]]) if hits.size else None

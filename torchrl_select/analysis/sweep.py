@@ -1,11 +1,5 @@
-"""From runs to numbers: :func:`analyse` summarises every group and compares it with the
-uniform arm of its algorithm and environment; :func:`compare` is the one comparison of two arms
-that the group table and the claims share. Nothing here writes a file (see :mod:`.report`).
-
-Per-seed scores: *final*, the return at the last frame compared (for one group, its last grid
-frame); *auc*, the area under the curve over the frames compared divided by their span;
-*batch_median*, the median of every |reward| in the run's ``batch_rewards.csv``.
-"""
+"""From runs to numbers (no files). Per-seed scores: *final*, the return at the last frame
+compared; *auc*, the mean return over them; *batch_median*, the median batch |reward|."""
 
 import hashlib
 from collections import Counter
@@ -16,8 +10,6 @@ import numpy as np
 from . import stats
 from .model import Analysis, Comparison, Group, GroupSummary, Settings, SkippedRun
 from .runs import default_threshold, group_runs, load_runs
-
-METRICS = ("final", "auc", "batch_median")
 
 
 class NoUsableRunsError(RuntimeError):
@@ -31,8 +23,7 @@ def named_rng(seed: int, *names: str) -> np.random.Generator:
 
 
 def summarise_group(group: Group, threshold: float | None, settings: Settings) -> GroupSummary:
-    """A group's curves on one grid, with their IQM band, final return, AUC and the frames
-    where the IQM curve first reaches ``threshold``."""
+    """A group's curves on one grid: IQM band, final return, AUC, frames to ``threshold``."""
     frames, matrix = stats.align_curves([(r.frames, r.returns) for r in group.runs])
 
     def ci(scores: np.ndarray, name: str, reps: int) -> tuple:
@@ -61,8 +52,7 @@ def _per_seed(s: GroupSummary, metric: str, grid: np.ndarray | None) -> list[tup
 
 
 def _same_seed_wins(a: list[tuple], b: list[tuple]) -> tuple[int, int]:
-    """(seeds where A beat B, seeds run once in each arm). A seed fixes the initial weights and
-    the random phase, so both arms of a seed start learning from the same buffer."""
+    """(seeds where A beat B, seeds run once in each arm): a seed fixes the starting weights."""
 
     def once(scores: list[tuple]) -> dict:
         counts = Counter(seed for seed, _ in scores)
@@ -74,13 +64,8 @@ def _same_seed_wins(a: list[tuple], b: list[tuple]) -> tuple[int, int]:
 
 
 def compare(a: GroupSummary, b: GroupSummary, metric: str, settings: Settings) -> Comparison:
-    """Arm A against arm B on per-seed ``metric`` scores (curves over the frames both cover).
-
-    The generator is seeded from ``settings.seed`` and the names compared, so two arms give the
-    same numbers wherever, and in whatever order, they are compared.
-    """
-    if metric not in METRICS:
-        raise ValueError(f"metric must be one of {METRICS}, got {metric!r}.")
+    """Arm A against arm B on per-seed ``metric`` scores (curves over the frames both cover),
+    with a generator seeded from the names compared: the same numbers wherever they are shown."""
     grid = frames = None
     if metric != "batch_median":
         lo, hi = max(a.frames[0], b.frames[0]), min(a.frames[-1], b.frames[-1])
@@ -104,21 +89,8 @@ def analyse(
     root: Path | str, *, threshold: float | None = None, reps: int = 10_000,
     curve_reps: int = 2_000, confidence: float = 0.95, seed: int = 0,
 ) -> Analysis:  # fmt: skip
-    """Loads, groups and summarises every run below ``root``; compares each arm with uniform.
-
-    Args:
-        root: a sweep, or any tree of run directories.
-        threshold: the return of "frames to threshold". Defaults to ``None``: each
-            environment's own (:func:`.runs.default_threshold`).
-        reps: bootstrap replicates of the table's intervals. Defaults to ``10_000``.
-        curve_reps: bootstrap replicates of the curve bands. Defaults to ``2_000``.
-        confidence: interval size. Defaults to ``0.95``.
-        seed: where every generator starts. Defaults to ``0``.
-
-    Raises:
-        FileNotFoundError: if ``root`` is not a directory.
-        NoUsableRunsError: if no run below ``root`` is usable.
-    """
+    """Loads, groups and summarises every run below ``root`` (a sweep, or any tree of runs) and
+    compares each arm with uniform; ``threshold`` defaults to each environment's own."""
     root, settings = Path(root), Settings(reps, curve_reps, confidence, seed)
     if not 0.0 < confidence < 1.0 or min(reps, curve_reps) < 1:
         raise ValueError(f"confidence must lie in (0, 1) and replicates be >= 1: {settings}.")
