@@ -1,40 +1,11 @@
-"""Sweep analysis: read a Hydra multirun, pool seeds per configuration, plot and tabulate.
+"""Analysis of runs: :mod:`.model` (data), :mod:`.runs` (reading), :mod:`.stats`, :mod:`.sweep`
+(computing), :mod:`.report` (a sweep's files), :mod:`.results` (RESULTS.md), :mod:`.confirm`."""
 
-``python -m torchrl_select.analysis <multirun dir> [--out DIR] [--threshold X]``; the modules:
-:mod:`.runs` (reading and grouping), :mod:`.stats` (IQM, stratified bootstrap, probability of
-improvement), :mod:`.plots` (figures), :mod:`.report` (:func:`analyse`: per-group numbers, the
-files written), :mod:`.tables` (markdown/CSV and ``summary.md`` text), :mod:`.cli` (the CLI).
-"""
+from .model import Analysis, Comparison, Group, GroupSummary, Run, Settings
+from .report import write_sweep
+from .runs import group_runs, load_runs, migrate
+from .sweep import NoUsableRunsError, analyse, compare
 
-from .report import Analysis, GroupSummary, NoUsableRunsError, analyse
-from .runs import Group, Run, SkippedRun, find_run_dirs, group_runs, load_run, load_runs
-from .stats import (
-    align_curves,
-    frames_to_threshold,
-    iqm,
-    normalised_auc,
-    probability_of_improvement,
-    probability_of_improvement_ci,
-    stratified_bootstrap_ci,
-)
-
-__all__ = [
-    "Analysis",
-    "Group",
-    "GroupSummary",
-    "NoUsableRunsError",
-    "Run",
-    "SkippedRun",
-    "align_curves",
-    "analyse",
-    "find_run_dirs",
-    "frames_to_threshold",
-    "group_runs",
-    "iqm",
-    "load_run",
-    "load_runs",
-    "normalised_auc",
-    "probability_of_improvement",
-    "probability_of_improvement_ci",
-    "stratified_bootstrap_ci",
-]
+__all__ = ["Analysis", "Comparison", "Group", "GroupSummary", "NoUsableRunsError", "Run",
+           "Settings", "analyse", "compare", "group_runs", "load_runs", "migrate",
+           "write_sweep"]  # fmt: skip
