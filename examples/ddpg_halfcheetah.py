@@ -24,6 +24,7 @@ from omegaconf import DictConfig
 import torchrl_select.training as training  # registers the config schema
 from torchrl_select.training.commandline import check_command_line, stop_message
 from torchrl_select.training.schema import ConfigError
+from torchrl_select.training.submitit_job import end_stopped_job, under_submitit
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
@@ -38,9 +39,12 @@ def main(cfg: DictConfig) -> None:
             raise
         print(f"error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
-    if progress.stopped_by is not None:  # checkpointed on SIGTERM/Ctrl-C
+    if progress.stopped_by is not None:  # checkpointed on SIGTERM, Ctrl-C or USR2
         resumed = cfg.resume not in (None, "", "auto")  # continued in the run it resumed
         print(stop_message(cfg.resume if resumed else run_dir, progress, __file__), file=sys.stderr)
+        if under_submitit():  # return (a result for the launcher) or requeue on USR2
+            end_stopped_job(progress.stopped_by, cfg.resume)
+            return
         raise SystemExit(128 + signal.Signals[progress.stopped_by].value)
 
 

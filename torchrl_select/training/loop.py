@@ -47,6 +47,7 @@ from torchrl_select.training.records import (
     write_finished,
 )
 from torchrl_select.training.schema import validate
+from torchrl_select.training.submitit_job import stop_signals
 from torchrl_select.training.video import write_policy_video
 
 REWARD_KEY = ("next", "reward")
@@ -169,7 +170,8 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
     if cfg.resume:  # continue that run in place, with its saved config
         cfg = resume_run_config(cfg)
         run_dir = cfg.resume
-    with StopOnSignal() as stop:  # SIGTERM/Ctrl-C: finish the batch, checkpoint, return
+    # SIGTERM, Ctrl-C, USR2 (submitit's time-limit signal): finish the batch, checkpoint, return
+    with StopOnSignal(stop_signals()) as stop:
         parts, device = setup(cfg)
         progress = run(cfg, parts, device, run_dir, stop=stop)
         close(parts)

@@ -1,0 +1,94 @@
+"""Runs under submitit (``hydra/launcher=slurm`` or ``submitit_local``): which signals stop a
+run, and how a job stopped by one ends.
+
+Submitit runs each job through ``python -m submitit.core._submit``, which installs a handler
+for its preemption signal (``USR2``; on Slurm, ``#SBATCH --signal=USR2@<signal_delay_s>``
+sends it that long before the time limit). Because the submitted callable is checkpointable
+(it has a ``checkpoint`` method), the handler asks it for a resubmission, saves that, runs
+``scontrol requeue`` and exits; the requeue counts against ``max_num_timeout`` when the job
+has timed out. The submitted callable is Hydra's launcher, not our function, and Hydra's
+``BaseSubmititLauncher.checkpoint`` is ``submitit.helpers.Checkpointable.checkpoint``: the
+same call again, i.e. the same job with the same command line.
+
+So we use submitit's own requeue, not a ``Checkpointable`` of ours (there is no state to hand
+over in the pickle: it is all in the run's checkpoint, and ``resume=auto`` finds it), and put
+the run's checkpoint in front of it:
+
+1. the loop's :class:`~torchrl.checkpoint.StopOnSignal` listens to the preemption signal as
+   well as SIGTERM and SIGINT (:func:`stop_signals`): the collector batch finishes, a
+   checkpoint is written and ``train()`` returns;
+2. the entry point calls :func:`end_stopped_job`: for the preemption signal it raises the
+   signal again, now that StopOnSignal has put submitit's handler back, and submitit
+   requeues the job; ``resume=auto`` on the command line continues it from that checkpoint.
+
+For any other signal (``scancel`` sends SIGTERM) the job *returns*: submitit writes a result
+file only when the function returns or raises an ``Exception``, and a ``SystemExit(143)``
+would leave the launcher waiting for a job that is gone. Outside submitit nothing changes.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+
+__all__ = ["end_stopped_job", "preemption_signal", "stop_signals", "under_submitit"]
+
+
+def under_submitit() -> bool:
+    """Whether this process runs a submitit job (submitit's own test: ``SUBMITIT_EXECUTOR``)."""
+    return bool(os.environ.get("SUBMITIT_EXECUTOR"))
+
+
+def preemption_signal() -> signal.Signals:
+    """The signal submitit sends before a time limit and on preemption: ``SIGUSR2``, or what
+    ``SUBMITIT_PREEMPT_SIGNAL`` names (submitit's ``JobEnvironment.USR_SIG``).
+
+    Examples:
+        >>> preemption_signal().name
+        'SIGUSR2'
+    """
+    name = "USR2"
+    if under_submitit():
+        from submitit import JobEnvironment
+
+        name = JobEnvironment.USR_SIG
+    return signal.Signals[f"SIG{name}"]
+
+
+def stop_signals() -> tuple[signal.Signals, ...]:
+    """What makes the loop finish its batch, checkpoint and stop: SIGINT, SIGTERM and
+    :func:`preemption_signal` (outside submitit too: ``sbatch --signal=USR2@...``)."""
+    return signal.SIGINT, signal.SIGTERM, preemption_signal()
+
+
+def end_stopped_job(stopped_by: str, resume: str | None) -> None:
+    """Ends a submitit job that a signal stopped after its checkpoint: returns, or requeues.
+
+    Args:
+        stopped_by: the signal's name (``Progress.stopped_by``).
+        resume: the job's ``resume`` value as launched. The requeued job runs the same command
+            line, so it continues the run only with ``auto`` (or a run directory); without, it
+            would start over in a directory that holds the stopped run, and it is not requeued.
+
+    Returns normally, except on the preemption signal with ``resume`` set: then submitit's
+    handler requeues the job and exits the process (``SystemExit``, which Hydra and submitit
+    let through), or, when the job timed out more than ``max_num_timeout`` times, raises
+    submitit's ``UncompletedJobError``, which the sweep reports.
+    """
+    sig = preemption_signal()
+    if stopped_by != sig.name:
+        return
+    handler = signal.getsignal(sig)
+    if not resume:
+        why = "its command line has no resume=auto, so it would start over"
+    elif not callable(handler):
+        why = f"no submitit handler for {sig.name} is installed"
+    else:
+        print(f"submitit: handing {sig.name} to submitit to requeue this job.", file=sys.stderr)
+        signal.raise_signal(sig)  # submitit's checkpoint_and_try_requeue: requeues and exits
+        return
+    print(
+        f"submitit: job not requeued: {why}; relaunch the sweep with resume=auto.",
+        file=sys.stderr,
+    )
