@@ -56,6 +56,7 @@ def slurm():
         REPORT.append("sacct -D -X (every job, requeues included):")
         REPORT.extend(cluster.client("sacct", "-D", "-X", "-o", ACCT, check=False).splitlines())
         cluster.stop()
+        REPORT.append(f"Slurm tests: {time.monotonic() - start:.0f} s, cluster start to stop")
 
 
 ACCT = "JobID,JobName%16,Partition,State,ExitCode,Start,End,Elapsed"

@@ -7,8 +7,8 @@ sends it that long before the time limit). Because the submitted callable is che
 (it has a ``checkpoint`` method), the handler asks it for a resubmission, saves that, runs
 ``scontrol requeue`` and exits; the requeue counts against ``max_num_timeout`` when the job
 has timed out. The submitted callable is Hydra's launcher, not our function, and Hydra's
-``BaseSubmititLauncher.checkpoint`` is ``submitit.helpers.Checkpointable.checkpoint``: the
-same call again, i.e. the same job with the same command line.
+``BaseSubmititLauncher.checkpoint`` does what ``submitit.helpers.Checkpointable.checkpoint``
+does: it resubmits the same call, i.e. the same job with the same command line.
 
 So we use submitit's own requeue, not a ``Checkpointable`` of ours (there is no state to hand
 over in the pickle: it is all in the run's checkpoint, and ``resume=auto`` finds it), and put
