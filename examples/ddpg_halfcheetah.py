@@ -35,8 +35,8 @@ def main(cfg: DictConfig) -> None:
     try:
         progress = training.train(cfg, run_dir)
     except ConfigError as err:  # one line, not a traceback (HYDRA_FULL_ERROR=1 shows it)
-        if os.environ.get("HYDRA_FULL_ERROR") == "1":
-            raise
+        if os.environ.get("HYDRA_FULL_ERROR") == "1" or under_submitit():
+            raise  # submitit records an exception as the job's failure, not a SystemExit
         print(f"error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
     if progress.stopped_by is not None:  # checkpointed on SIGTERM, Ctrl-C or USR2

@@ -3,7 +3,7 @@
 A checkpoint is a :class:`~torchrl.checkpoint.Checkpoint` written by a
 :class:`~torchrl.checkpoint.RunCheckpointer` into ``<run dir>/checkpoints/checkpoint-<frame>``
 every ``checkpoint_every`` collected frames, when the run ends, and when the process gets
-SIGTERM or Ctrl-C (:class:`~torchrl.checkpoint.StopOnSignal`: the loop finishes its batch,
+SIGTERM, Ctrl-C or SIGUSR2 (:class:`~torchrl.checkpoint.StopOnSignal`: the loop finishes its batch,
 saves and stops). TorchRL stages each checkpoint in a hidden directory and renames it into
 place, so a half-written checkpoint is never the one resumed; then ``integrity.json`` seals
 it (:mod:`~torchrl_select.training.integrity`), and the rotation keeps the last
