@@ -104,13 +104,11 @@ class IntervalSampler(Sampler):
         return self.selector.T
 
     @property
-    def reward_key(self) -> NestedKey:
-        return self.selector.key
-
-    @property
     def selection_key(self) -> NestedKey:
         """The stored entry this sampler reads: a training loop must keep it in the buffer."""
         return self.selector.key
+
+    reward_key = selection_key
 
     @property
     def check_finite(self) -> bool:

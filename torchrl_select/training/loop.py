@@ -22,13 +22,14 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 from torchrl._utils import timeit
 from torchrl.checkpoint import StopOnSignal
 from torchrl.data.replay_buffers.samplers import Sampler
 from tqdm import tqdm
 
+from torchrl_select import rundir
 from torchrl_select.training.build import Parts, build, instantiate_groups, resolve_device
 from torchrl_select.training.checkpoint import (
     AUTO_RESUME,
@@ -182,8 +183,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
         log_attempt(run_dir, "stopped", progress.frames, signal=progress.stopped_by)
         return progress
     if cfg.logger.plot and progress.eval_frames:
-        sampler = parts.replay_buffer.sampler
-        arm = type(sampler).__name__ + (f" T={sampler.T}" if hasattr(sampler, "T") else "")
+        arm = rundir.arm_name(OmegaConf.to_container(cfg.sampler, resolve=True))  # as run.json
         title = f"{cfg.env.name} · {arm} · seed {cfg.seed}"
         plot_curve(run_dir, progress.eval_frames, progress.eval_returns, title)
     if cfg.logger.video:
