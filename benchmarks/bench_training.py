@@ -82,15 +82,16 @@ def run_ours_once(overrides: list[str], init_frames: int, learn_frames: int) -> 
         parts.learner.update(batch)
     bare = (len(batches) - 20) / (time.perf_counter() - t0)
     training.close(parts)
-    split = {k: round(v, 2) for k, v in sorted(progress.split.items()) if k != "eval"}
-    per_iteration = progress.updates / len(progress.iteration_s)
+    timings = progress.timings  # this process's learning phase
+    split = {k: round(v, 2) for k, v in sorted(timings.split.items()) if k != "eval"}
+    per_iteration = timings.learn_updates / len(timings.iteration_s)
     return {
-        "updates_per_s": per_iteration / statistics.median(progress.iteration_s),
-        "updates_per_s_mean": progress.updates_per_s,
-        "frames_per_s": progress.learn_frames / progress.learn_time_s,
+        "updates_per_s": per_iteration / statistics.median(timings.iteration_s),
+        "updates_per_s_mean": timings.updates_per_s,
+        "frames_per_s": timings.frames_per_s,
         "bare_updates_per_s": bare,
-        "ratio_to_bare": per_iteration / statistics.median(progress.iteration_s) / bare,
-        "learn_time_s": progress.learn_time_s,
+        "ratio_to_bare": per_iteration / statistics.median(timings.iteration_s) / bare,
+        "learn_time_s": timings.learn_time_s,
         "updates": progress.updates,
         "split_s": split,
         "threads": torch.get_num_threads(),

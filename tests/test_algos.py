@@ -84,14 +84,15 @@ def test_td3_critic_step_leaves_actor_and_targets_alone():
         )
     }
     batch = parts.replay_buffer.sample()
-    out = parts.learner.update(batch, update_actor=False)
+    assert parts.learner.policy_update_delay == 2  # the preset's: the first update is critic-only
+    out = parts.learner.update(batch)
     assert {"loss_actor", "loss_qvalue"} <= set(out.keys())
     assert _moved(loss.qvalue_network_params, before["qvalue_network_params"]) > 0
     for name in ("actor_network_params", "target_actor_network_params"):
         assert _moved(getattr(loss, name), before[name]) == 0, name
     assert _moved(loss.target_qvalue_network_params, before["target_qvalue_network_params"]) == 0
 
-    parts.learner.update(batch, update_actor=True)
+    parts.learner.update(batch)  # the second: actor and targets too
     for name in ("actor_network_params", "target_actor_network_params"):
         assert _moved(getattr(loss, name), before[name]) > 0, name
     assert _moved(loss.target_qvalue_network_params, before["target_qvalue_network_params"]) > 0
@@ -107,25 +108,31 @@ def test_td3_twin_critics_are_initialised_apart():
     training.close(parts)
 
 
-def test_loop_updates_the_actor_every_policy_update_delay_steps(tmp_path):
+def test_learner_updates_the_actor_every_policy_update_delay_steps(tmp_path):
     cfg = compose(
         ["algo=td3", *TINY_PENDULUM, "logger.backend=none", "optim.policy_update_delay=3"]
     )
     parts, device = training.setup(cfg)
-    flags = []
-    update = parts.learner.update
+    learner, flags, moved_at = parts.learner, [], []
+    update, step_targets = learner.update, learner.target_updater.step
 
-    def spy(batch, update_actor=True):
+    def spy(batch):  # the loop hands the batch only: the learner keeps the schedule
         assert not batch["action"].requires_grad  # collected under no_grad
-        flags.append(update_actor)
-        return update(batch, update_actor=update_actor)
+        before = len(moved_at)
+        out = update(batch)
+        flags.append(len(moved_at) > before)
+        return out
 
-    parts.learner.update = spy
+    def spy_targets():
+        moved_at.append(learner.updates)
+        step_targets()
+
+    learner.update, learner.target_updater.step = spy, spy_targets
     progress = training.run(cfg, parts, device, tmp_path)
     training.close(parts)
-    assert progress.updates == len(flags) == 300
+    assert progress.updates == len(flags) == learner.updates == 300
     assert flags[:6] == [False, False, True, False, False, True]
-    assert sum(flags) == 100
+    assert sum(flags) == 100 and moved_at[:3] == [3, 6, 9]
 
 
 def test_sac_explores_by_sampling_and_evaluates_deterministically():

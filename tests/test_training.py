@@ -89,7 +89,7 @@ def test_backend_none_still_writes_batch_rewards_and_marker(tmp_path):
     assert not (tmp_path / "metrics").exists()
     assert (tmp_path / "batch_rewards.csv").is_file()
     assert (tmp_path / "finished.json").is_file()
-    assert progress.updates_per_s > 0 and progress.split["update"] > 0
+    assert progress.updates_per_s > 0 and progress.timings.split["update"] > 0
 
 
 @pytest.mark.slow

@@ -9,8 +9,10 @@ copies and the analysis reads these files; all of them take the names from here:
 * ``attempts.jsonl`` — one JSON line per start, resume, stop and end of the run;
 * ``metrics/scalars/<name>.csv`` — TorchRL's ``CSVLogger(exp_name="metrics")``: ``step,value``
   lines, the step being collected frames; the eval return is ``metrics/scalars/eval/reward.csv``;
-* ``batch_rewards.csv`` — header ``frame,r0,...,r{N-1}``, then the |reward| of the batches
-  drawn just before each evaluation, one row per batch;
+* ``batch_rewards.csv`` — the batches drawn just before each evaluation, one row per batch:
+  ``frame``, then the absolute values of the key the sampler selects on, one per transition;
+  the header names that key (:func:`batch_record_header`): ``frame,r0,...,r{N-1}`` for the
+  reward (every reward sampler, and TorchRL's samplers), ``frame,<key>[0],...`` for another;
 * ``checkpoints/`` — never exported (it holds the replay buffer);
 * ``learning_curve.png``, ``video.mp4``, ``video_strip.png`` — pictures of the run;
 * ``finished.json`` — written last, only by a completed run.
@@ -44,7 +46,7 @@ import platform
 import shutil
 import subprocess
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -84,6 +86,47 @@ SAMPLER_DEFAULTS: dict[str, Any] = {
     "check_finite": True,
     "return_info": False,
 }
+
+
+#: The key ``batch_rewards.csv`` records for reward samplers, dotted; its columns are ``r<i>``.
+REWARD = "next.reward"
+
+
+def batch_record_header(key: str | Sequence[str], batch_size: int) -> list[str]:
+    """The header of ``batch_rewards.csv`` for a stored ``key`` (a nested key as a tuple).
+
+    Examples:
+        >>> batch_record_header(("next", "reward"), 2)
+        ['frame', 'r0', 'r1']
+        >>> batch_record_header(("next", "episode_reward"), 2)
+        ['frame', 'next.episode_reward[0]', 'next.episode_reward[1]']
+    """
+    name = key if isinstance(key, str) else ".".join(key)
+    if name == REWARD:
+        return ["frame", *(f"r{i}" for i in range(batch_size))]
+    return ["frame", *(f"{name}[{i}]" for i in range(batch_size))]
+
+
+def batch_record_key(header: Sequence[str]) -> str:
+    """The dotted key a ``batch_rewards.csv`` header names (:func:`batch_record_header`).
+
+    Examples:
+        >>> batch_record_key(["frame", "r0", "r1"])
+        'next.reward'
+        >>> batch_record_key(["frame", "td_error[0]"])
+        'td_error'
+
+    Raises:
+        ValueError: ``header`` is no such header.
+    """
+    if len(header) < 2 or header[0] != "frame":
+        raise ValueError(f"not a {BATCH_REWARDS} header: {list(header)[:3]}")
+    first = header[1]
+    if first == "r0":
+        return REWARD
+    if not first.endswith("[0]"):
+        raise ValueError(f"not a {BATCH_REWARDS} header: {list(header)[:3]}")
+    return first.removesuffix("[0]")
 
 
 def arm_name(sampler: Mapping[str, Any]) -> str:

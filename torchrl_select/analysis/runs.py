@@ -127,11 +127,18 @@ def load_run(run_dir: Path | str) -> Run:
     text = batches.read_text().splitlines() if batches.is_file() else []
     rows = [row for row in csv.reader(text) if row]
     try:  # a header, then rows of equal length: frame and the |reward| of one batch each
-        assert len(rows) > 1 and rows[0][0] == "frame"
-        run.batch_rewards = np.array(rows[1:], dtype=float)[:, 1:]
+        assert len(rows) > 1
+        key = rundir.batch_record_key(rows[0])
+        values = np.array(rows[1:], dtype=float)[:, 1:]
     except (AssertionError, ValueError):
         problem = "malformed" if rows else "no"
         run.notes.append(f"{problem} {rundir.BATCH_REWARDS}: not in the batch-reward histogram")
+        return run
+    if key == rundir.REWARD:
+        run.batch_rewards = values
+    else:  # a sampler that selects on another key records that key
+        note = f"{rundir.BATCH_REWARDS} records |{key}|, not the reward: not in the histogram"
+        run.notes.append(note)
     return run
 
 

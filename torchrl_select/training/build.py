@@ -123,7 +123,7 @@ def build(cfg: DictConfig, builders: Builders, device: torch.device) -> Parts:
     Returns:
         The :class:`Parts` of the run.
     """
-    env = make_env(cfg.env, cfg.seed)
+    env = make_env(cfg.env, cfg.seed, resumable=True)  # its ResetSnapshot: exact resume
     eval_env = make_env(cfg.env, cfg.seed + EVAL_SEED_OFFSET)
     action_spec = env.action_spec_unbatched
     obs_dim = env.observation_spec["observation"].shape[-1]

@@ -17,27 +17,30 @@ holds:
 * ``config`` — the run's config, unresolved (what :func:`resume_run_config` resumes);
 * ``learner.<name>`` — every module (the loss: actor, critic and their targets) and optimizer
   of the learner;
+* ``learner`` — the learner's schedule: its update count (the policy-update delay's phase);
+  checkpoints written before it existed resume with the count of ``progress.updates``;
 * ``noise`` — the exploration module (its annealing position);
 * ``collector`` — frame and iteration counters, env transforms, policy weights;
 * ``replay_buffer`` — ``rb.state_dict()``: storage, sampler and writer state, the buffer's
   generator, prefetched batches (:class:`~torchrl_select.training.safe_state.ReplayBufferAdapter`);
 * ``rng`` — Python, NumPy and torch generators (:class:`~torchrl.checkpoint.GlobalRNGState`);
 * ``envs`` — the Gymnasium generators of the training and evaluation envs (:class:`EnvStates`);
-* ``progress`` — the loop's :class:`~torchrl_select.training.loop.Progress` record;
+* ``progress`` — the loop's counters (:meth:`~torchrl_select.training.progress.Progress.state_dict`;
+  the timings are not saved, and those older checkpoints hold are ignored);
 * ``logger`` — the TorchRL logger's position (its in-memory scalar history).
 
 The collector's live env state (the carrier) is not serialisable in general. A checkpoint
 taken where an episode has just ended (a batch boundary that is an episode boundary) is
 restored exactly: the training env's generator is set back to its state before that reset
-and the reset is replayed, which reproduces the first observation and everything after it.
+(recorded by the env's :class:`~torchrl_select.training.env.ResetSnapshot`, which
+``make_env(..., resumable=True)`` adds) and the reset is replayed, which reproduces the first
+observation and everything after it.
 A checkpoint taken mid-episode resumes with a fresh episode (a warning says so): the run
 then continues correctly but no longer matches an uninterrupted run step for step.
 """
 
 from __future__ import annotations
 
-import copy
-import dataclasses
 import json
 import logging
 import sys
@@ -47,9 +50,7 @@ from itertools import takewhile
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from omegaconf import DictConfig, OmegaConf
-from tensordict import TensorDictBase
 from torch import nn
 from torch.optim import Optimizer
 from torchrl.checkpoint import (
@@ -60,16 +61,17 @@ from torchrl.checkpoint import (
     RunCheckpointer,
     resume_config,
 )
-from torchrl.envs import EnvBase, Transform, TransformedEnv
 
 from torchrl_select import rundir
 from torchrl_select.training.diskspace import CheckpointSpaceError, clear_stale
+from torchrl_select.training.env import gym_generator, reset_snapshot
 from torchrl_select.training.integrity import (
     SealedRotation,
     UnverifiedCheckpoint,
     set_aside,
     verify,
 )
+from torchrl_select.training.progress import Progress
 from torchrl_select.training.records import log_attempt
 from torchrl_select.training.safe_state import data_checkpoint
 from torchrl_select.training.targets import CONF_DIR, check_targets, config_dirs
@@ -428,58 +430,36 @@ def _check_same_config(saved: dict, requested: dict, path: Path) -> None:
 # --------------------------------------------------------------------------- env state
 
 
-def _gym_generator(env: EnvBase) -> np.random.Generator:
-    base = env.base_env if isinstance(env, TransformedEnv) else env
-    return base._env.unwrapped.np_random  # the Gymnasium env inside TorchRL's GymEnv
-
-
-class ResetSnapshot(Transform):
-    """Records the Gymnasium generator's state before each reset and the steps since it.
-
-    With it, a checkpoint taken right after an episode ended (the collector has already
-    reset the env) can replay that reset on resume: same first observation, same generator.
-    """
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.before_reset: dict | None = None
-        self.steps_since_reset = 0
-
-    def _reset_env_preprocess(self, tensordict: TensorDictBase | None) -> TensorDictBase | None:
-        self.before_reset = copy.deepcopy(_gym_generator(self.parent).bit_generator.state)
-        self.steps_since_reset = 0
-        return tensordict
-
-    def _reset(
-        self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
-    ) -> TensorDictBase:
-        return tensordict_reset
-
-    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        self.steps_since_reset += 1
-        return next_tensordict
-
-
 class EnvStates:
     """The ``envs`` checkpoint component: Gymnasium generators of the train and eval envs.
 
     Args:
-        parts: the run's parts; a :class:`ResetSnapshot` is appended to ``parts.env``.
+        parts: the run's parts; ``parts.env`` must carry a
+            :class:`~torchrl_select.training.env.ResetSnapshot` (``make_env(...,
+            resumable=True)``, as :func:`~torchrl_select.training.build.build` makes it).
+
+    Raises:
+        ValueError: the training env has no ``ResetSnapshot``.
     """
 
     def __init__(self, parts: Any) -> None:
+        snapshot = reset_snapshot(parts.env)
+        if snapshot is None:
+            raise ValueError(
+                "The training env has no ResetSnapshot transform, which checkpoints need to "
+                "resume exactly: build it with make_env(..., resumable=True)."
+            )
         self.parts = parts
-        self.snapshot = ResetSnapshot()
-        parts.env.append_transform(self.snapshot)
+        self.snapshot = snapshot
         self.saved: dict | None = None
 
     def state_dict(self) -> dict[str, Any]:
         """Generators' states (NumPy bit-generator dicts) and the position in the episode."""
         return {
-            "train": _gym_generator(self.parts.env).bit_generator.state,
+            "train": gym_generator(self.parts.env).bit_generator.state,
             "train_before_reset": self.snapshot.before_reset,
             "train_steps_since_reset": self.snapshot.steps_since_reset,
-            "eval": _gym_generator(self.parts.eval_env).bit_generator.state,
+            "eval": gym_generator(self.parts.eval_env).bit_generator.state,
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -489,8 +469,8 @@ class EnvStates:
     def apply(self) -> bool:
         """Restores the generators and resets the collector; ``True`` if the resume is exact."""
         state = self.saved
-        _gym_generator(self.parts.eval_env).bit_generator.state = state["eval"]
-        train = _gym_generator(self.parts.env)
+        gym_generator(self.parts.eval_env).bit_generator.state = state["eval"]
+        train = gym_generator(self.parts.env)
         exact = state["train_steps_since_reset"] == 0 and state["train_before_reset"] is not None
         train.bit_generator.state = state["train_before_reset" if exact else "train"]
         self.parts.collector.reset()  # replays the reset (exact) or starts a fresh episode
@@ -498,17 +478,16 @@ class EnvStates:
 
 
 class _ProgressState:
-    """``state_dict`` view of the loop's Progress dataclass."""
+    """The ``progress`` component: saves the Progress it is handed, keeps the one it loads."""
 
-    def __init__(self, progress: Any) -> None:
-        self.progress = progress
+    def __init__(self) -> None:
+        self.progress = Progress()
 
     def state_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self.progress)
+        return self.progress.state_dict()
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        for key, value in state.items():
-            setattr(self.progress, key, value)
+        self.progress = Progress.from_state_dict(state)
 
 
 # --------------------------------------------------------------------------- metric files
@@ -546,19 +525,20 @@ def _step(line: bytes) -> int:
 class RunCheckpoints:
     """What a run saves, when, and how a resume puts it back.
 
+    Constructing it changes nothing in ``parts``: it registers them as components.
+
     Args:
         cfg: the run's config (``checkpoint_every``, ``resume``).
         parts: the run's :class:`~torchrl_select.training.build.Parts`.
-        progress: the loop's Progress record (restored in place).
         logger: the TorchRL logger, or ``None``.
         run_dir: the run directory; checkpoints go to ``<run_dir>/checkpoints``.
     """
 
-    def __init__(
-        self, cfg: DictConfig, parts: Any, progress: Any, logger: Any, run_dir: str | Path
-    ) -> None:
+    def __init__(self, cfg: DictConfig, parts: Any, logger: Any, run_dir: str | Path) -> None:
         self.run_dir = Path(run_dir)
+        self.learner = parts.learner
         self.envs = EnvStates(parts)
+        self.progress = _ProgressState()
         saved_cfg = OmegaConf.to_container(cfg, resolve=False)
         saved_cfg["resume"] = None
         components: dict[str, Any] = {"config": saved_cfg}
@@ -566,12 +546,13 @@ class RunCheckpoints:
             if isinstance(value, nn.Module | Optimizer):
                 components[f"learner.{name}"] = value
         components.update(
+            learner=parts.learner,  # its schedule (update count)
             noise=parts.noise,
             collector=parts.collector,
             replay_buffer=parts.replay_buffer,
             rng=GlobalRNGState(),
             envs=self.envs,
-            progress=_ProgressState(progress),
+            progress=self.progress,
         )
         if logger is not None:
             components["logger"] = logger
@@ -584,28 +565,32 @@ class RunCheckpoints:
             directory=checkpoint_dir(run_dir),
             interval=every if every > 0 else sys.maxsize,
             keep_last=KEEP_LAST,
-            optional=("logger",),  # a run may resume with another logger backend
+            # a run may resume with another logger backend; "learner" is newer than some runs
+            optional=("logger", "learner"),
             resume_path=latest_checkpoint(cfg.resume) if cfg.resume else None,  # verified
         )
         if self.runner.rotation is not None:  # seal each save; never prune the last good one
             directory = self.runner.rotation.directory
             self.runner.rotation = SealedRotation(directory, keep_last=KEEP_LAST)
 
-    def restore(self) -> bool:
+    def restore(self) -> Progress | None:
         """Restores every component from the newest verified checkpoint when resuming.
 
         Newer checkpoints that fail verification are moved to ``checkpoints/set_aside/``
-        first, each with a warning naming the file that failed.
+        first, each with a warning naming the file that failed. A checkpoint without the
+        learner's schedule (written before it was saved) gives the learner the update count
+        of the restored progress: every update advances both.
 
         Returns:
-            Whether a checkpoint was restored (``False`` for a fresh run).
+            The restored :class:`~torchrl_select.training.progress.Progress`, or ``None`` for
+            a fresh run.
 
         Raises:
             ValueError: the checkpoint cannot be restored into this run's parts.
         """
         path = self.runner.resume_path
         if path is None:
-            return False
+            return None
         set_aside_unverified(self.run_dir, resumed=path)  # newer ones that fail: say so, keep
         try:
             self.runner.restore()
@@ -614,7 +599,11 @@ class RunCheckpoints:
                 f"Checkpoint {str(path)!r} cannot be restored (corrupt, or written by "
                 f"other code or config): {err}"
             ) from err
-        frame = int(Checkpoint.manifest(path)["metadata"]["step"])
+        manifest = Checkpoint.manifest(path)
+        progress = self.progress.progress
+        if "learner" not in manifest["components"]:
+            self.learner.updates = progress.updates
+        frame = int(manifest["metadata"]["step"])
         if not self.envs.apply():
             log.warning(
                 "Checkpoint at frame %d was taken mid-episode: the resumed run starts a new "
@@ -624,14 +613,20 @@ class RunCheckpoints:
         dropped = truncate_metrics(self.run_dir, frame)
         (self.run_dir / rundir.FINISHED).unlink(missing_ok=True)
         log.info("Resumed %s at frame %d (%d metric rows after it dropped).", path, frame, dropped)
-        return True
+        return progress
 
-    def save(self, frame: int, *, force: bool = False) -> Path | None:
+    def save(self, progress: Progress, *, force: bool = False) -> Path | None:
         """Saves when ``checkpoint_every`` frames have passed, or now with ``force``.
 
         A save the disk has no room for is logged as an error and skipped (training goes on,
         and the next collector batch tries again); the previous checkpoints stay.
+
+        Args:
+            progress: the loop's progress; its frame count is the checkpoint's step.
+            force: save now, unless this frame is saved already. Defaults to ``False``.
         """
+        frame = progress.frames
+        self.progress.progress = progress
         try:
             return self.runner.save(frame, force=force)
         except CheckpointSpaceError as err:

@@ -4,10 +4,12 @@ An algorithm is a builder ``(actor, critic, optim_cfg, *, action_spec, compile, 
 -> Learner`` named by ``_target_`` in ``conf/algo/<name>.yaml``: :func:`ddpg`, :func:`td3`,
 :func:`sac`. A new algorithm is one more builder and one more YAML file.
 
-Delayed policy updates (TD3's ``optim.policy_update_delay``) are decided by the loop, which
-passes ``update_actor=False`` on the steps in between: the actor loss is then left out of
-the backward pass (its parameters get no gradient, so Adam skips them) and the target
-networks are not moved, as in Fujimoto et al. (2018).
+The learner owns the algorithm's schedule: with a policy-update delay ``d`` (TD3's
+``optim.policy_update_delay``), only every ``d``-th call of :meth:`Learner.update` steps the
+actor and the target networks; on the calls in between the actor loss is left out of the
+backward pass (its parameters get no gradient, so Adam skips them) and the targets stay, as in
+Fujimoto et al. (2018). The count of calls is the learner's state (:meth:`Learner.state_dict`),
+checkpointed with the run, so a training loop only calls ``update(batch)``.
 """
 
 from __future__ import annotations
@@ -38,7 +40,37 @@ class Learner:
         loss_module: a TorchRL loss whose output keys ``loss_*`` are summed and minimised.
         optimizer: optimizer over the loss module's trainable parameters.
         target_updater: TorchRL target-network updater (e.g. :class:`SoftUpdate`).
-        compile: wrap the step in :func:`torch.compile`. Defaults to ``False``.
+
+    Keyword Args:
+        policy_update_delay (int, optional): the actor and the targets move on every this
+            many-th update (the ``d``-th, ``2d``-th, ...), the critic on every update.
+            Defaults to ``1`` (every update).
+        compile (bool, optional): wrap the step in :func:`torch.compile`. Defaults to ``False``.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.modules import MLP, Actor, ValueOperator
+        >>> from torchrl.objectives import DDPGLoss, SoftUpdate
+        >>> actor = Actor(MLP(in_features=3, out_features=1, num_cells=[8]))
+        >>> critic = ValueOperator(
+        ...     MLP(in_features=4, out_features=1, num_cells=[8]), in_keys=["observation", "action"]
+        ... )
+        >>> loss = DDPGLoss(actor, critic, delay_actor=True, delay_value=True)
+        >>> learner = Learner(
+        ...     loss, torch.optim.Adam(loss.parameters()), SoftUpdate(loss, eps=0.99),
+        ...     policy_update_delay=2,
+        ... )
+        >>> batch = TensorDict(
+        ...     observation=torch.randn(8, 3), action=torch.randn(8, 1),
+        ...     next=TensorDict(observation=torch.randn(8, 3), reward=torch.randn(8, 1),
+        ...                     done=torch.zeros(8, 1, dtype=torch.bool),
+        ...                     terminated=torch.zeros(8, 1, dtype=torch.bool), batch_size=[8]),
+        ...     batch_size=[8],
+        ... )
+        >>> _ = learner.update(batch), learner.update(batch)
+        >>> learner.state_dict()
+        {'updates': 2, 'policy_update_delay': 2}
     """
 
     def __init__(
@@ -47,11 +79,21 @@ class Learner:
         optimizer: torch.optim.Optimizer,
         target_updater: TargetNetUpdater,
         *,
+        policy_update_delay: int = 1,
         compile: bool = False,
     ) -> None:
+        if isinstance(policy_update_delay, bool) or not isinstance(policy_update_delay, int):
+            raise TypeError(
+                "policy_update_delay must be an int >= 1, got "
+                f"{policy_update_delay!r} of type {type(policy_update_delay).__name__}."
+            )
+        if policy_update_delay < 1:
+            raise ValueError(f"policy_update_delay must be an int >= 1, got {policy_update_delay}.")
         self.loss_module = loss_module
         self.optimizer = optimizer
         self.target_updater = target_updater
+        self.policy_update_delay = policy_update_delay
+        self.updates = 0  #: calls of :meth:`update` so far (checkpointed)
         self._step: Callable[[TensorDictBase, bool], TensorDictBase] = (
             torch.compile(self._update) if compile else self._update
         )
@@ -70,15 +112,33 @@ class Learner:
             self.target_updater.step()
         return losses.detach()
 
-    def update(self, batch: TensorDictBase, update_actor: bool = True) -> TensorDictBase:
+    def update(self, batch: TensorDictBase) -> TensorDictBase:
         """Runs one optimisation step on ``batch`` and returns the detached loss values.
+
+        The critic (and SAC's temperature) is stepped every time; the actor and the target
+        networks when this is a ``policy_update_delay``-th update.
 
         Args:
             batch: the sampled transitions.
-            update_actor: step the actor and the target networks too; ``False`` steps only
-                the critic (and SAC's temperature). Defaults to ``True``.
         """
-        return self._step(batch, update_actor)
+        self.updates += 1
+        return self._step(batch, self.updates % self.policy_update_delay == 0)
+
+    def state_dict(self) -> dict[str, int]:
+        """The schedule's position: ``updates`` done and the ``policy_update_delay``.
+
+        The networks and the optimizer are checkpointed as modules of their own.
+        """
+        return {"updates": self.updates, "policy_update_delay": self.policy_update_delay}
+
+    def load_state_dict(self, state: dict[str, int]) -> None:
+        """Restores the update count; refuses a state saved with another delay."""
+        if state["policy_update_delay"] != self.policy_update_delay:
+            raise ValueError(
+                f"The learner state was saved with policy_update_delay="
+                f"{state['policy_update_delay']}, this learner has {self.policy_update_delay}."
+            )
+        self.updates = int(state["updates"])
 
 
 def _adam(
@@ -113,11 +173,15 @@ def _learner(
     *,
     compile: bool,
 ) -> Learner:
-    """What every algorithm shares: the value estimator, SoftUpdate and the Adam groups."""
+    """What every algorithm shares: the value estimator, SoftUpdate, the Adam groups and the
+    policy-update delay (``optim.policy_update_delay``)."""
     loss_module.make_value_estimator(gamma=optim.gamma)
     target_updater = SoftUpdate(loss_module, eps=optim.target_update_polyak)
     optimizer = _adam(loss_module, critic_params, optim, extra_groups)
-    return Learner(loss_module, optimizer, target_updater, compile=compile)
+    delay = optim.policy_update_delay
+    return Learner(
+        loss_module, optimizer, target_updater, policy_update_delay=delay, compile=compile
+    )
 
 
 def ddpg(
@@ -168,7 +232,8 @@ def td3(
 ) -> Learner:
     """TD3 from TorchRL's :class:`TD3Loss`: twin critics, target policy smoothing, targets.
 
-    The delayed actor update is ``optim.policy_update_delay``, applied by the loop.
+    The actor and the targets move every ``optim.policy_update_delay`` updates (the
+    :class:`Learner`'s schedule; ``conf/algo/td3.yaml`` sets 2).
 
     Args:
         actor: deterministic policy writing ``action``.

@@ -3,12 +3,13 @@
 Why not TorchRL's config-driven ``DDPGTrainer`` (``torchrl.trainers.algorithms``)? We weighed
 it: it would own the loop through hooks (replay-buffer, UTD, target-update, logging hooks),
 takes one optimizer with gradient clipping on by default, logs on its own cadence and has no
-place for the two things this project is about — recording the sampled batch's rewards
-and a noise-free evaluation on the frame axis — without writing custom hooks that a reader
-must chase across files. Its components are the same TorchRL parts used here (``Collector``,
-``TensorDictReplayBuffer``, ``DDPGLoss``, ``SoftUpdate``, loggers), so the explicit loop
-below loses nothing and reads top to bottom in the order it runs; it also let us measure
-and remove per-update overhead (benchmarks/bench_training.py).
+place for the two things this project is about — recording the sampled batches' selection
+key (the reward for the reward samplers) and a noise-free evaluation on the frame axis —
+without writing custom hooks that a reader must chase across files. Its components are the
+same TorchRL parts used here (``Collector``, ``TensorDictReplayBuffer``, ``DDPGLoss``,
+``SoftUpdate``, loggers), so the explicit loop below loses nothing and reads top to bottom
+in the order it runs; it also let us measure and remove per-update overhead
+(benchmarks/bench_training.py).
 """
 
 from __future__ import annotations
@@ -17,13 +18,13 @@ import json
 import logging
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
-from tensordict import TensorDictBase
+from tensordict import NestedKey, TensorDictBase
 from torchrl._utils import timeit
 from torchrl.checkpoint import StopOnSignal
 from torchrl.data.replay_buffers.samplers import Sampler
@@ -40,6 +41,7 @@ from torchrl_select.training.checkpoint import (
     truncate_metrics,
 )
 from torchrl_select.training.evaluation import evaluate
+from torchrl_select.training.progress import Progress, Timings
 from torchrl_select.training.records import (
     FINISHED_FILE,
     BatchRewardWriter,
@@ -57,27 +59,6 @@ REWARD_KEY = ("next", "reward")
 log = logging.getLogger(__name__)
 
 
-@dataclass
-class Progress:
-    """Counters of a run (and, later, of a checkpoint)."""
-
-    frames: int = 0
-    updates: int = 0
-    evals: int = 0
-    eval_frames: list[int] = field(default_factory=list)
-    eval_returns: list[float] = field(default_factory=list)
-    learn_time_s: float = 0.0  # wall time of the learning phase, evaluation excluded
-    learn_frames: int = 0
-    split: dict[str, float] = field(default_factory=dict)  # seconds per timeit split
-    stopped_by: str | None = None  # signal that stopped the run after a checkpoint
-    iteration_s: list[float] = field(default_factory=list)  # per learning iteration, no eval
-
-    @property
-    def updates_per_s(self) -> float:
-        """Optimizer steps per wall-clock second of the learning phase, collection included."""
-        return self.updates / self.learn_time_s if self.learn_time_s else 0.0
-
-
 def setup(cfg: DictConfig) -> tuple[Parts, torch.device]:
     """Validates ``cfg``, sets threads and seeds, and builds the run's parts."""
     validate(cfg)
@@ -90,14 +71,27 @@ def setup(cfg: DictConfig) -> tuple[Parts, torch.device]:
     return build(cfg, builders, device), device
 
 
-def stored_keys(parts: Parts) -> list:
-    """Keys kept in the replay buffer: what the loss reads, what the sampler selects on (its
-    ``selection_key``, if it has one) and the reward (recorded in ``batch_rewards.csv``)."""
+def record_key(sampler: Sampler) -> NestedKey:
+    """The stored key ``batch_rewards.csv`` records: the sampler's ``selection_key`` when it
+    has one (the reward for the reward presets), else the reward (TorchRL's samplers)."""
+    return getattr(sampler, "selection_key", None) or REWARD_KEY
+
+
+def stored_keys(parts: Parts) -> list[NestedKey]:
+    """Keys kept in the replay buffer: what the loss reads and what the sampler selects on
+    (:func:`record_key`, also what ``batch_rewards.csv`` records)."""
     keys = [k if isinstance(k, str) else tuple(k) for k in parts.learner.loss_module.in_keys]
-    selection_key = getattr(parts.replay_buffer.sampler, "selection_key", None)
-    if selection_key is not None:
-        keys.append(selection_key)
-    return [*keys, REWARD_KEY]
+    return [*keys, record_key(parts.replay_buffer.sampler)]
+
+
+def batches_per_record(sampler: Sampler) -> int:
+    """How many consecutive batches one ``batch_rewards.csv`` record holds: a whole cycle.
+
+    A sampler with a pattern (one that alternates selected and uniform batches, say) says
+    how many batches one cycle holds in its ``period``; one batch would always come from the
+    same phase. Samplers without one (TorchRL's): one batch.
+    """
+    return int(getattr(sampler, "period", 1))
 
 
 def _episode_metrics(data: TensorDictBase) -> dict[str, float]:
@@ -110,44 +104,70 @@ def _episode_metrics(data: TensorDictBase) -> dict[str, float]:
     }
 
 
-def batches_per_record(sampler: Sampler) -> int:
-    """How many consecutive batches one ``batch_rewards.csv`` record holds: a whole cycle.
-
-    A sampler with a pattern (:class:`~torchrl_select.IntervalSampler` alternates selected and
-    uniform batches) says how many batches one cycle holds in its ``period``; one batch would
-    always come from the same phase. Samplers without one (TorchRL's): one batch.
-    """
-    return int(getattr(sampler, "period", 1))
+def _collect(parts: Parts, batches: Iterator[TensorDictBase], keep: list) -> TensorDictBase:
+    """The next collector batch, stored (its ``keep`` keys) in the replay buffer."""
+    with timeit("collect"):
+        data = next(batches)
+    parts.noise.step(data.numel())  # anneal the exploration noise, stepped by name
+    with timeit("extend"):
+        parts.replay_buffer.extend(data.select(*keep, strict=False).reshape(-1))
+    return data
 
 
 def _learn(
-    parts: Parts,
-    num_updates: int,
-    device: torch.device,
-    *,
-    done: int = 0,
-    delay: int = 1,
-    keep_last: int = 1,
+    parts: Parts, num_updates: int, device: torch.device, *, keep_last: int = 1
 ) -> tuple[dict, list[TensorDictBase]]:
     """``num_updates`` sample+update steps; returns the mean losses and the last ``keep_last``
-    batches, in the order drawn.
-
-    The actor and the targets move on every ``delay``-th update, counting the ``done`` before.
-    """
+    batches, in the order drawn. The learner keeps its own schedule (e.g. TD3's delay)."""
     keys, acc = None, None
     last_batches: deque[TensorDictBase] = deque(maxlen=keep_last)
-    for i in range(num_updates):
+    for _ in range(num_updates):
         with timeit("sample"):
             batch = parts.replay_buffer.sample().to(device)
         last_batches.append(batch)
         with timeit("update"):
-            losses = parts.learner.update(batch, update_actor=(done + i + 1) % delay == 0)
+            losses = parts.learner.update(batch)
         if keys is None:
             keys = [k for k in losses.keys(include_nested=False) if k.startswith("loss_")]
             acc = torch.zeros(len(keys))
         acc += torch.stack([losses[k] for k in keys]).cpu()
     means = (acc / num_updates).tolist()
     return {f"train/{k}": v for k, v in zip(keys, means, strict=True)}, list(last_batches)
+
+
+def _evaluate(cfg: DictConfig, parts: Parts, progress: Progress) -> float:
+    """Runs the noise-free evaluation and adds it to ``progress``."""
+    with timeit("eval"):
+        eval_return = evaluate(
+            parts.eval_env, parts.actor, cfg.logger.eval_episodes, cfg.env.max_episode_steps
+        )
+    progress.evals = progress.frames // cfg.logger.eval_iter
+    progress.eval_frames.append(progress.frames)
+    progress.eval_returns.append(eval_return)
+    return eval_return
+
+
+def _timing_metrics(timings: Timings, learning: bool) -> dict[str, float]:
+    """This iteration's ``timeit`` splits as ``time/*`` (reset after), and the speeds."""
+    splits = timeit.todict(percall=False)
+    timeit.erase()
+    metrics = {f"time/{k}": v for k, v in splits.items()}
+    if learning:
+        timings.add_splits(splits)
+        metrics["time/updates_per_s"] = timings.updates_per_s
+        metrics["time/frames_per_s"] = timings.frames_per_s
+    return metrics
+
+
+def _start(cfg: DictConfig, checkpoints: RunCheckpoints, run_dir: Path) -> tuple[Progress, bool]:
+    """The progress to continue from (restored, or a fresh one), and whether it was restored;
+    records the attempt, and a fresh run's ``run.json``."""
+    restored = checkpoints.restore()  # None unless cfg.resume
+    progress = restored or Progress()
+    log_attempt(run_dir, "start" if restored is None else "resume", progress.frames)
+    if restored is None:
+        write_run_record(run_dir, cfg)  # a resume keeps the record of the run's start
+    return progress, restored is not None
 
 
 def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
@@ -183,8 +203,8 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
         log_attempt(run_dir, "stopped", progress.frames, signal=progress.stopped_by)
         return progress
     if cfg.logger.plot and progress.eval_frames:
-        arm = rundir.arm_name(OmegaConf.to_container(cfg.sampler, resolve=True))  # as run.json
-        title = f"{cfg.env.name} · {arm} · seed {cfg.seed}"
+        what = rundir.describe(OmegaConf.to_container(cfg, resolve=True))  # as run.json
+        title = f"{what['env']} · {what['arm']} · seed {what['seed']}"
         plot_curve(run_dir, progress.eval_frames, progress.eval_returns, title)
     if cfg.logger.video:
         write_policy_video(cfg, parts.actor, run_dir)  # logs, never raises
@@ -216,6 +236,10 @@ def run(
 ) -> Progress:
     """The loop proper: collect, store, learn, evaluate, log — until ``collector.total_frames``.
 
+    Learning starts with the collector batch that brings the frame count to
+    ``collector.init_random_frames`` (``>=``, as TorchRL's sota scripts count): that batch
+    already learns.
+
     Args:
         cfg: the validated config.
         parts: the output of :func:`setup`.
@@ -224,97 +248,58 @@ def run(
         stop: when it has seen a signal, the loop checkpoints and returns after the batch.
 
     Returns:
-        The final :class:`Progress` (``learn_time_s`` and ``split`` cover the learning phase).
+        The final :class:`Progress` (its ``timings`` cover this process's learning phase).
     """
-    run_dir = Path(run_dir)
+    run_dir, c = Path(run_dir), cfg.collector
     logger = make_logger(cfg.logger, run_dir, cfg)
-    progress = Progress()
-    checkpoints = RunCheckpoints(cfg, parts, progress, logger, run_dir)
-    resumed = checkpoints.restore()  # no-op unless cfg.resume
-    log_attempt(run_dir, "resume" if resumed else "start", progress.frames)
-    if not resumed:
-        write_run_record(run_dir, cfg)  # a resume keeps the record of the run's start
-    batch_log = BatchRewardWriter(run_dir, cfg.optim.batch_size, append=resumed)
-    c = cfg.collector
-    updates_per_batch = int(c.frames_per_batch * cfg.optim.utd_ratio)
-    bar = tqdm(
-        total=c.total_frames,
-        initial=progress.frames,
-        disable=not cfg.logger.progress_bar,
-        unit="frame",
+    checkpoints = RunCheckpoints(cfg, parts, logger, run_dir)
+    progress, resumed = _start(cfg, checkpoints, run_dir)
+    sampler = parts.replay_buffer.sampler
+    batch_log = BatchRewardWriter(
+        run_dir, cfg.optim.batch_size, key=record_key(sampler), append=resumed
     )
+    updates_per_batch = int(c.frames_per_batch * cfg.optim.utd_ratio)
+    bar_off = not cfg.logger.progress_bar
+    bar = tqdm(total=c.total_frames, initial=progress.frames, disable=bar_off, unit="frame")
     keep = stored_keys(parts)  # leaner rows: faster sampling, less memory
-    record_batches = batches_per_record(parts.replay_buffer.sampler)
+    record_batches = batches_per_record(sampler)
     last_batches: list[TensorDictBase] = []
     timeit.erase()
-
     collector_iter = iter(parts.collector)
     while progress.frames < c.total_frames:
-        learning = False  # does this iteration update the networks?
         tick = time.perf_counter()
-        with timeit("collect"):
-            data = next(collector_iter)
-        parts.noise.step(data.numel())  # anneal the exploration noise, stepped by name
-        with timeit("extend"):
-            parts.replay_buffer.extend(data.select(*keep, strict=False).reshape(-1))
+        data = _collect(parts, collector_iter, keep)
         progress.frames += data.numel()
         metrics = _episode_metrics(data)
-
-        if progress.frames >= c.init_random_frames:
-            learning = True
+        learning = progress.frames >= c.init_random_frames  # this batch already learns
+        if learning:
             loss_metrics, last_batches = _learn(
-                parts,
-                updates_per_batch,
-                device,
-                done=progress.updates,
-                delay=cfg.optim.policy_update_delay,
-                keep_last=record_batches,
+                parts, updates_per_batch, device, keep_last=record_batches
             )
             progress.updates += updates_per_batch
             metrics.update(loss_metrics)
-        if learning:
-            progress.iteration_s.append(time.perf_counter() - tick)
-            progress.learn_time_s += progress.iteration_s[-1]
-            progress.learn_frames += data.numel()
-
+            progress.timings.add_iteration(
+                time.perf_counter() - tick, frames=data.numel(), updates=updates_per_batch
+            )
         if progress.frames // cfg.logger.eval_iter > progress.evals or (
             progress.frames >= c.total_frames
         ):
-            with timeit("eval"):
-                eval_return = evaluate(
-                    parts.eval_env, parts.actor, cfg.logger.eval_episodes, cfg.env.max_episode_steps
-                )
-            progress.evals = progress.frames // cfg.logger.eval_iter
-            progress.eval_frames.append(progress.frames)
-            progress.eval_returns.append(eval_return)
-            metrics["eval/reward"] = eval_return
+            metrics["eval/reward"] = _evaluate(cfg, parts, progress)
             # Before learning starts, draw what the sampler would hand out now.
             recorded = last_batches or [parts.replay_buffer.sample() for _ in range(record_batches)]
-            for batch in recorded:
-                batch_log.write(progress.frames, batch[REWARD_KEY])
-
-        splits = timeit.todict(percall=False)
-        timeit.erase()
-        metrics.update({f"time/{k}": v for k, v in splits.items()})
-        if learning:
-            for k, v in splits.items():
-                progress.split[k] = progress.split.get(k, 0.0) + v
-            metrics["time/updates_per_s"] = progress.updates_per_s
-            metrics["time/frames_per_s"] = progress.learn_frames / progress.learn_time_s
-        bar.set_postfix(
-            upd_s=f"{progress.updates_per_s:.0f}",
-            eval=f"{progress.eval_returns[-1]:.1f}" if progress.eval_returns else "-",
-            refresh=False,
-        )
+            batch_log.write_batches(progress.frames, recorded)
+        metrics.update(_timing_metrics(progress.timings, learning))
+        last = f"{progress.eval_returns[-1]:.1f}" if progress.eval_returns else "-"
+        bar.set_postfix(upd_s=f"{progress.updates_per_s:.0f}", eval=last, refresh=False)
         if logger is not None:
             for name, value in metrics.items():
                 logger.log_scalar(name, value, step=progress.frames)
         bar.update(data.numel())
-        checkpoints.save(progress.frames, force=stop is not None and stop.requested)
+        checkpoints.save(progress, force=stop is not None and stop.requested)
         if stop is not None and stop.requested:
             progress.stopped_by = stop.signal_name
             break
     bar.close()
     if progress.stopped_by is None and cfg.checkpoint_every > 0:
-        checkpoints.save(progress.frames, force=True)  # the final state: extend or render it
+        checkpoints.save(progress, force=True)  # the final state: extend or render it
     return progress

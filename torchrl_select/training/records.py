@@ -1,9 +1,10 @@
 """Writing the run directory's files (their names and layout: :mod:`torchrl_select.rundir`).
 
 ``run.json`` when the run starts, ``attempts.jsonl`` at each start, resume and end, the TorchRL
-logger's ``metrics/``, ``batch_rewards.csv`` (the |reward| of the batches drawn just before each
-evaluation: the last batch, or the last whole cycle of an ``IntervalSampler``: see
-``loop.batches_per_record``), ``learning_curve.png`` and, last, ``finished.json``.
+logger's ``metrics/``, ``batch_rewards.csv`` (the absolute values of the sampler's selection
+key, the reward for reward samplers, in the batches drawn just before each evaluation: the last
+batch, or the last whole cycle of a sampler with a pattern: see ``loop.batches_per_record``),
+``learning_curve.png`` and, last, ``finished.json``.
 """
 
 from __future__ import annotations
@@ -18,9 +19,11 @@ from pathlib import Path
 
 import torch
 from omegaconf import DictConfig, OmegaConf
+from tensordict import NestedKey, TensorDictBase
 from torchrl.record.loggers import Logger, get_logger
 
 from torchrl_select import rundir
+from torchrl_select._keys import normalize_key
 from torchrl_select.rundir import code_commit
 
 FINISHED_FILE = rundir.FINISHED  # the name loop.py and checkpoint.py import from here
@@ -58,29 +61,55 @@ def make_logger(logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig) ->
 
 
 class BatchRewardWriter:
-    """Appends ``frame,r0,...,r{N-1}`` rows (|reward| of one batch each) to ``batch_rewards.csv``.
+    """Appends rows of ``frame`` and one batch's ``|key|`` values to ``batch_rewards.csv``.
+
+    The header names the key (:func:`torchrl_select.rundir.batch_record_header`):
+    ``frame,r0,...,r{N-1}`` for the reward, ``frame,<key>[0],...`` for another stored key.
 
     Args:
         run_dir: the run directory.
         batch_size: N, the number of values per row.
+
+    Keyword Args:
+        key (NestedKey): the stored entry recorded, one scalar per transition. Defaults to
+            ``("next", "reward")``.
         append: keep an existing file (a resumed run). Defaults to ``False``.
     """
 
-    def __init__(self, run_dir: str | Path, batch_size: int, *, append: bool = False) -> None:
+    def __init__(
+        self,
+        run_dir: str | Path,
+        batch_size: int,
+        *,
+        key: NestedKey = ("next", "reward"),
+        append: bool = False,
+    ) -> None:
         self.path = Path(run_dir) / rundir.BATCH_REWARDS
         self.batch_size = batch_size
+        self.key = normalize_key(key)
         if append and self.path.is_file():
             return
+        header = rundir.batch_record_header(self.key, batch_size)
         with self.path.open("w", newline="") as f:
-            csv.writer(f).writerow(["frame", *(f"r{i}" for i in range(batch_size))])
+            csv.writer(f).writerow(header)
 
     def write(self, frame: int, rewards: torch.Tensor) -> None:
         """Writes one row: ``frame`` and the N absolute values of ``rewards`` (any shape)."""
         values = rewards.detach().abs().reshape(-1).tolist()
         if len(values) != self.batch_size:
-            raise ValueError(f"expected {self.batch_size} rewards, got {len(values)}")
+            got = len(values)
+            raise ValueError(f"expected {self.batch_size} values of {self.key!r}, got {got}")
         with self.path.open("a", newline="") as f:
             csv.writer(f).writerow([frame, *(f"{v:.6g}" for v in values)])
+
+    def write_batches(self, frame: int, batches: Sequence[TensorDictBase]) -> None:
+        """Writes one row per sampled batch: ``frame`` and the batch's ``key`` values.
+
+        Raises:
+            KeyError: a batch lacks ``key`` (the buffer must store it).
+        """
+        for batch in batches:
+            self.write(frame, batch[self.key])
 
 
 def plot_curve(
