@@ -4,10 +4,7 @@
 # which 50,000 random, batch 64, memory 500,000, one update per frame, 10 noise-free episodes
 # every 10,000 frames). Networks, learning rates, noise and target rates are each algorithm's
 # own TorchRL sota defaults (conf/algo/{td3,sac}.yaml): only the replay side is shared.
-# Planned with seeds 0-2 (the issue's minimum). Seeds 3 and 4 were added on 2026-12-16, when
-# jobs 0-5 had finished (TD3 seeds 0-1, SAC seed 0) and before any result of jobs 6-11: the
-# total is fixed at five, whatever the results, and docs/results/discussion.md reports the
-# three-seed verdicts as the planned ones.
+# How the seed plan came to five seeds: docs/runs/algo_study/README.md.
 #   python examples/ddpg_halfcheetah.py -m experiment=algo_study hydra/launcher=local_parallel
 collector:
   total_frames: 200_000

@@ -1,6 +1,6 @@
 # @package _global_
-# A small real sweep for a 2-core machine (about 5 min idle with hydra/launcher=local_parallel):
-# DDPG (sota-like defaults) on Pendulum-v1, uniform vs top-k T=2, three seeds.
+# A small real sweep for a 2-core machine: DDPG (sota-like defaults) on Pendulum-v1, uniform
+# vs top-k T=2, three seeds, 8,000 frames each (run time: docs/BENCHMARKS.md).
 #   python examples/ddpg_halfcheetah.py -m experiment=pendulum_study hydra/launcher=local_parallel
 # Its analysis is committed in docs/sweeps/pendulum_study/.
 defaults:

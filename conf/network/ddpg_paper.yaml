@@ -2,7 +2,7 @@
 # the action joining at the second layer (300); output layers init U(±3e-3). No batch norm.
 _target_: torchrl_select.training.networks.ddpg_paper
 _partial_: true
-actor_hidden_sizes: [400, 300]
-critic_state_hidden: 400
-critic_hidden: 300
-final_layer_init: 3.0e-3
+actor_hidden_sizes: [400, 300]   # units per hidden layer of the actor
+critic_state_hidden: 400         # units of the critic's first layer (observation only)
+critic_hidden: 300               # units of its second layer (that output and the action)
+final_layer_init: 3.0e-3         # output layers' weights and biases drawn from U(±this)

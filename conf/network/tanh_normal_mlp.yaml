@@ -2,7 +2,7 @@
 # scale = biased_softplus(default_policy_scale) ≥ scale_lb; Q critic on concat(observation, action).
 _target_: torchrl_select.training.networks.tanh_normal_mlp
 _partial_: true
-hidden_sizes: [256, 256]
-activation: relu
-default_policy_scale: 1.0
-scale_lb: 0.1
+hidden_sizes: [256, 256]         # units per hidden layer, actor and critic alike
+activation: relu                 # activation of the hidden layers
+default_policy_scale: 1.0        # the std (pre-tanh) the actor outputs for a zero scale logit
+scale_lb: 0.1                    # lower bound of that std

@@ -28,6 +28,7 @@ from tensordict import NestedKey, TensorDictBase
 from torchrl._utils import timeit
 from torchrl.checkpoint import StopOnSignal
 from torchrl.data.replay_buffers.samplers import Sampler
+from torchrl.record.loggers import Logger
 from tqdm import tqdm
 
 from torchrl_select import rundir
@@ -135,6 +136,12 @@ def _learn(
     return {f"train/{k}": v for k, v in zip(keys, means, strict=True)}, list(last_batches)
 
 
+def _eval_due(cfg: DictConfig, progress: Progress) -> bool:
+    """Evaluate now: a multiple of ``logger.eval_iter`` was passed, or the run is at its end."""
+    passed = progress.frames // cfg.logger.eval_iter > progress.evals
+    return passed or progress.frames >= cfg.collector.total_frames
+
+
 def _evaluate(cfg: DictConfig, parts: Parts, progress: Progress) -> float:
     """Runs the noise-free evaluation and adds it to ``progress``."""
     with timeit("eval"):
@@ -157,6 +164,18 @@ def _timing_metrics(timings: Timings, learning: bool) -> dict[str, float]:
         metrics["time/updates_per_s"] = timings.updates_per_s
         metrics["time/frames_per_s"] = timings.frames_per_s
     return metrics
+
+
+def _report(
+    metrics: dict[str, float], progress: Progress, logger: Logger | None, bar: tqdm, frames: int
+) -> None:
+    """Logs ``metrics`` at the current frame and moves the progress bar by ``frames``."""
+    last = f"{progress.eval_returns[-1]:.1f}" if progress.eval_returns else "-"
+    bar.set_postfix(upd_s=f"{progress.updates_per_s:.0f}", eval=last, refresh=False)
+    if logger is not None:
+        for name, value in metrics.items():
+            logger.log_scalar(name, value, step=progress.frames)
+    bar.update(frames)
 
 
 def _start(cfg: DictConfig, checkpoints: RunCheckpoints, run_dir: Path) -> tuple[Progress, bool]:
@@ -262,7 +281,7 @@ def run(
     bar_off = not cfg.logger.progress_bar
     bar = tqdm(total=c.total_frames, initial=progress.frames, disable=bar_off, unit="frame")
     keep = stored_keys(parts)  # leaner rows: faster sampling, less memory
-    record_batches = batches_per_record(sampler)
+    record_batches = batches_per_record(sampler)  # batches per batch_rewards.csv record
     last_batches: list[TensorDictBase] = []
     timeit.erase()
     collector_iter = iter(parts.collector)
@@ -281,20 +300,13 @@ def run(
             progress.timings.add_iteration(
                 time.perf_counter() - tick, frames=data.numel(), updates=updates_per_batch
             )
-        if progress.frames // cfg.logger.eval_iter > progress.evals or (
-            progress.frames >= c.total_frames
-        ):
+        if _eval_due(cfg, progress):
             metrics["eval/reward"] = _evaluate(cfg, parts, progress)
             # Before learning starts, draw what the sampler would hand out now.
             recorded = last_batches or [parts.replay_buffer.sample() for _ in range(record_batches)]
             batch_log.write_batches(progress.frames, recorded)
         metrics.update(_timing_metrics(progress.timings, learning))
-        last = f"{progress.eval_returns[-1]:.1f}" if progress.eval_returns else "-"
-        bar.set_postfix(upd_s=f"{progress.updates_per_s:.0f}", eval=last, refresh=False)
-        if logger is not None:
-            for name, value in metrics.items():
-                logger.log_scalar(name, value, step=progress.frames)
-        bar.update(data.numel())
+        _report(metrics, progress, logger, bar, data.numel())
         checkpoints.save(progress, force=stop is not None and stop.requested)
         if stop is not None and stop.requested:
             progress.stopped_by = stop.signal_name

@@ -69,7 +69,11 @@ class EnvConfig:
 
 @dataclass
 class CollectorConfig:
-    """``collector.*``: frame budget; ``total_frames`` includes the random frames."""
+    """``collector.*``: frame budget; ``total_frames`` includes the random frames.
+
+    Learning starts with the collector batch that brings the frame count to
+    ``init_random_frames`` (that batch already learns), as TorchRL's sota scripts count.
+    """
 
     total_frames: int = _num(1_000_000, POSITIVE)
     init_random_frames: int = _num(25_000, NON_NEGATIVE)
