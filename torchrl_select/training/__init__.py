@@ -6,7 +6,8 @@ Importing this package registers the schema in Hydra's ConfigStore (see ``schema
 from torchrl_select.training.build import Parts, build, instantiate_groups, resolve_device
 from torchrl_select.training.evaluation import evaluate
 from torchrl_select.training.learner import Learner, ddpg
-from torchrl_select.training.loop import Progress, close, run, setup, train
+from torchrl_select.training.loop import close, run, setup, train
+from torchrl_select.training.progress import Progress, Timings
 from torchrl_select.training.schema import SCHEMA_NAME, TrainConfig, register_schema, validate
 
 register_schema()
@@ -16,6 +17,7 @@ __all__ = [
     "Learner",
     "Parts",
     "Progress",
+    "Timings",
     "TrainConfig",
     "build",
     "close",
