@@ -225,3 +225,31 @@ def test_a_relaunched_sweep_with_resume_auto_continues_where_it_stopped(tmp_path
     assert json.loads((sweep / "1" / "finished.json").read_text())["frames"] == 400
     # frames 200-400 trained again from the checkpoint, logged once, the same as the first time
     assert (sweep / "1" / "metrics" / "scalars" / "eval" / "reward.csv").read_text() == evals
+
+
+@pytest.mark.slow
+def test_a_cut_off_job_of_a_preset_sweep_resumes_with_resume_auto(tmp_path):
+    # The preset's groups leave out keys the plain config has (exploration, network): the
+    # resume check must not report a key that neither the checkpoint nor the request holds.
+    # (The study's pinned commit 006ed2b did: docs/runs/confirm_study/RUNS.md, period 2.)
+    sweep = tmp_path / "multirun"
+    args = [
+        "-m",
+        "experiment=confirm_study",
+        "seed=100",
+        "sampler=topk2",
+        *TINY_PENDULUM,
+        "checkpoint_every=200",
+        f"hydra.sweep.dir={sweep}",
+    ]
+    first = _run("ddpg_halfcheetah.py", args, tmp_path)
+    assert first.returncode == 0, first.stderr[-3000:]
+    evals = (sweep / "0" / "metrics" / "scalars" / "eval" / "reward.csv").read_text()
+    (sweep / "0" / "finished.json").unlink()  # as if cut off after its checkpoint at frame 200
+    *_, final = sorted((sweep / "0" / "checkpoints").glob("checkpoint-*"))
+    shutil.rmtree(final)
+    again = _run("ddpg_halfcheetah.py", [*args, "resume=auto"], tmp_path)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "Resumed" in again.stdout + again.stderr
+    assert json.loads((sweep / "0" / "finished.json").read_text())["frames"] == 400
+    assert (sweep / "0" / "metrics" / "scalars" / "eval" / "reward.csv").read_text() == evals
