@@ -1,5 +1,6 @@
-# Training config of examples/ddpg_halfcheetah.py. Keys follow TorchRL's sota DDPG config
-# (sota-implementations/ddpg/config.yaml) where one exists; the schema
+# Training config of examples/ddpg_halfcheetah.py and torchrl-select-train: DDPG. The primary
+# configs td3.yaml and sac.yaml build on it (--config-name td3|sac). Keys follow TorchRL's sota
+# DDPG config (sota-implementations/ddpg/config.yaml) where one exists; the schema
 # (torchrl_select/training/schema.py) rejects unknown keys and bad values.
 defaults:
   - torchrl_select_train_schema
@@ -60,6 +61,8 @@ logger:
   video: false                   # end of run: video.mp4 + video_strip.png (needs imageio-ffmpeg, OSMesa/EGL)
 
 hydra:
+  job:
+    name: ddpg_halfcheetah       # the run's log file: <run dir>/ddpg_halfcheetah.log
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:

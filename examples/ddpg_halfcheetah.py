@@ -7,47 +7,13 @@
     python examples/ddpg_halfcheetah.py -m seed=0,1,2 sampler=uniform,topk
     python examples/ddpg_halfcheetah.py resume=outputs/<date>/<time>  # continue a stopped run
 
-Config: conf/config.yaml (groups env, sampler, exploration, network, algo, experiment).
-The run directory (outputs/… or multirun/…) receives the files listed in
-torchrl_select/training/records.py.
+The Hydra app is torchrl_select/training/app.py (installed, the console script
+``torchrl-select-train`` runs it). Config: conf/config.yaml (groups env, sampler, exploration,
+network, algo, experiment). The run directory (outputs/… or multirun/…) receives the files
+listed in torchrl_select/rundir.py.
 """
 
-import os
-import signal
-import sys
-from pathlib import Path
-
-import hydra
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
-
-import torchrl_select.training as training  # registers the config schema
-from torchrl_select.training.commandline import check_command_line, stop_message
-from torchrl_select.training.schema import ConfigError
-from torchrl_select.training.submitit_job import end_stopped_job, under_submitit
-
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
-
-
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
-def main(cfg: DictConfig) -> None:
-    run_dir = HydraConfig.get().runtime.output_dir
-    try:
-        progress = training.train(cfg, run_dir)
-    except ConfigError as err:  # one line, not a traceback (HYDRA_FULL_ERROR=1 shows it)
-        if os.environ.get("HYDRA_FULL_ERROR") == "1" or under_submitit():
-            raise  # submitit records an exception as the job's failure, not a SystemExit
-        print(f"error: {err}", file=sys.stderr)
-        raise SystemExit(2) from None
-    if progress.stopped_by is not None:  # checkpointed on SIGTERM, Ctrl-C or USR2
-        resumed = cfg.resume not in (None, "", "auto")  # continued in the run it resumed
-        print(stop_message(cfg.resume if resumed else run_dir, progress, __file__), file=sys.stderr)
-        if under_submitit():  # return (a result for the launcher) or requeue on USR2
-            end_stopped_job(progress.stopped_by, cfg.resume)
-            return
-        raise SystemExit(128 + signal.Signals[progress.stopped_by].value)
-
+from torchrl_select.training.app import main
 
 if __name__ == "__main__":
-    check_command_line(CONF_DIR)
     main()

@@ -1,21 +1,17 @@
 """TD3 on HalfCheetah-v5: TorchRL's TD3Loss (twin critics, target smoothing, delayed actor).
 
-The same entry point as examples/ddpg_halfcheetah.py with ``algo=td3`` preselected
-(conf/algo/td3.yaml: TorchRL's sota TD3 defaults); every other option and flag is the same:
+The training app with the primary config conf/td3.yaml (conf/config.yaml with ``algo=td3``:
+TorchRL's sota TD3 defaults); every other option and flag is that of
+examples/ddpg_halfcheetah.py. Installed: ``torchrl-select-train --config-name td3``.
 
     python examples/td3_halfcheetah.py                            # uniform replay
     python examples/td3_halfcheetah.py sampler=topk2              # top-k selection, T=2
     python examples/td3_halfcheetah.py -m seed=0,1,2 sampler=uniform,topk2
 """
 
-import runpy
-import sys
-from pathlib import Path
+from torchrl_select.training.app import entry_point
 
-PRESET = {"algo": "td3", "hydra.job.name": "td3_halfcheetah"}  # the command line wins
+main = entry_point("td3")
 
 if __name__ == "__main__":
-    for key, value in PRESET.items():
-        if not any(arg.startswith(f"{key}=") for arg in sys.argv[1:]):
-            sys.argv.append(f"{key}={value}")  # appended: flags such as -m keep their place
-    runpy.run_path(str(Path(__file__).with_name("ddpg_halfcheetah.py")), run_name="__main__")
+    main()

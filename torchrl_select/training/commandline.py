@@ -28,6 +28,7 @@ __all__ = ["check_command_line", "config_error", "stop_message"]
 
 _COULD_NOT_OVERRIDE = re.compile(r"Could not override '([^']+)'")
 _MULTIRUN_FLAGS = ("-m", "--multirun")
+_CONFIG_NAME_FLAGS = ("--config-name", "-cn")
 
 
 def _keys(node: Any, prefix: str = "") -> list[str]:
@@ -39,10 +40,10 @@ def _keys(node: Any, prefix: str = "") -> list[str]:
     return out
 
 
-def _unknown_key(key: str, overrides: Sequence[str]) -> str:
+def _unknown_key(key: str, overrides: Sequence[str], config_name: str) -> str:
     """What to say about an override of ``key``, which the composed config does not have."""
     others = [o for o in overrides if not o.lstrip("+~").startswith(key + "=")]
-    cfg = compose("config", overrides=others)
+    cfg = compose(config_name, overrides=others)
     parent, _, leaf = key.rpartition(".")
     node = OmegaConf.select(cfg, parent) if parent else cfg
     siblings = sorted(k for k in node if k != "_target_") if isinstance(node, DictConfig) else []
@@ -72,23 +73,26 @@ def _one_line(err: Exception) -> str:
     return f"{head}: {cause}" if cause else head
 
 
-def config_error(overrides: Sequence[str], conf_dir: str) -> str | None:
+def config_error(
+    overrides: Sequence[str], conf_dir: str, config_name: str = "config"
+) -> str | None:
     """The one-line error the run would end with for these overrides, or ``None``.
 
     Args:
         overrides: the command line's ``key=value`` overrides.
         conf_dir: the primary config directory (``conf/``).
+        config_name: the primary config (``--config-name``). Defaults to ``"config"``.
     """
     from torchrl_select.training.build import instantiate_groups, resolve_device
     from torchrl_select.training.schema import validate
 
     with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
         try:
-            cfg = compose("config", overrides=list(overrides))
+            cfg = compose(config_name, overrides=list(overrides))
         except (HydraException, OmegaConfBaseException) as err:
             found = _COULD_NOT_OVERRIDE.search(str(err))
             if found:
-                return _unknown_key(found.group(1), overrides)
+                return _unknown_key(found.group(1), overrides, config_name)
             return _one_line(err)
     try:
         validate(cfg)
@@ -99,26 +103,55 @@ def config_error(overrides: Sequence[str], conf_dir: str) -> str | None:
     return None
 
 
-def check_command_line(conf_dir: str, argv: Sequence[str] | None = None) -> None:
+def _without_config_name(args: list[str], config_name: str) -> tuple[list[str], str]:
+    """``args`` less Hydra's ``--config-name``/``-cn`` flag, and the primary config it names."""
+    rest: list[str] = []
+    words = iter(args)
+    for arg in words:
+        flag, equals, value = arg.partition("=")
+        if flag in _CONFIG_NAME_FLAGS:
+            config_name = value if equals else next(words, config_name)
+        else:
+            rest.append(arg)
+    return rest, config_name
+
+
+def check_command_line(
+    conf_dir: str, argv: Sequence[str] | None = None, config_name: str = "config"
+) -> None:
     """Exits with status 2 and one line on stderr if the command line's config cannot run.
 
-    Sweeps (``-m``), Hydra's flags (``--cfg``, ``--help``, …) and ``hydra.*`` overrides are
-    left to Hydra; ``HYDRA_FULL_ERROR=1`` turns the check off (Hydra's full traceback).
+    Sweeps (``-m``), Hydra's other flags (``--cfg``, ``--help``, ``--config-dir``, …) and
+    ``hydra.*`` overrides are left to Hydra; ``HYDRA_FULL_ERROR=1`` turns the check off
+    (Hydra's full traceback).
+
+    Args:
+        conf_dir: the primary config directory (``conf/``).
+        argv: the command line's arguments. Defaults to ``sys.argv[1:]``.
+        config_name: the entry point's primary config; ``--config-name``/``-cn`` in ``argv``
+            wins. Defaults to ``"config"``.
     """
     args = list(sys.argv[1:] if argv is None else argv)
     if os.environ.get("HYDRA_FULL_ERROR") == "1" or any(a in _MULTIRUN_FLAGS for a in args):
         return
+    args, config_name = _without_config_name(args, config_name)
     if any(a.startswith("-") for a in args):
         return
     overrides = [a for a in args if not a.lstrip("+~").startswith(("hydra.", "hydra/"))]
-    message = config_error(overrides, conf_dir)
+    message = config_error(overrides, conf_dir, config_name)
     if message is not None:
         print(f"error: {message}", file=sys.stderr)
         raise SystemExit(2)
 
 
-def stop_message(run_dir: str, progress: Any, script: str) -> str:
-    """What a run stopped by a signal tells the user: where it stopped and how to go on."""
+def stop_message(run_dir: str, progress: Any, command: str) -> str:
+    """What a run stopped by a signal tells the user: where it stopped and how to go on.
+
+    Args:
+        run_dir: the run directory to resume.
+        progress: the loop's record (``stopped_by``, ``frames``).
+        command: how the run was launched, e.g. ``"python examples/ddpg_halfcheetah.py"``.
+    """
     from torchrl_select.training.checkpoint import latest_checkpoint
 
     try:
@@ -127,5 +160,5 @@ def stop_message(run_dir: str, progress: Any, script: str) -> str:
         saved = "no checkpoint (it was not written)"
     return (
         f"Stopped by {progress.stopped_by} at frame {progress.frames:,}; {saved}. Resume with:\n"
-        f"  python {os.path.relpath(script)} resume={run_dir}"
+        f"  {command} resume={run_dir}"
     )

@@ -22,8 +22,9 @@ from typing import Any
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
+from torchrl_select.training.configdir import CONF_DIR
+
 TRUST_ENV = "TORCHRL_SELECT_TRUSTED_TARGETS"
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"  #: this install's config directory
 
 
 def iter_targets(node: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
