@@ -175,8 +175,14 @@ def test_tiny_td3_pendulum_run_through_the_script(tmp_path):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
-    assert "- algo=td3" in (run_dir / ".hydra" / "overrides.yaml").read_text()
-    assert (run_dir / "td3_halfcheetah.log").is_file()  # the job is named after the script
+    hydra_yaml = (run_dir / ".hydra" / "hydra.yaml").read_text()
+    assert "config_name: td3\n" in hydra_yaml  # conf/td3.yaml, not an argv edit
+    assert "algo=td3" not in (run_dir / ".hydra" / "overrides.yaml").read_text()
+    assert (
+        "_target_: torchrl_select.training.learner.td3"
+        in (run_dir / ".hydra" / "config.yaml").read_text()
+    )
+    assert (run_dir / "td3_halfcheetah.log").is_file()  # the job name of conf/td3.yaml
     scalars = run_dir / "metrics" / "scalars"
     for name in ("eval/reward", "train/loss_actor", "train/loss_qvalue"):
         assert (scalars / f"{name}.csv").is_file(), name

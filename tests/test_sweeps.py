@@ -160,7 +160,8 @@ def test_joblib_seed_study_sweep_then_analysis(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_submitit_local_sac_sweep_then_analysis(tmp_path, capsys):
-    """Two seeds of SAC through examples/sac_halfcheetah.py and submitit's local executor."""
+    """Two seeds of SAC through examples/sac_halfcheetah.py (conf/sac.yaml) and submitit's local
+    executor."""
     sweep = tmp_path / "multirun"
     args = [
         "-m",
@@ -176,7 +177,9 @@ def test_submitit_local_sac_sweep_then_analysis(tmp_path, capsys):
         run = sweep / job
         assert json.loads((run / "finished.json").read_text())["updates"] == 300, job
         assert (run / "metrics" / "scalars" / "train" / "loss_alpha.csv").is_file(), job
-        assert "- algo=sac" in (run / ".hydra" / "overrides.yaml").read_text()
+        config = yaml.safe_load((run / ".hydra" / "config.yaml").read_text())
+        assert config["algo"]["_target_"] == "torchrl_select.training.learner.sac", job
+        assert "config_name: sac\n" in (run / ".hydra" / "hydra.yaml").read_text(), job
 
     assert analyse([str(sweep), "--reps", "500", "--curve-reps", "200"]) == 0
     assert "2 runs in 1 group(s), 0 skipped" in capsys.readouterr().out

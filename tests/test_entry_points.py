@@ -1,0 +1,115 @@
+"""The entry points: where the configs are found, the TD3/SAC primary configs, ``--config-name``
+on the command-line check, and a TD3 run resumed through the app's ``--config-name``.
+
+The installed wheel and its console scripts are tested in tests/test_wheel.py.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from _tiny import ROOT, TINY_PENDULUM
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+import torchrl_select.configs  # noqa: F401  (TorchRL's ConfigStore too: names must not clash)
+from torchrl_select.training.commandline import check_command_line
+from torchrl_select.training.configdir import CONF_DIR, PRIMARY_CONFIGS, find_conf_dir
+
+
+def _compose(name: str, overrides: list[str]):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(name, overrides=overrides, return_hydra_config=True)
+
+
+def test_a_clone_reads_the_top_level_conf():
+    assert CONF_DIR == ROOT / "conf"
+    assert all((CONF_DIR / f"{name}.yaml").is_file() for name in PRIMARY_CONFIGS)
+
+
+def test_an_installed_package_reads_the_conf_inside_it(tmp_path):
+    package = tmp_path / "site-packages" / "torchrl_select"
+    for conf in (package / "conf", package.parent / "conf"):
+        conf.mkdir(parents=True)
+        (conf / "config.yaml").write_text("seed: 0\n")
+    assert find_conf_dir(package) == package / "conf"  # the wheel's layout wins
+    (package / "conf" / "config.yaml").unlink()
+    assert find_conf_dir(package) == package.parent / "conf"  # a clone's layout
+
+
+def test_missing_configs_fail_naming_where_they_were_looked_for(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no config.yaml in") as err:
+        find_conf_dir(tmp_path / "torchrl_select")
+    print(err.value)
+    assert str(tmp_path / "torchrl_select" / "conf") in str(err.value)
+    assert str(tmp_path / "conf") in str(err.value)
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_a_primary_config_is_config_with_its_algo_and_nothing_else(algo):
+    primary = _compose(algo, [])
+    chosen = _compose("config", [f"algo={algo}"])
+    assert primary.hydra.job.name == f"{algo}_halfcheetah"  # the log file the old script had
+    assert chosen.hydra.job.name == "ddpg_halfcheetah"
+    assert primary.hydra.runtime.choices.algo == algo
+    del primary.hydra, chosen.hydra
+    assert OmegaConf.to_yaml(primary) == OmegaConf.to_yaml(chosen)  # keys, values and order
+
+
+@pytest.mark.parametrize(
+    "flags",
+    [["--config-name", "sac"], ["--config-name=sac"], ["-cn", "sac"]],
+    ids=["space", "equals", "short"],
+)
+def test_the_command_line_check_reads_config_name(flags, capsys):
+    sac_only = ["algo.alpha_init=0.5", *TINY_PENDULUM]  # a key of SAC's algo node only
+    check_command_line(str(CONF_DIR), [*flags, *sac_only])  # valid for sac: no exit
+    with pytest.raises(SystemExit) as err:
+        check_command_line(str(CONF_DIR), sac_only)  # the default primary config: DDPG
+    assert err.value.code == 2
+    assert "Config key 'algo.alpha_init' does not exist." in capsys.readouterr().err
+
+
+def test_an_entry_points_own_config_name_is_checked():
+    args = ["algo.policy_noise=0.1", *TINY_PENDULUM]  # a key of TD3's algo node only
+    check_command_line(str(CONF_DIR), args, config_name="td3")
+    with pytest.raises(SystemExit):
+        check_command_line(str(CONF_DIR), args, config_name="sac")
+
+
+def test_the_example_scripts_edit_no_command_line():
+    for script in sorted((ROOT / "examples").glob("*.py")):
+        text = script.read_text()
+        assert "runpy" not in text and "sys.argv" not in text, script.name
+
+
+def _app(args: list[str], cwd) -> subprocess.CompletedProcess:
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "torchrl_select.training.app", *args]
+    return subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
+
+
+@pytest.mark.slow
+def test_a_td3_run_resumes_through_its_primary_config(tmp_path):
+    run_dir = tmp_path / "run"
+    script = [sys.executable, str(ROOT / "examples" / "td3_halfcheetah.py")]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    first = subprocess.run(
+        [*script, *TINY_PENDULUM, f"hydra.run.dir={run_dir}"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert first.returncode == 0, first.stderr[-3000:]
+    # the restated overrides are compared with the saved config, composed from conf/td3.yaml
+    resume = ["--config-name", "td3", f"resume={run_dir}", f"hydra.run.dir={tmp_path / 'r'}"]
+    refused = _app([*resume, "optim.policy_update_delay=1"], tmp_path)
+    assert refused.returncode != 0
+    assert "optim.policy_update_delay: 2 in the checkpoint, 1 asked" in refused.stderr
+    # restated in full: the check before Hydra composes it without the checkpoint
+    again = [o for o in TINY_PENDULUM if not o.startswith("collector.total_frames=")]
+    longer = _app([*resume, "algo=td3", *again, "collector.total_frames=600"], tmp_path)
+    assert longer.returncode == 0, longer.stderr[-3000:]
+    assert json.loads((run_dir / "finished.json").read_text())["frames"] == 600
