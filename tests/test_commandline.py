@@ -72,6 +72,14 @@ def test_a_bad_command_line_gets_one_message_naming_the_key(overrides, message):
     )  # never Hydra's "To append to your config use +key=value"
 
 
+def test_a_resume_is_checked_against_its_saved_config_not_the_defaults():
+    # total_frames=600 is below the default init_random_frames (25,000), but the run's saved
+    # config may have fewer: the check leaves values to the resume, which reads that config.
+    assert config_error(["resume=/some/run", "collector.total_frames=600"], str(CONF)) is None
+    unknown = config_error(["resume=/some/run", "collector.total_frame=600"], str(CONF))
+    assert unknown.startswith("Config key 'collector.total_frame' does not exist.")
+
+
 def test_a_good_command_line_has_no_error():
     assert config_error(["sampler=topk", "sampler.T=2", "seed=3"], str(CONF)) is None
 

@@ -84,6 +84,7 @@ def config_error(
         config_name: the primary config (``--config-name``). Defaults to ``"config"``.
     """
     from torchrl_select.training.build import instantiate_groups, resolve_device
+    from torchrl_select.training.checkpoint import AUTO_RESUME
     from torchrl_select.training.schema import validate
 
     with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
@@ -94,6 +95,8 @@ def config_error(
             if found:
                 return _unknown_key(found.group(1), overrides, config_name)
             return _one_line(err)
+    if cfg.get("resume") not in (None, "", AUTO_RESUME):
+        return None  # resume=<run dir>: the saved config governs, checked when it is read
     try:
         validate(cfg)
         resolve_device(cfg.device)
