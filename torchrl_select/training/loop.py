@@ -317,4 +317,6 @@ def run(
     bar.close()
     if progress.stopped_by is None and cfg.checkpoint_every > 0:
         checkpoints.save(progress.frames, force=True)  # the final state: extend or render it
+    if logger is not None:
+        logger.close()  # W&B ends its run, TensorBoard flushes its events: a resume reopens them
     return progress

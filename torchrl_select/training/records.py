@@ -18,28 +18,60 @@ from pathlib import Path
 
 import torch
 from omegaconf import DictConfig, OmegaConf
+from torchrl.checkpoint import Checkpoint
 from torchrl.record.loggers import Logger, get_logger
 
 from torchrl_select import rundir
 from torchrl_select.rundir import code_commit
+from torchrl_select.training.safe_state import read_component
 
 FINISHED_FILE = rundir.FINISHED  # the name loop.py and checkpoint.py import from here
+
+
+#: Backends whose TorchRL logger can be rebuilt from a checkpoint (``get_logger(state_dict=)``).
+RESUMABLE_BACKENDS = ("csv", "tensorboard", "wandb")
 
 
 def make_logger(logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig) -> Logger | None:
     """TorchRL logger for ``logger.backend``: ``csv``, ``tensorboard``, ``wandb``; ``none``: none.
 
+    A run that resumes (``cfg.resume`` set) gets its logger from the state saved in the
+    checkpoint it resumes from, through TorchRL's ``get_logger(..., state_dict=...)``: W&B
+    continues the saved run (same id, ``resume="must"``), TensorBoard writes into the same run
+    directory (and hides there the steps after the checkpoint that the stopped attempt
+    logged), and the CSV logger keeps its counters. The files go to ``run_dir`` as in a
+    fresh run, wherever the run directory was when the checkpoint was written.
+
     Args:
         logger_cfg: the ``logger`` config node.
         run_dir: the Hydra run directory.
-        cfg: the whole config (sent to wandb).
+        cfg: the whole config (sent to wandb; its ``resume`` names the run to continue).
 
     Returns:
         The logger, or ``None``.
+
+    Raises:
+        ValueError: the backend needs a package that is missing, or cannot continue the
+            saved logger state.
     """
     backend = logger_cfg.backend
     if backend in (None, "", "none"):
         return None
+    state, frame = saved_logger_state(cfg.resume) if cfg.get("resume") else (None, 0)
+    if state is not None:
+        if backend not in RESUMABLE_BACKENDS:
+            raise ValueError(
+                f"Config key 'logger.backend={backend}' cannot resume a run: TorchRL rebuilds "
+                f"only {list(RESUMABLE_BACKENDS)} loggers from a checkpoint."
+            )
+        if backend == "wandb" and not state.get("local", {}).get("id"):
+            raise ValueError(
+                f"Config key 'logger.backend={backend}': the checkpoint of {str(cfg.resume)!r} "
+                "holds no W&B run id to continue."
+            )
+        # Where the logger writes follows the run directory, not the saved absolute path:
+        # a run directory may have moved, and TensorBoard saves its writer's own directory.
+        state = {**state, "log_dir": str(run_dir), "exp_name": rundir.METRICS}
     wandb_kwargs = {
         "project": logger_cfg.project_name,
         "mode": logger_cfg.mode,
@@ -47,14 +79,50 @@ def make_logger(logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig) ->
         "name": logger_cfg.exp_name,
     }
     try:
-        return get_logger(
+        logger = get_logger(
             backend,
             logger_name=str(run_dir),
             experiment_name=rundir.METRICS,
+            state_dict=state,
             wandb_kwargs=wandb_kwargs,
         )
     except ImportError as err:
         raise ValueError(f"Config key 'logger.backend={backend}' needs a package: {err}") from err
+    if backend == "tensorboard" and state is not None:
+        _purge_tensorboard_after(logger, frame)
+    return logger
+
+
+def _purge_tensorboard_after(logger: Logger, frame: int) -> None:
+    """Hides the steps after ``frame`` that a stopped attempt logged, in TensorBoard's reader.
+
+    What ``SummaryWriter(purge_step=frame + 1)`` does (TorchRL's logger makes the writer
+    without it): a ``SessionLog.START`` event at that step, on which TensorBoard discards
+    the events of later steps read before it.
+    """
+    from tensorboard.compat.proto.event_pb2 import Event, SessionLog
+
+    start = Event(step=frame + 1, session_log=SessionLog(status=SessionLog.START))
+    logger.experiment.file_writer.add_event(start)
+
+
+def saved_logger_state(resume: str | Path) -> tuple[dict | None, int]:
+    """The logger's state in the checkpoint a resume of ``resume`` restores, and its frame.
+
+    Args:
+        resume: the run directory being resumed (the value of ``resume``).
+
+    Returns:
+        ``(state, frame)``: the state dict of :meth:`Logger.state_dict
+        <torchrl.record.loggers.Logger.state_dict>`, or ``None`` when the checkpoint holds no
+        logger (``logger.backend=none``), and the collected frame the checkpoint was taken at.
+    """
+    # checkpoint.py imports this module (log_attempt), so this import waits until called
+    from torchrl_select.training.checkpoint import latest_checkpoint
+
+    path = latest_checkpoint(resume)
+    frame = int(Checkpoint.manifest(path)["metadata"]["step"])
+    return read_component(path, "logger"), frame
 
 
 class BatchRewardWriter:

@@ -96,6 +96,41 @@ def read_state(path: Path, map_location: Any = None) -> Any:
     return _decode_state_dict_value(schema, tensors, map_location)
 
 
+def read_component(checkpoint: str | Path, name: str) -> Any:
+    """One component's state dict, read from a directory checkpoint as data, before the
+    object it belongs to exists (the logger, built from its saved state).
+
+    :meth:`Checkpoint.read_component <torchrl.checkpoint.Checkpoint.read_component>` does the
+    same through TorchRL's state-dict adapter, which reads tensors with ``allow_pickle``
+    unset; this reads them with :func:`read_state`.
+
+    Args:
+        checkpoint: the checkpoint directory.
+        name: the component's name in the checkpoint's manifest.
+
+    Returns:
+        The stored state dict, or ``None`` when the checkpoint has no such component.
+
+    Raises:
+        CheckpointError: the component is not a state-dict payload of data files.
+
+    Examples:
+        >>> import tempfile, torch
+        >>> with tempfile.TemporaryDirectory() as tmpdir:
+        ...     _ = data_checkpoint(policy=torch.nn.Linear(2, 1)).save(f"{tmpdir}/c")
+        ...     sorted(read_component(f"{tmpdir}/c", "policy")), read_component(f"{tmpdir}/c", "x")
+        (['bias', 'weight'], None)
+    """
+    record = Checkpoint.manifest(checkpoint)["components"].get(name)
+    if record is None:
+        return None
+    if record["adapter"] != SafeStateDictAdapter.adapter_id:
+        raise CheckpointError(
+            f"Checkpoint component {name!r} uses adapter {record['adapter']!r}, not a state dict."
+        )
+    return read_state(Path(checkpoint) / record["path"])
+
+
 class SafeStateDictAdapter(StateDictCheckpointAdapter):
     """TorchRL's state-dict adapter, reading its payload without pickle.
 
