@@ -5,9 +5,11 @@ that cannot render still finishing.
 from __future__ import annotations
 
 import ctypes.util
+import gc
 import json
 import logging
 import os
+import sys
 from pathlib import Path
 
 import imageio.v2 as imageio
@@ -20,8 +22,6 @@ import torchrl_select.training.video as video
 from torchrl_select.training.env import make_env
 from torchrl_select.training.networks import sota_mlp
 
-# Gymnasium's OffScreenViewer.__del__ trips over the context it failed to make (bad MUJOCO_GL).
-pytestmark = pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
 CONF = Path(__file__).resolve().parent.parent / "conf"
 HAS_DISPLAY = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 needs_gl = pytest.mark.skipif(
@@ -73,6 +73,42 @@ def test_unknown_gl_backend_is_reported_not_raised(tmp_path, monkeypatch, caplog
     print(caplog.text)
     assert "logger.video: could not render HalfCheetah-v5" in caplog.text
     assert "libosmesa6" in caplog.text
+
+
+class _AbsentFunction:
+    """What PyOpenGL holds for a function of a library it did not find: false, and calling
+    it raises ``NullFunctionError`` (as ``OSMesaCreateContextExt`` without libOSMesa)."""
+
+    def __bool__(self) -> bool:
+        return False
+
+    def __call__(self, *args: object) -> None:
+        from OpenGL.error import NullFunctionError
+
+        raise NullFunctionError("Attempt to call an undefined function OSMesaCreateContextExt")
+
+
+def test_without_osmesa_only_the_clear_message_is_printed(tmp_path, monkeypatch, capfd, caplog):
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    monkeypatch.setenv("PYOPENGL_PLATFORM", "osmesa")
+    try:
+        from OpenGL import osmesa
+    except ImportError as err:  # PyOpenGL set up for another platform in this process
+        pytest.skip(f"PyOpenGL's OSMesa platform cannot be imported here: {err}")
+    monkeypatch.setattr(osmesa, "OSMesaCreateContextExt", _AbsentFunction())
+    # Python's own hook: what a user sees on stderr (pytest would turn it into a warning)
+    monkeypatch.setattr(sys, "unraisablehook", sys.__unraisablehook__)
+    cfg = _compose([])
+    actor = _halfcheetah_actor(cfg)
+    with caplog.at_level(logging.ERROR):
+        written = video.write_policy_video(cfg, actor, tmp_path, steps=2)
+        gc.collect()  # a renderer left half-made would print its __del__ traceback now
+    stderr = capfd.readouterr().err
+    print(caplog.text)
+    assert written == []
+    assert "Exception ignored" not in stderr and "Traceback" not in stderr, stderr
+    assert "the OSMesa library (libOSMesa) was not found" in caplog.text
+    assert "apt-get install libosmesa6" in caplog.text
 
 
 @pytest.mark.slow

@@ -13,6 +13,7 @@ never fails the finished run (:func:`write_policy_video` returns no paths).
 
 from __future__ import annotations
 
+import importlib
 import logging
 import os
 from pathlib import Path
@@ -53,6 +54,54 @@ def set_gl_defaults() -> None:
         os.environ.setdefault("PYOPENGL_PLATFORM", backend)
 
 
+GL_BACKENDS = ("glfw", "egl", "osmesa")  #: MuJoCo's GL backends, the ``MUJOCO_GL`` values
+
+
+def renders_with_mujoco(env_name: str) -> bool:
+    """Whether Gymnasium's ``env_name`` is a MuJoCo task (it renders through MuJoCo's GL).
+
+    Examples:
+        >>> renders_with_mujoco("HalfCheetah-v5"), renders_with_mujoco("Pendulum-v1")
+        (True, False)
+    """
+    import gymnasium
+    from gymnasium.envs.registration import load_env_creator
+
+    try:
+        from gymnasium.envs.mujoco import MujocoEnv
+
+        entry_point = gymnasium.spec(env_name).entry_point
+    except (ImportError, gymnasium.error.Error):
+        return False
+    if isinstance(entry_point, str):
+        entry_point = load_env_creator(entry_point)
+    return isinstance(entry_point, type) and issubclass(entry_point, MujocoEnv)
+
+
+def check_gl() -> None:
+    """Raises ``RuntimeError`` or ``ImportError`` unless MuJoCo can make an OpenGL context with
+    the ``MUJOCO_GL`` backend.
+
+    Call it before a rendering MuJoCo env is made. When Gymnasium's renderer fails to make
+    its context, the half-made renderer and context are left for the garbage collector,
+    whose calls to their ``__del__`` print two "Exception ignored" tracebacks after the
+    clear message; failing here first leaves nothing half-made. Without ``MUJOCO_GL``,
+    Gymnasium tries each backend itself and nothing is checked.
+    """
+    backend = os.environ.get("MUJOCO_GL")
+    if backend is None:
+        return
+    if backend not in GL_BACKENDS:
+        raise RuntimeError(f"MUJOCO_GL={backend!r} is not one of {list(GL_BACKENDS)}.")
+    # ImportError here: PyOpenGL missing, PYOPENGL_PLATFORM set to another backend, no EGL device
+    module = importlib.import_module(f"mujoco.{backend}")
+    if backend == "osmesa" and not module.osmesa.OSMesaCreateContextExt:  # PyOpenGL's null stub
+        raise RuntimeError("MUJOCO_GL=osmesa, but the OSMesa library (libOSMesa) was not found.")
+    # A subclass whose context defaults to None: if __init__ fails, __del__ has nothing to free.
+    probe = type("GLProbe", (module.GLContext,), {"_context": None})(1, 1)
+    probe.free()
+
+
 def render_policy(
     env_cfg: DictConfig,
     actor: TensorDictModuleBase,
@@ -82,6 +131,8 @@ def render_policy(
     if steps <= 0:
         raise ValueError(f"render_policy: steps must be > 0, got {steps}.")
     set_gl_defaults()
+    if renders_with_mujoco(env_cfg.name):
+        check_gl()  # before Gymnasium makes its renderer, so that none is left half-made
     pixels = {"from_pixels": True, "pixels_only": False, "width": width, "height": height}
     with set_gym_backend(env_cfg.library):
         try:
@@ -152,7 +203,7 @@ def write_policy_video(
             cfg.env.name,
             os.environ.get("MUJOCO_GL"),
             type(err).__name__,
-            err,
+            str(err).rstrip("."),
             INSTALL_HINT,
         )
         return []
