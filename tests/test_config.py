@@ -115,6 +115,7 @@ def test_quick_preset_is_halfcheetah():
         ("replay_buffer.storage=disk", "replay_buffer.storage"),
         ("replay_buffer.size=0", "replay_buffer.size"),
         ("logger.backend=stdout", "logger.backend"),
+        ("logger.backend=mlflow", "logger.backend"),  # cannot resume: not offered
         ("logger.eval_episodes=0", "logger.eval_episodes"),
         ("threads=0", "threads"),
         ("collector.init_random_frames=2000000", "collector.init_random_frames"),
@@ -208,4 +209,6 @@ def test_optional_logger_backends(tmp_path, backend):
             make_logger(cfg.logger, tmp_path, cfg)
     else:
         training.validate(cfg)
-        assert make_logger(cfg.logger, tmp_path, cfg) is not None
+        logger = make_logger(cfg.logger, tmp_path, cfg)
+        assert logger is not None
+        logger.close()  # else a later wandb.init in this process returns this run

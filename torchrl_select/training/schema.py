@@ -22,6 +22,8 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
 SCHEMA_NAME = "torchrl_select_train_schema"
+# Not mlflow or trackio: TorchRL's get_logger cannot rebuild them from a checkpoint's state,
+# so a resumed run could not continue them (records.make_logger).
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb", "none", "")
 STORAGES = ("lazy_tensor", "lazy_memmap")
 BACKEND_MODULES = {"tensorboard": "tensorboard", "wandb": "wandb"}
