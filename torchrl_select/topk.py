@@ -95,6 +95,8 @@ class TopKSampler(Sampler):
     """
 
     requires_shared_state = False
+    #: (column, its flat view) of the last column read; see :meth:`_flat_column`.
+    _flat_cache: tuple[torch.Tensor, torch.Tensor] | None = None
     period = 1  #: batches in one cycle of the sampler's pattern (a training loop records one)
 
     def __init__(
@@ -134,17 +136,17 @@ class TopKSampler(Sampler):
                 f"(T * batch_size) are allowed. Lower T or the batch size."
             )
         candidates = draw_uniform(storage, batch_size * self.T, filled)
-        values = self._candidate_values(storage, candidates)
+        scores = self._candidate_scores(storage, candidates)
         if self.absolute:
-            kept_scores, kept = values.abs().topk(batch_size, sorted=False)
+            kept_scores, kept = scores.topk(batch_size, sorted=False)
             # topk ranks NaN above +inf above every finite |value|: if any candidate is NaN or
             # infinite, so is the largest kept score. One scalar check instead of an NT-wide one.
             if self.check_finite and not math.isfinite(kept_scores.max()):
-                self._raise_non_finite(values)
+                self._raise_non_finite(storage, candidates)
         else:
-            if self.check_finite and not torch.isfinite(values).all():
-                self._raise_non_finite(values)
-            kept_scores, kept = values.topk(batch_size, sorted=False)
+            if self.check_finite and not torch.isfinite(scores).all():
+                self._raise_non_finite(storage, candidates)
+            kept_scores, kept = scores.topk(batch_size, sorted=False)
         if isinstance(candidates, tuple):
             index = tuple(dim_index[kept] for dim_index in candidates)
         else:
@@ -153,44 +155,79 @@ class TopKSampler(Sampler):
             return index, {"selection_threshold": kept_scores.min()}
         return index, {}
 
-    def _candidate_values(self, storage: Storage, candidates: Index) -> torch.Tensor:
-        """The stored values of the candidates, one per candidate, read from the column only."""
-        owner = type(self).__name__
-        column = stored_column(storage, self.key, owner)
-        if column is None:
-            values = gather_column(storage, candidates, self.key, owner)
-            trailing = values.shape[1:]
-        else:
-            trailing = column.shape[storage.ndim :]
-        if trailing not in ((), (1,)):
-            raise ValueError(
-                f"{owner} ranks one scalar per transition: {self.key!r} must have shape "
-                f"[..., 1] or [...] per stored transition, got trailing shape {tuple(trailing)} "
-                f"(e.g. one reward per agent). Store a scalar score under its own key and select "
-                f"on that key instead."
-            )
-        if column is None:
-            values = values.reshape(-1)
-        elif storage.ndim == 1 and column.is_contiguous():
-            # index_select on the flat view costs half of advanced indexing on [max_size, 1].
-            values = column.view(-1).index_select(0, candidates)
-        else:
-            values = column[candidates].reshape(-1)
-        return self._rankable(values)
+    def _candidate_scores(self, storage: Storage, candidates: Index) -> torch.Tensor:
+        """The scores of the candidates (``|value|`` if :attr:`absolute`), in a new tensor.
 
-    def _rankable(self, values: torch.Tensor) -> torch.Tensor:
-        """``values`` as scores: bool and complex refused; integers as float64 for ``abs()``."""
-        if values.dtype == torch.bool or values.is_complex():
-            raise TypeError(
-                f"{type(self).__name__} ranks real numbers, but {self.key!r} is stored as "
-                f"{values.dtype}. Store it as a float (or integer) tensor."
-            )
+        Every tensor op here costs more inside ``rb.sample()`` than timed alone (the row gather
+        that follows slows down with each one), so the common case (1-D storage, contiguous
+        float column) is one ``index_select`` on a flat view of the column, checked and made
+        once per column, and ``abs_`` in place on its output.
+        """
+        column = stored_column(storage, self.key, type(self).__name__)
+        flat = self._flat_column(storage, column)
+        if flat is None:
+            values = self._candidate_values(storage, candidates, column)
+            return values.abs() if self.absolute else values
+        values = flat.index_select(0, candidates)  # a new tensor: abs_ overwrites no data
+        return values.abs_() if self.absolute else values
+
+    def _flat_column(self, storage: Storage, column: torch.Tensor | None) -> torch.Tensor | None:
+        """A 1-D view of ``column`` if the scores can be read from it directly, else ``None``.
+
+        The view is kept with the column it was made from and reused while the storage holds
+        that very tensor; a new or replaced column is checked again.
+        """
+        if column is None or storage.ndim != 1:
+            return None
+        cached = self._flat_cache
+        if cached is not None and cached[0] is column:
+            return cached[1]
+        self._check_trailing(column.shape[1:])
+        self._check_dtype(column.dtype)
+        if not column.is_contiguous() or (self.absolute and not column.is_floating_point()):
+            return None  # advanced indexing, or integers ranked in float64: the general path
+        # index_select on the flat view costs half of advanced indexing on [max_size, 1].
+        flat = column.view(-1)
+        self._flat_cache = (column, flat)
+        return flat
+
+    def _candidate_values(
+        self, storage: Storage, candidates: Index, column: torch.Tensor | None
+    ) -> torch.Tensor:
+        """The stored values of the candidates, one per candidate, read from the column only."""
+        if column is None:
+            values = gather_column(storage, candidates, self.key, type(self).__name__)
+            self._check_trailing(values.shape[1:])
+            values = values.reshape(-1)
+        else:
+            self._check_trailing(column.shape[storage.ndim :])
+            values = column[candidates].reshape(-1)
+        self._check_dtype(values.dtype)
         if self.absolute and not values.is_floating_point():
             # abs() wraps at the integer minimum (int8 -128 stays -128): rank in float64.
             return values.to(torch.float64)
         return values
 
-    def _raise_non_finite(self, values: torch.Tensor) -> None:
+    def _check_trailing(self, trailing: torch.Size) -> None:
+        if trailing not in ((), (1,)):
+            raise ValueError(
+                f"{type(self).__name__} ranks one scalar per transition: {self.key!r} must have "
+                f"shape [..., 1] or [...] per stored transition, got trailing shape "
+                f"{tuple(trailing)} (e.g. one reward per agent). Store a scalar score under its "
+                f"own key and select on that key instead."
+            )
+
+    def _check_dtype(self, dtype: torch.dtype) -> None:
+        """Bool and complex values cannot be ranked."""
+        if dtype == torch.bool or dtype.is_complex:
+            raise TypeError(
+                f"{type(self).__name__} ranks real numbers, but {self.key!r} is stored as "
+                f"{dtype}. Store it as a float (or integer) tensor."
+            )
+
+    def _raise_non_finite(self, storage: Storage, candidates: Index) -> None:
+        column = stored_column(storage, self.key, type(self).__name__)
+        values = self._candidate_values(storage, candidates, column)
         bad = values[~torch.isfinite(values)].unique().tolist()
         raise ValueError(
             f"{type(self).__name__} found non-finite values ({bad}) under {self.key!r} among the "
@@ -201,6 +238,12 @@ class TopKSampler(Sampler):
 
     def _empty(self) -> None:
         pass
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The cached view of a stored column belongs to one storage: not part of a pickle.
+        state = super().__getstate__()
+        state["_flat_cache"] = None
+        return state
 
     def state_dict(self) -> dict[str, Any]:
         return {}
