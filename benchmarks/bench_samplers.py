@@ -5,9 +5,12 @@ reward, done flags; 1M transitions by default) is shared by one TensorDictReplay
 sampler. Samplers are timed in blocks of calls, in a freshly shuffled order in every round, so
 that the machine's drift hits all of them alike. Per-call times are bimodal on a shared machine,
 so a sampler's figure is the median over rounds of its block mean, and its ratio is the median
-over rounds of (block mean / RandomSampler's block mean in the same round).
+over rounds of (block mean / RandomSampler's block mean in the same round), printed with the
+interquartile range of those per-round ratios. 31 rounds by default: two back-to-back runs of that
+length agreed to 0.003 on the top-k ratio, where 15 rounds left about ±0.1.
 
-    python benchmarks/bench_samplers.py                 # 1M transitions, N=64 and 256
+    python benchmarks/bench_samplers.py                 # 1M transitions, N=64 and 256, 31 rounds
+    python benchmarks/bench_samplers.py --clock cpu     # on a loaded machine: thread CPU time
     python benchmarks/bench_samplers.py --size 100000 --rounds 5 --calls 50   # quick look
 """
 
@@ -74,21 +77,28 @@ def make_buffers(storage, size: int, batch_size: int) -> tuple[dict, dict]:
     return buffers, skipped
 
 
-def time_block(rb: TensorDictReplayBuffer, calls: int) -> float:
-    start = time.perf_counter()
+#: ``wall`` counts the time the calls took; ``cpu`` only the time this thread ran (what other
+#: processes take while it waits for a core is left out, what they do to its caches is not).
+CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.thread_time}
+
+
+def time_block(rb: TensorDictReplayBuffer, calls: int, clock: Callable[[], float]) -> float:
+    start = clock()
     for _ in range(calls):
         rb.sample()
-    return (time.perf_counter() - start) / calls
+    return (clock() - start) / calls
 
 
-def bench(buffers: dict, rounds: int, calls: int) -> dict[str, tuple[float, float, float, float]]:
+def bench(
+    buffers: dict, rounds: int, calls: int, clock: Callable[[], float] = time.perf_counter
+) -> dict[str, tuple[float, float, float, float]]:
     """Per sampler: median block mean (s), and the per-round ratio's median, 25th and 75th pct."""
     names = list(buffers)
     means: dict[str, list[float]] = {name: [] for name in names}
     for _ in range(rounds):
         random.shuffle(names)
         for name in names:
-            means[name].append(time_block(buffers[name], calls))
+            means[name].append(time_block(buffers[name], calls, clock))
     base = means["RandomSampler"]
     out = {}
     for name, block_means in means.items():
@@ -103,15 +113,18 @@ def main() -> None:
     parser.add_argument("--size", type=int, default=1_000_000, help="stored transitions")
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[64, 256])
     parser.add_argument("--storages", nargs="+", default=["tensor", "memmap"])
-    parser.add_argument("--rounds", type=int, default=15, help="blocks per sampler")
+    parser.add_argument("--rounds", type=int, default=31, help="blocks per sampler")
     parser.add_argument("--calls", type=int, default=100, help="rb.sample() calls per block")
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
+    parser.add_argument(
+        "--clock", choices=list(CLOCKS), default="wall", help="what a block's time counts"
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     print(
         f"torch {torch.__version__}, {args.size:,} transitions, {args.rounds} rounds x "
-        f"{args.calls} calls, {args.threads} thread(s); median block mean, ratio = median of "
-        f"per-round ratios to RandomSampler"
+        f"{args.calls} calls, {args.threads} thread(s), {args.clock} clock; median block mean, "
+        f"ratio = median of per-round ratios to RandomSampler"
     )
     print(
         "| storage | N | sampler | µs / rb.sample() | × RandomSampler | per-round ratio IQR |\n"
@@ -128,7 +141,7 @@ def main() -> None:
                 buffers, skipped = make_buffers(storage, args.size, n)
                 notes.update(skipped)
                 for name, (seconds, ratio, q1, q3) in bench(
-                    buffers, args.rounds, args.calls
+                    buffers, args.rounds, args.calls, CLOCKS[args.clock]
                 ).items():
                     print(
                         f"| {kind} | {n} | {name} | {seconds * 1e6:.0f} | {ratio:.3f} "

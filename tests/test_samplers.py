@@ -189,6 +189,25 @@ def test_keeps_exactly_the_largest_abs_rewards_of_the_candidates(T, storage):
     torch.testing.assert_close(kept.sort().values, expected.sort().values)
 
 
+@pytest.mark.parametrize("T", [2, 3, 70])
+@pytest.mark.parametrize("storage", list(STORAGES))
+@pytest.mark.parametrize("dtype", [torch.float32, torch.int64])
+def test_kept_indices_come_in_topk_order(T, storage, dtype):
+    # Training numerics depend on the order of a batch's rows, not only on their set: the kept
+    # indices are the candidates in the order torch.topk(sorted=False) returns them, batch after
+    # batch. T=70 takes topk's other path (a partial sort instead of a selection).
+    data = transitions(2000, reward=(torch.randn(2000, generator=seeded(T)) * 50).to(dtype))
+    n = 24
+    rb = filled_buffer(TopKRewardSampler(T=T), data, storage=storage, seed=T + 1)
+    uniform = filled_buffer(RandomSampler(), data, storage=storage, seed=T + 1)
+    for _ in range(3):
+        candidates = uniform.sample(n * T)["index"]
+        rewards = data["next", "reward"][candidates].flatten()
+        scores = (rewards if rewards.is_floating_point() else rewards.double()).abs()
+        expected = candidates[scores.topk(n, sorted=False).indices]
+        assert torch.equal(rb.sample(n)["index"], expected)
+
+
 def test_generic_topk_ranks_signed_values_when_not_absolute():
     data = transitions(500, reward=torch.linspace(-5, 4, 500))
     rb = filled_buffer(TopKSampler(T=4, key=("next", "reward"), absolute=False), data, seed=5)

@@ -134,7 +134,7 @@ class IntervalSampler(Sampler):
             raise RuntimeError(EMPTY_STORAGE_ERROR)
         selected = self.next_is_selected
         if selected:
-            index, info = self.selector.sample(storage, batch_size)
+            index, info = self.selector._select(storage, batch_size, filled)
         else:
             index, info = draw_uniform(storage, batch_size, filled), {}
         self.batches_drawn += 1

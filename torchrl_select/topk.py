@@ -127,6 +127,10 @@ class TopKSampler(Sampler):
         filled = len(storage)
         if filled == 0:
             raise RuntimeError(EMPTY_STORAGE_ERROR)
+        return self._select(storage, batch_size, filled)
+
+    def _select(self, storage: Storage, batch_size: int, filled: int) -> tuple[Index, dict]:
+        """:meth:`sample` for a storage known to hold ``filled > 0`` transitions."""
         if self.T == 1:
             return draw_uniform(storage, batch_size, filled), {}
         if batch_size * self.T > MAX_CANDIDATES:
