@@ -23,6 +23,7 @@ from torchrl.envs import EnvBase
 
 from torchrl_select.training.data import make_collector, make_replay_buffer
 from torchrl_select.training.env import make_env
+from torchrl_select.training.exploration import exploration_parts
 from torchrl_select.training.learner import Learner
 from torchrl_select.training.schema import EVAL_SEED_OFFSET, ConfigError
 
@@ -129,8 +130,9 @@ def build(cfg: DictConfig, builders: Builders, device: torch.device) -> Parts:
     obs_dim = env.observation_spec["observation"].shape[-1]
     actor, critic = call_builder("network", builders.network, obs_dim, action_spec)
     actor, critic = actor.to(device), critic.to(device)
-    noise = call_builder("exploration", builders.exploration, spec=action_spec, device=device)
-    policy = TensorDictSequential(actor, noise)
+    noise, policy = call_builder(
+        "exploration", exploration_parts, builders.exploration, actor, action_spec, device
+    )
     learner = call_builder(
         "algo",
         builders.algo,

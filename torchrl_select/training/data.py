@@ -32,6 +32,11 @@ def make_collector(
 
     Returns:
         The collector; iterating it yields ``frames_per_batch`` frames per batch.
+
+    The collector tracks no trajectory ids (``("collector", "traj_ids")``): the loop stores only
+    the keys the loss and the sampler read, so the ids were never kept, and tracking them cost
+    about 10 % of the collection time (benchmarks/bench_collection.py). A checkpoint saved
+    with them (``traj_pool``) still loads: the collector reads that entry only when it tracks.
     """
     return Collector(
         env,
@@ -40,6 +45,7 @@ def make_collector(
         total_frames=collector_cfg.total_frames,
         init_random_frames=collector_cfg.init_random_frames,
         device=device,
+        track_traj_ids=False,
     )
 
 
