@@ -58,9 +58,9 @@ def exploration_parts(
     a forward hook (``safe=True``, its default): ``spec.is_in``, then ``spec.project``, which
     is ``torch.clamp`` into the box. Where the config leaves ``safe`` unset, the module is
     built with ``safe=False`` and the policy ends with that clamp instead: the same values (a
-    clamp leaves an action inside the box as it is), without the ``is_in`` check, 0.05 against
-    0.14 ms per frame measured. The clamp holds no state, so the policy's ``state_dict`` does
-    not change. A ``safe`` set in the config is obeyed as it is.
+    clamp leaves an action inside the box as it is) for 0.02 ms per frame, where the hook took
+    0.13 (HalfCheetah, 1 thread, thread CPU time). The clamp holds no state, so the policy's
+    ``state_dict`` does not change. A ``safe`` set in the config is obeyed as it is.
 
     Args:
         builder: the instantiated ``exploration`` group (a partial taking ``spec``, ``device``).
