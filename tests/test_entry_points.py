@@ -113,3 +113,17 @@ def test_a_td3_run_resumes_through_its_primary_config(tmp_path):
     longer = _app([*resume, "algo=td3", *again, "collector.total_frames=600"], tmp_path)
     assert longer.returncode == 0, longer.stderr[-3000:]
     assert json.loads((run_dir / "finished.json").read_text())["frames"] == 600
+
+
+@pytest.mark.parametrize(
+    ("argv0", "prog"),
+    [
+        ("/venv/bin/torchrl-select-analysis", "torchrl-select-analysis"),
+        ("/repo/torchrl_select/analysis/__main__.py", "python -m torchrl_select.analysis"),
+    ],
+)
+def test_the_analysis_usage_names_the_command_the_user_typed(monkeypatch, argv0, prog):
+    from torchrl_select.analysis.cli import build_parser
+
+    monkeypatch.setattr(sys, "argv", [argv0])
+    assert build_parser().format_usage().startswith(f"usage: {prog} ")

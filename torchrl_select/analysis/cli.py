@@ -2,6 +2,7 @@
 (``... DIR``, ``python -m torchrl_select.analysis.export`` and ``.results``) still work."""
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -12,11 +13,18 @@ from .runs import migrate
 from .sweep import NoUsableRunsError, analyse
 
 COMMANDS = ("sweep", "export", "results", "migrate")
+CONSOLE_SCRIPT = "torchrl-select-analysis"  # pyproject.toml's [project.scripts]
+
+
+def _program_name() -> str:
+    """How the user called us: the console script, or ``python -m`` (argv[0] is then a path)."""
+    script = os.path.basename(sys.argv[0])
+    return script if script == CONSOLE_SCRIPT else "python -m torchrl_select.analysis"
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The parser of every subcommand (``sweep DIR`` is also ``DIR``: see :func:`main`)."""
-    parser = argparse.ArgumentParser(prog="python -m torchrl_select.analysis")
+    parser = argparse.ArgumentParser(prog=_program_name())
     commands = parser.add_subparsers(dest="command", required=True)
     sweep = commands.add_parser("sweep", help="analyse a Hydra sweep, or any tree of runs")
     sweep.add_argument("runs_dir", help="a Hydra multirun directory, or any directory of runs")
