@@ -565,7 +565,7 @@ class RunCheckpoints:
             directory=checkpoint_dir(run_dir),
             interval=every if every > 0 else sys.maxsize,
             keep_last=KEEP_LAST,
-            # a run may resume with another logger backend; "learner" is newer than some runs
+            # "logger": a run with logger.backend=none saves none; "learner" is newer than some runs
             optional=("logger", "learner"),
             resume_path=latest_checkpoint(cfg.resume) if cfg.resume else None,  # verified
         )
