@@ -12,6 +12,13 @@ length agreed to 0.003 on the top-k ratio, where 15 rounds left about ±0.1.
     python benchmarks/bench_samplers.py                 # 1M transitions, N=64 and 256, 31 rounds
     python benchmarks/bench_samplers.py --clock cpu     # on a loaded machine: thread CPU time
     python benchmarks/bench_samplers.py --size 100000 --rounds 5 --calls 50   # quick look
+    python benchmarks/bench_samplers.py --storages tensor --anatomy   # what a TopK call costs
+
+``--anatomy`` adds two samplers written only for this benchmark, to split a top-k call's cost:
+``Replayed indices`` hands back uniform indices drawn before the timing (so the row: everything
+``rb.sample()`` does around its sampler), and ``7 no-op ops`` makes as many tensor calls as
+TopK T=2 (a draw of ``2N`` candidates, five trivial ops on them, a scalar read) on the same
+sizes, doing no selection, and returns the first ``N`` candidates: the cost of the call count.
 """
 
 from __future__ import annotations
@@ -32,6 +39,7 @@ from torchrl.data import (
     RandomSampler,
     TensorDictReplayBuffer,
 )
+from torchrl.data.replay_buffers.samplers import Sampler
 
 from torchrl_select import IntervalSampler, TopKRewardSampler
 
@@ -42,6 +50,49 @@ SAMPLERS: dict[str, Callable[[int], object]] = {
     "TopK T=3": lambda size: TopKRewardSampler(T=3),
     "Interval T=2": lambda size: IntervalSampler(T=2),
     "Prioritized": lambda size: PrioritizedSampler(size, alpha=0.6, beta=0.4),
+}
+
+
+class ReplayedIndices(Sampler):
+    """Uniform indices drawn before the timing, handed back in turn: a sampler that costs
+    nothing, so its row is the cost of ``rb.sample()`` around its sampler."""
+
+    def __init__(self, size: int, batch_size: int, pool: int = 1024) -> None:
+        self.pool = [torch.randint(0, size, (batch_size,)) for _ in range(pool)]
+        self.next = 0
+
+    def sample(self, storage, batch_size: int):
+        self.next = (self.next + 1) % len(self.pool)
+        return self.pool[self.next], {}
+
+    def _empty(self) -> None: ...
+    def dumps(self, path) -> None: ...
+    def loads(self, path) -> None: ...
+    def state_dict(self) -> dict:
+        return {}
+
+    def load_state_dict(self, state_dict) -> None: ...
+
+
+class NoOpCalls(ReplayedIndices):
+    """As many tensor calls as TopK T=2 makes, on the same sizes, with no selection: a draw of
+    ``2N`` candidates, five cheap ops on them and a scalar read; returns the first ``N``."""
+
+    def __init__(self) -> None:
+        pass
+
+    def sample(self, storage, batch_size: int):
+        candidates = torch.randint(0, len(storage), (2 * batch_size,), generator=storage._rng)
+        scratch = candidates.add(0)
+        for _ in range(4):
+            scratch = scratch.add(0)
+        float(scratch[0])
+        return candidates[:batch_size], {}
+
+
+ANATOMY: dict[str, Callable[[int, int], object]] = {
+    "Replayed indices": lambda size, n: ReplayedIndices(size, n),
+    "7 no-op ops": lambda size, n: NoOpCalls(),
 }
 
 
@@ -60,11 +111,15 @@ def halfcheetah_transitions(size: int) -> TensorDict:
     )
 
 
-def make_buffers(storage, size: int, batch_size: int) -> tuple[dict, dict]:
+def make_buffers(storage, size: int, batch_size: int, anatomy: bool = False) -> tuple[dict, dict]:
     buffers, skipped = {}, {}
-    for name, make in SAMPLERS.items():
+    makers = {name: lambda size, n, make=make: make(size) for name, make in SAMPLERS.items()}
+    if anatomy:
+        makers.update(ANATOMY)
+    for name, make in makers.items():
         try:
-            rb = TensorDictReplayBuffer(storage=storage, sampler=make(size), batch_size=batch_size)
+            sampler = make(size, batch_size)
+            rb = TensorDictReplayBuffer(storage=storage, sampler=sampler, batch_size=batch_size)
             if not buffers:
                 rb.extend(halfcheetah_transitions(size))
             elif name == "Prioritized":
@@ -119,6 +174,9 @@ def main() -> None:
     parser.add_argument(
         "--clock", choices=list(CLOCKS), default="wall", help="what a block's time counts"
     )
+    parser.add_argument(
+        "--anatomy", action="store_true", help="add the two cost-splitting samplers (see above)"
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     print(
@@ -138,7 +196,7 @@ def main() -> None:
                     storage = LazyTensorStorage(args.size)
                 else:
                     storage = LazyMemmapStorage(args.size, scratch_dir=f"{scratch}/{kind}{n}")
-                buffers, skipped = make_buffers(storage, args.size, n)
+                buffers, skipped = make_buffers(storage, args.size, n, args.anatomy)
                 notes.update(skipped)
                 for name, (seconds, ratio, q1, q3) in bench(
                     buffers, args.rounds, args.calls, CLOCKS[args.clock]
