@@ -1,0 +1,76 @@
+"""The benchmark scripts still run: each once, on sizes of seconds, and prints its whole table.
+
+Their figures are measured on a quiet machine (docs/BENCHMARKS.md); here only that a script
+runs end to end and prints a row for everything it measures, so that a change elsewhere in the
+library cannot leave a benchmark broken until the next time someone needs it.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+from _tiny import ROOT
+
+
+def _bench(script: str, *args: str) -> str:
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / script), *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    return out.stdout
+
+
+def _rows(table: str) -> list[list[str]]:
+    """The body rows of the markdown tables in ``table`` (headers and separators left out)."""
+    lines = table.splitlines()
+    headers = {i - 1 for i, line in enumerate(lines) if line.startswith("|---")}
+    return [
+        [cell.strip() for cell in line.strip("|").split("|")]
+        for i, line in enumerate(lines)
+        if line.startswith("| ") and i not in headers
+    ]
+
+
+def test_bench_samplers_prints_every_sampler_with_random_as_the_unit():
+    out = _bench(
+        "bench_samplers.py", "--size", "3000", "--rounds", "2", "--calls", "3", "--anatomy"
+    )
+    rows = _rows(out)
+    names = {row[2] for row in rows}
+    expected = {"RandomSampler", "TopK T=1", "TopK T=2", "TopK T=3", "Interval T=2"}
+    assert expected | {"Replayed indices", "7 no-op ops"} <= names
+    assert {(row[0], row[1]) for row in rows} == {
+        (storage, n) for storage in ("tensor", "memmap") for n in ("64", "256")
+    }
+    for row in rows:
+        assert float(row[3]) > 0, row
+        if row[2] == "RandomSampler":
+            assert row[4] == "1.000", row
+
+
+@pytest.mark.parametrize(
+    ("script", "args", "first_cell"),
+    [
+        (
+            "bench_collection.py",
+            ["--rounds", "1", "--frames", "20", "--updates", "2", "env=pendulum",
+             "replay_buffer.size=1000", "optim.batch_size=8"],
+            ["raw gymnasium", "GymEnv", "+ transforms", "Collector, random",
+             "Collector, policy", "during learning"],
+        ),
+        ("bench_checkpoint_hash.py", ["--size", "2000", "--rounds", "1"], None),
+    ],
+)  # fmt: skip
+def test_benchmark_scripts_run_on_tiny_sizes(script, args, first_cell):
+    out = _bench(script, *args)
+    if first_cell is not None:
+        assert [row[0] for row in _rows(out)] == first_cell
+        assert all(float(row[1]) > 0 for row in _rows(out))
+    else:
+        assert "lazy_tensor" in out and "lazy_memmap" in out
