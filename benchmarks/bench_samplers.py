@@ -39,25 +39,26 @@ from torchrl.data import (
     RandomSampler,
     TensorDictReplayBuffer,
 )
-from torchrl.data.replay_buffers.samplers import Sampler
 
 from torchrl_select import IntervalSampler, TopKRewardSampler
 
-SAMPLERS: dict[str, Callable[[int], object]] = {
-    "RandomSampler": lambda size: RandomSampler(),
-    "TopK T=1": lambda size: TopKRewardSampler(T=1),
-    "TopK T=2": lambda size: TopKRewardSampler(T=2),
-    "TopK T=3": lambda size: TopKRewardSampler(T=3),
-    "Interval T=2": lambda size: IntervalSampler(T=2),
-    "Prioritized": lambda size: PrioritizedSampler(size, alpha=0.6, beta=0.4),
+SAMPLERS: dict[str, Callable[[int, int], object]] = {  # (stored size, batch size)
+    "RandomSampler": lambda size, n: RandomSampler(),
+    "TopK T=1": lambda size, n: TopKRewardSampler(T=1),
+    "TopK T=2": lambda size, n: TopKRewardSampler(T=2),
+    "TopK T=3": lambda size, n: TopKRewardSampler(T=3),
+    "Interval T=2": lambda size, n: IntervalSampler(T=2),
+    "Prioritized": lambda size, n: PrioritizedSampler(size, alpha=0.6, beta=0.4),
 }
 
 
-class ReplayedIndices(Sampler):
+class ReplayedIndices(RandomSampler):
     """Uniform indices drawn before the timing, handed back in turn: a sampler that costs
-    nothing, so its row is the cost of ``rb.sample()`` around its sampler."""
+    nothing, so its row is the cost of ``rb.sample()`` around its sampler. (RandomSampler gives
+    the stateless rest of the Sampler interface.)"""
 
     def __init__(self, size: int, batch_size: int, pool: int = 1024) -> None:
+        super().__init__()
         self.pool = [torch.randint(0, size, (batch_size,)) for _ in range(pool)]
         self.next = 0
 
@@ -65,21 +66,10 @@ class ReplayedIndices(Sampler):
         self.next = (self.next + 1) % len(self.pool)
         return self.pool[self.next], {}
 
-    def _empty(self) -> None: ...
-    def dumps(self, path) -> None: ...
-    def loads(self, path) -> None: ...
-    def state_dict(self) -> dict:
-        return {}
 
-    def load_state_dict(self, state_dict) -> None: ...
-
-
-class NoOpCalls(ReplayedIndices):
+class NoOpCalls(RandomSampler):
     """As many tensor calls as TopK T=2 makes, on the same sizes, with no selection: a draw of
     ``2N`` candidates, five cheap ops on them and a scalar read; returns the first ``N``."""
-
-    def __init__(self) -> None:
-        pass
 
     def sample(self, storage, batch_size: int):
         candidates = torch.randint(0, len(storage), (2 * batch_size,), generator=storage._rng)
@@ -113,10 +103,7 @@ def halfcheetah_transitions(size: int) -> TensorDict:
 
 def make_buffers(storage, size: int, batch_size: int, anatomy: bool = False) -> tuple[dict, dict]:
     buffers, skipped = {}, {}
-    makers = {name: lambda size, n, make=make: make(size) for name, make in SAMPLERS.items()}
-    if anatomy:
-        makers.update(ANATOMY)
-    for name, make in makers.items():
+    for name, make in (SAMPLERS | ANATOMY if anatomy else SAMPLERS).items():
         try:
             sampler = make(size, batch_size)
             rb = TensorDictReplayBuffer(storage=storage, sampler=sampler, batch_size=batch_size)

@@ -55,7 +55,7 @@ def test_bench_samplers_prints_every_sampler_with_random_as_the_unit():
 
 
 @pytest.mark.parametrize(
-    ("script", "args", "first_cell"),
+    ("script", "args", "row_names"),
     [
         (
             "bench_collection.py",
@@ -67,10 +67,10 @@ def test_bench_samplers_prints_every_sampler_with_random_as_the_unit():
         ("bench_checkpoint_hash.py", ["--size", "2000", "--rounds", "1"], None),
     ],
 )  # fmt: skip
-def test_benchmark_scripts_run_on_tiny_sizes(script, args, first_cell):
+def test_benchmark_scripts_run_on_tiny_sizes(script, args, row_names):
     out = _bench(script, *args)
-    if first_cell is not None:
-        assert [row[0] for row in _rows(out)] == first_cell
+    if row_names is not None:
+        assert [row[0] for row in _rows(out)] == row_names
         assert all(float(row[1]) > 0 for row in _rows(out))
     else:
         assert "lazy_tensor" in out and "lazy_memmap" in out
