@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.metadata
 import inspect
 import json
 import random
@@ -59,6 +60,8 @@ def test_writing_the_run_record_touches_no_random_stream(tmp_path):
         "total_frames": 1_000_000, "eval_episodes": 10,
     }  # fmt: skip
     assert record["machine"]["cpu_count"] >= 1 and record["software"]["packages"]["torchrl"]
+    own_version = importlib.metadata.version("torchrl_select")
+    assert record["software"]["packages"]["torchrl_select"] == own_version
     assert rundir.read_record(tmp_path) == record
 
 

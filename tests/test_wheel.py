@@ -9,6 +9,7 @@ is never on that environment's path, so what runs is the installed package.
 
 from __future__ import annotations
 
+import importlib.metadata
 import json
 import os
 import shutil
@@ -118,6 +119,9 @@ def test_installed_console_scripts_train_and_analyse_from_an_empty_directory(ins
     assert (run_dir / "ddpg_halfcheetah.log").is_file()
     hydra_yaml = (run_dir / ".hydra" / "hydra.yaml").read_text()
     assert f"path: {conf_dir}\n" in hydra_yaml  # Hydra read the installed configs
+    software = json.loads((run_dir / "run.json").read_text())["software"]
+    assert software["code"] is None  # no checkout, so no commit: the version names the code
+    assert software["packages"]["torchrl_select"] == importlib.metadata.version("torchrl_select")
 
     analysis = [str(installed / "torchrl-select-analysis"), "sweep", "outputs"]
     out = _run([*analysis, "--reps", "200", "--curve-reps", "100"], work)

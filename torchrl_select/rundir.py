@@ -68,7 +68,18 @@ ENVIRONMENT = "environment.json"  # runs exported before run.json: the exporter'
 #: What the export copies: everything but checkpoints and videos.
 EXPORTED = (HYDRA, METRICS, BATCH_REWARDS, RUN_RECORD, FINISHED, ATTEMPTS, CURVE)
 
-PACKAGES = ("torch", "torchrl", "tensordict", "gymnasium", "mujoco", "hydra-core", "numpy")
+#: Versions recorded in ``run.json``; this package's own version names the code of a wheel
+#: install, where there is no git commit to record.
+PACKAGES = (
+    "torchrl_select",
+    "torch",
+    "torchrl",
+    "tensordict",
+    "gymnasium",
+    "mujoco",
+    "hydra-core",
+    "numpy",
+)
 _ARM_BASES = {
     "RandomSampler": "uniform",
     "TopKRewardSampler": "topk",
