@@ -159,7 +159,11 @@ def main() -> None:
     )
     print("| row | ms / frame | IQR over rounds |\n|---|---|---|")
     for name, per_frame in results.items():
-        q1, _, q3 = statistics.quantiles(per_frame, n=4) if len(per_frame) > 1 else per_frame * 3
+        q1, _, q3 = (
+            statistics.quantiles(per_frame, n=4, method="inclusive")
+            if len(per_frame) > 1
+            else per_frame * 3
+        )
         print(f"| {name} | {statistics.median(per_frame):.3f} | {q1:.3f}–{q3:.3f} |")
 
 

@@ -145,7 +145,9 @@ def bench(
     out = {}
     for name, block_means in means.items():
         ratios = [m / b for m, b in zip(block_means, base, strict=True)]
-        q1, _, q3 = statistics.quantiles(ratios, n=4) if len(ratios) > 1 else ratios * 3
+        q1, _, q3 = (
+            statistics.quantiles(ratios, n=4, method="inclusive") if len(ratios) > 1 else ratios * 3
+        )
         out[name] = (statistics.median(block_means), statistics.median(ratios), q1, q3)
     return out
 
