@@ -411,6 +411,17 @@ def test_a_resume_override_equal_to_the_default_is_refused(run_copy):
     assert resume_run_config(_compose(agreeing), overrides=agreeing).optim.batch_size == 32
 
 
+def test_a_resume_preset_counts_every_key_it_pulls_in_even_the_root_defaults(run_copy):
+    # pendulum_study pulls in env=pendulum through its defaults list; env.library is
+    # "gymnasium" there and in the root default env, so only the preset's file says it.
+    edit_config(run_copy, lambda config: config["env"].update(library="gym"))
+    typed = ["experiment=pendulum_study", *SMALL[1:], f"resume={run_copy}"]  # no env=pendulum
+    with pytest.raises(ValueError, match="env.library: 'gym' in the checkpoint, 'gymnasium' asked"):
+        resume_run_config(_compose(typed), overrides=typed)
+    edit_config(run_copy, lambda config: config["env"].update(library="gymnasium"))
+    assert resume_run_config(_compose(typed), overrides=typed).env.library == "gymnasium"
+
+
 def test_the_script_refuses_a_default_valued_resume_override(checkpointed_run, tmp_path):
     args = [f"resume={checkpointed_run}", "optim.batch_size=256", "seed=0"]
     out = subprocess.run(

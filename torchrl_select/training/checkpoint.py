@@ -345,8 +345,8 @@ def _typed_keys(typed: list[str], allowed: list[str]) -> set[str]:
 
     ``key=value`` (and ``+key``, ``~key``) sets ``key``. ``group=option`` sets the group's
     node (``env``, or its ``@package``) whole, every key written in the option's file (a
-    ``_global_`` preset's keys at the root), and every key whose value the option changes
-    (composing with the option and without the group), which covers the presets it pulls in.
+    ``_global_`` preset's keys at the root) or in a config its defaults list pulls in, and
+    every key whose value the option changes (composing with the option and without the group).
     """
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -387,13 +387,18 @@ def _typed_keys(typed: list[str], allowed: list[str]) -> set[str]:
     return keys
 
 
-def _option_keys(group: str, option: str | None, package: str | None) -> set[str]:
-    """The group's package node and the keys written in ``<group>/<option>.yaml``."""
+def _option_keys(
+    group: str, option: str | None, package: str | None, _seen: frozenset[str] = frozenset()
+) -> set[str]:
+    """The group's package node, the keys written in ``<group>/<option>.yaml``, and those of
+    every config its own ``defaults`` list pulls in (``- seed_study``, ``override /network:
+    ddpg_paper``), so that a preset's key counts even where it equals the root default."""
     header = None
     written: set[str] = set()
+    included: set[str] = set()
     for conf_dir in config_dirs():
         path = conf_dir / group / f"{option}.yaml"
-        if option is None or not path.is_file():
+        if option is None or not path.is_file() or str(path) in _seen:
             continue
         lines = path.read_text(encoding="utf-8").splitlines()
         comments = takewhile(lambda x: not x.strip() or x.lstrip().startswith("#"), lines)
@@ -402,10 +407,36 @@ def _option_keys(group: str, option: str | None, package: str | None) -> set[str
         content = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
         if isinstance(content, dict):
             written = set(_flat({k: v for k, v in content.items() if k != "defaults"}))
+            for entry in content.get("defaults") or []:
+                included |= _default_entry_keys(entry, group, _seen | {str(path)})
         break
     node = package or header or group.replace("/", ".")
     node = "" if node == "_global_" else node.removeprefix("_global_.")
-    return {f"{node}.{key}" if node else key for key in written} | ({node} if node else set())
+    own = {f"{node}.{key}" if node else key for key in written} | ({node} if node else set())
+    return own | included
+
+
+def _default_entry_keys(entry: Any, group: str, seen: frozenset[str]) -> set[str]:
+    """The keys one entry of a defaults list sets, read as Hydra does: a bare name is an
+    option of the including config's own group, ``[override|optional] [/]group[@package]:
+    option`` an option of another group (``/``: from the config root)."""
+    if isinstance(entry, str):
+        return set() if entry == "_self_" else _option_keys(group, entry, None, seen)
+    if not isinstance(entry, dict) or len(entry) != 1:
+        return set()
+    ((key, option),) = entry.items()
+    words = str(key).split()
+    name, _, package_text = words[-1].partition("@")
+    package = package_text or None
+    if name.startswith("/"):
+        name = name[1:]
+    elif group:  # relative to the including config's group, as Hydra resolves it
+        name = f"{group}/{name}"
+    options = option if isinstance(option, list) else [option]
+    keys: set[str] = set()
+    for choice in options:
+        keys |= _option_keys(name, choice if isinstance(choice, str) else None, package, seen)
+    return keys
 
 
 _ABSENT = object()
