@@ -74,3 +74,10 @@ def test_benchmark_scripts_run_on_tiny_sizes(script, args, row_names):
         assert all(float(row[1]) > 0 for row in _rows(out))
     else:
         assert "lazy_tensor" in out and "lazy_memmap" in out
+
+
+@pytest.mark.slow
+def test_bench_training_prints_the_updates_per_second_of_each_variant():
+    out = _bench("bench_training.py", "--init-frames", "1000", "--learn-frames", "1000")
+    (row,) = [line.split() for line in out.splitlines() if line.startswith("  ours threads=1 ")]
+    assert float(row[2]) > 0 and "bare" in row[3], row
