@@ -22,10 +22,10 @@ import torchrl_select.training as training
 from torchrl_select.training.checkpoint import (
     checkpoint_dir,
     latest_checkpoint,
-    resume_run_config,
     truncate_metrics,
 )
 from torchrl_select.training.integrity import seal
+from torchrl_select.training.resume_config import resume_run_config
 
 ROOT = Path(__file__).resolve().parent.parent
 CONF = ROOT / "conf"

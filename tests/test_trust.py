@@ -35,7 +35,6 @@ from torchrl_select.training.checkpoint import (
     checkpoint_dir,
     find_checkpoint,
     latest_checkpoint,
-    resume_run_config,
 )
 from torchrl_select.training.integrity import (
     INTEGRITY_FILE,
@@ -44,6 +43,7 @@ from torchrl_select.training.integrity import (
     is_verified,
     seal,
 )
+from torchrl_select.training.resume_config import resume_run_config
 from torchrl_select.training.safe_state import DATA_SUFFIXES, data_checkpoint
 from torchrl_select.training.targets import TRUST_ENV, check_targets
 

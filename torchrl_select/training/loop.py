@@ -37,7 +37,6 @@ from torchrl_select.training.checkpoint import (
     AUTO_RESUME,
     RunCheckpoints,
     auto_resume_decision,
-    resume_run_config,
     set_aside_unverified,
     truncate_metrics,
 )
@@ -52,6 +51,7 @@ from torchrl_select.training.records import (
     write_finished,
     write_run_record,
 )
+from torchrl_select.training.resume_config import resume_run_config
 from torchrl_select.training.schema import validate
 from torchrl_select.training.submitit_job import stop_signals
 from torchrl_select.training.video import write_policy_video
