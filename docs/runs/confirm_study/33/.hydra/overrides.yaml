@@ -1,0 +1,6 @@
+- seed=116
+- sampler=topk2
+- experiment=confirm_study
+- logger.progress_bar=False
+- checkpoint_every=50000
+- resume=auto
