@@ -159,11 +159,7 @@ def main() -> None:
     )
     print("| row | ms / frame | IQR over rounds |\n|---|---|---|")
     for name, per_frame in results.items():
-        q1, _, q3 = (
-            statistics.quantiles(per_frame, n=4, method="inclusive")
-            if len(per_frame) > 1
-            else per_frame * 3
-        )
+        q1, q3 = np.percentile(per_frame, [25, 75])  # within the rounds, one round too
         print(f"| {name} | {statistics.median(per_frame):.3f} | {q1:.3f}–{q3:.3f} |")
 
 

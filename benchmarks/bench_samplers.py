@@ -30,6 +30,7 @@ import tempfile
 import time
 from collections.abc import Callable
 
+import numpy as np
 import torch
 from tensordict import TensorDict
 from torchrl.data import (
@@ -145,9 +146,7 @@ def bench(
     out = {}
     for name, block_means in means.items():
         ratios = [m / b for m, b in zip(block_means, base, strict=True)]
-        q1, _, q3 = (
-            statistics.quantiles(ratios, n=4, method="inclusive") if len(ratios) > 1 else ratios * 3
-        )
+        q1, q3 = np.percentile(ratios, [25, 75])  # within the rounds, one round too
         out[name] = (statistics.median(block_means), statistics.median(ratios), q1, q3)
     return out
 
