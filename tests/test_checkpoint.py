@@ -25,6 +25,7 @@ from torchrl_select.training.checkpoint import (
     truncate_metrics,
 )
 from torchrl_select.training.integrity import seal
+from torchrl_select.training.records import write_finished
 from torchrl_select.training.resume_config import resume_run_config
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -268,6 +269,34 @@ def test_truncate_metrics_drops_rows_after_the_frame(tmp_path):
     assert truncate_metrics(tmp_path, 400) == 2
     assert (scalars / "reward.csv").read_text() == "200,-1.5\n400,-1.25\n"
     assert (tmp_path / "batch_rewards.csv").read_bytes() == b"frame,r0\r\n200,1\r\n"
+
+
+def test_truncate_metrics_drops_a_last_row_cut_off_mid_write(tmp_path):
+    # A job killed while writing leaves "400,-1.2" with no newline; appending the next row
+    # would glue them ("400,-1.2600,-1.0"), so the torn row goes even at a frame kept.
+    scalars = tmp_path / "metrics" / "scalars" / "eval"
+    scalars.mkdir(parents=True)
+    (scalars / "reward.csv").write_text("200,-1.5\n400,-1.2")
+    (tmp_path / "batch_rewards.csv").write_text("frame,r0\n200,1\n400,")
+    assert truncate_metrics(tmp_path, 1000) == 2
+    assert (scalars / "reward.csv").read_text() == "200,-1.5\n"
+    assert (tmp_path / "batch_rewards.csv").read_text() == "frame,r0\n200,1\n"
+
+
+def test_finished_record_is_never_left_half_written(tmp_path, monkeypatch):
+    # A full disk or a kill while writing finished.json must not leave an empty file that
+    # later resumes and analyses trip on: the file is whole or absent.
+    def disk_full(fd):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", disk_full)
+    with pytest.raises(OSError, match="No space left"):
+        write_finished(tmp_path, 1000, 10, 1.0)
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.undo()
+    path = write_finished(tmp_path, 1000, 10, 1.0)
+    assert json.loads(path.read_text()) == {"frames": 1000, "updates": 10, "wall_time_s": 1.0}
+    assert [p.name for p in tmp_path.iterdir()] == ["finished.json"]
 
 
 def test_mid_episode_checkpoint_resumes_with_a_new_episode_and_says_so(tmp_path, caplog):

@@ -252,11 +252,28 @@ def record_from_config(
     }
 
 
-def write_record(run_dir: str | Path, record: Mapping[str, Any]) -> Path:
-    """Writes ``run.json``; returns its path."""
-    path = Path(run_dir) / RUN_RECORD
-    path.write_text(json.dumps(record, indent=1) + "\n")
+def write_atomic(path: str | Path, text: str) -> Path:
+    """Writes ``text`` to ``path`` through a temporary file in the same folder and a rename.
+
+    A run can be cut off at any moment (a killed job, a full disk): the file is then either
+    its old self or wholly new, never empty or half written.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with tmp.open("w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return path
+
+
+def write_record(run_dir: str | Path, record: Mapping[str, Any]) -> Path:
+    """Writes ``run.json`` atomically (:func:`write_atomic`); returns its path."""
+    return write_atomic(Path(run_dir) / RUN_RECORD, json.dumps(record, indent=1) + "\n")
 
 
 def read_record(run_dir: str | Path) -> dict[str, Any] | None:

@@ -311,7 +311,9 @@ def truncate_metrics(run_dir: str | Path, frame: int) -> int:
 
     TorchRL's CSV logger appends, so without this a resumed run would log the frames between
     its checkpoint and the interruption twice. Covers ``metrics/scalars/**/*.csv``
-    (``step,value``) and ``batch_rewards.csv`` (a header, then ``frame,...``).
+    (``step,value``) and ``batch_rewards.csv`` (a header, then ``frame,...``). A last row
+    without its newline was cut off mid-write (a killed job): it is dropped too, or the next
+    row would be appended onto it.
     """
     run_dir = Path(run_dir)
     dropped = 0
@@ -322,10 +324,14 @@ def truncate_metrics(run_dir: str | Path, frame: int) -> int:
             continue
         lines = path.read_bytes().splitlines(keepends=True)  # keep the bytes as written
         head, body = (lines[:1], lines[1:]) if has_header else ([], lines)
-        keep = [line for line in body if line.strip() and _step(line) <= frame]
+        keep = [line for line in body if _whole(line) and _step(line) <= frame]
         dropped += len(body) - len(keep)
         path.write_bytes(b"".join(head + keep))
     return dropped
+
+
+def _whole(line: bytes) -> bool:
+    return line.endswith(b"\n") and bool(line.strip())
 
 
 def _step(line: bytes) -> int:

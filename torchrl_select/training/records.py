@@ -215,11 +215,9 @@ def write_run_record(run_dir: str | Path, cfg: DictConfig) -> Path:
 
 
 def write_finished(run_dir: str | Path, frames: int, updates: int, wall_time_s: float) -> Path:
-    """Writes ``finished.json``; call it as the very last step of a completed run."""
-    path = Path(run_dir) / rundir.FINISHED
+    """Writes ``finished.json`` atomically; call it as the very last step of a completed run."""
     payload = {"frames": frames, "updates": updates, "wall_time_s": round(wall_time_s, 3)}
-    path.write_text(json.dumps(payload) + "\n")
-    return path
+    return rundir.write_atomic(Path(run_dir) / rundir.FINISHED, json.dumps(payload) + "\n")
 
 
 def log_attempt(run_dir: str | Path, event: str, frame: int, **details: object) -> Path:
