@@ -77,6 +77,46 @@ def test_confirm_study_jobs_are_seed_study_jobs(arm, seed):
     assert confirm == compose(["experiment=seed_study", *job])
 
 
+SOTA_STUDY_BUDGET = [
+    "collector.total_frames=100000",
+    "logger.eval_iter=5000",
+    "logger.eval_episodes=10",
+    "checkpoint_every=25000",
+]
+
+
+def test_sota_study_runs_both_arms_of_each_cell_side_by_side_seed_slowest():
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    cfg = compose(["experiment=sota_study"], hydra=True)
+    sweeper = cfg.hydra.sweeper
+    (seeds,) = OverridesParser.create().parse_overrides([f"seed={sweeper.params.seed}"])
+    assert list(seeds.sweep_iterator()) == list(range(200, 206))  # no seed of earlier studies
+    assert list(sweeper.params) == ["seed", "algo", "env", "sampler"]  # job n: seed 200 + n // 12
+    assert sweeper.params.algo.split(",") == ["td3", "sac"]
+    assert sweeper.params.env.split(",") == ["halfcheetah", "hopper", "walker2d"]
+    assert sweeper.params.sampler.split(",") == CONFIRM_ARMS
+    assert sweeper.max_batch_size == 2  # the two arms of one cell together
+    assert cfg.hydra.sweep.dir == "multirun/sota_study/main"
+
+
+@pytest.mark.parametrize("arm", CONFIRM_ARMS)
+@pytest.mark.parametrize("env", ["halfcheetah", "hopper", "walker2d"])
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_sota_study_jobs_are_the_primary_td3_and_sac_configs(algo, env, arm):
+    # The pre-registration: each job is `--config-name td3|sac` with only the env, the arm,
+    # the seed and the preset's budget, eval cadence and checkpoints set.
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    job = [f"env={env}", f"sampler={arm}", "seed=203"]
+    study = compose(["experiment=sota_study", f"algo={algo}", *job])
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        primary = hydra_compose(algo, overrides=[*job, *SOTA_STUDY_BUDGET])
+    assert study == primary
+    assert study.optim.batch_size == 256 and study.collector.init_random_frames == 25_000
+
+
 @pytest.mark.parametrize("arm", ARMS)
 def test_each_seed_study_arm_is_ddpg_with_the_seed_report_settings(arm):
     cfg = compose(["experiment=seed_study", f"sampler={arm}"])
