@@ -271,16 +271,20 @@ def test_a_relaunched_sweep_with_resume_auto_continues_where_it_stopped(tmp_path
 
 
 @pytest.mark.slow
-def test_a_cut_off_job_of_a_preset_sweep_resumes_with_resume_auto(tmp_path):
+@pytest.mark.parametrize(
+    "job",
+    [["experiment=confirm_study", "seed=100", "sampler=topk2"],
+     ["experiment=sota_study", "seed=200", "algo=sac", "env=pendulum", "sampler=topk2"]],
+    ids=["confirm_study", "sota_study"],
+)  # fmt: skip
+def test_a_cut_off_job_of_a_preset_sweep_resumes_with_resume_auto(tmp_path, job):
     # The preset's groups leave out keys the plain config has (exploration, network): the
     # resume check must not report a key that neither the checkpoint nor the request holds.
     # (The study's pinned commit 006ed2b did: docs/runs/confirm_study/RUNS.md, period 2.)
     sweep = tmp_path / "multirun"
     args = [
         "-m",
-        "experiment=confirm_study",
-        "seed=100",
-        "sampler=topk2",
+        *job,
         *TINY_PENDULUM,
         "checkpoint_every=200",
         f"hydra.sweep.dir={sweep}",
