@@ -6,8 +6,12 @@ curve is that constant and every expected p-value can be computed independently 
 
 from __future__ import annotations
 
+import itertools
+import os
 import re
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +29,13 @@ from torchrl_select.analysis.confirm import (
     simulate_design,
 )
 from torchrl_select.analysis.results import write_results
+from torchrl_select.analysis.stopping import (
+    inflation,
+    margin,
+    simulate_stopped,
+    smallest_stopping_u,
+    u_tail,
+)
 
 STUDY = ROOT / "docs" / "runs" / "confirm_study"
 FRAMES = list(range(10_000, 200_001, 10_000))
@@ -129,6 +140,70 @@ def test_simulation_holds_its_level_and_finds_the_preregistered_power():
     assert null < 0.06 and 0.79 < power < 0.86  # power_simulation.txt: 0.044 and 0.826
 
 
+# --------------------------------------------------------------------------- the stop
+
+
+@pytest.mark.parametrize("m, n", [(1, 1), (2, 3), (4, 4), (5, 3)])
+def test_u_tail_counts_every_split_of_the_ranks(m, n):
+    counts = np.zeros(m * n + 1)
+    for ranks in itertools.combinations(range(m + n), m):  # A's ranks among all m + n values
+        counts[sum(ranks) - m * (m - 1) // 2] += 1  # U = rank sum - its minimum
+    expected = counts[::-1].cumsum()[::-1] / counts.sum()
+    assert u_tail(m, n) == pytest.approx(expected, abs=1e-15)
+
+
+def _with_u(u: int, n: int = 17) -> tuple[np.ndarray, np.ndarray]:
+    """n scores against n whose Mann-Whitney U is ``u``: A's i-th value beats ``k_i`` of B's."""
+    k = np.full(n, u // n) + (np.arange(n) < u % n)
+    return k - 0.5, np.arange(n, dtype=float)
+
+
+def test_smallest_stopping_u_at_17_against_17_is_where_scipys_exact_p_drops_below_0_0056():
+    tail = u_tail(17, 17)
+    for u in (216, 217, 218, 219):
+        a, b = _with_u(u)
+        scipy_p = stats.mannwhitneyu(a, b, alternative="greater", method="exact")
+        assert scipy_p.statistic == u and tail[u] == pytest.approx(scipy_p.pvalue, rel=1e-12)
+    print(f"U=217: p {tail[217]:.5f}, U=218: p {tail[218]:.5f}")
+    assert smallest_stopping_u(17, 17, DESIGN.interim_p) == 218
+    m = margin(*_with_u(220), DESIGN.interim_p)
+    assert (m.u, m.u_stop, m.pairs) == (220, 218, 289) and m.p_below >= DESIGN.interim_p > m.p
+
+
+def test_stopped_trials_overstate_a_small_effect_and_not_a_large_one():
+    spreads, level = (1.0, 1.0), DESIGN.interim_p
+    null = simulate_stopped(0.0, spreads, n=17, level=level, replicates=40_000, rng=1)
+    small = simulate_stopped(0.3, spreads, n=17, level=level, replicates=40_000, rng=1)
+    large = simulate_stopped(3.0, spreads, n=17, level=level, replicates=4_000, rng=1)
+    print(
+        f"stopped: {null.stopped} with no effect (mean difference "
+        f"{null.reported_difference:.2f}); x{small.ratio:.2f} at 0.3 SD, x{large.ratio:.3f} "
+        f"at 3 SD ({large.stop_rate:.3f} stop)"
+    )
+    assert 0.002 < null.stop_rate < 0.01 and null.reported_difference > 0.5
+    assert null.reported_poi >= 218 / 289 and small.reported_poi >= 218 / 289
+    assert small.ratio > 2 and large.stop_rate == 1.0 and large.ratio == pytest.approx(1, abs=0.02)
+    again = simulate_stopped(0.3, spreads, n=17, level=level, replicates=40_000, rng=1)
+    assert again == small  # seeded
+
+
+def test_inflation_rows_run_from_no_effect_to_twice_the_observed_one():
+    a, b = np.arange(17.0) + 5, np.arange(17.0)
+    rows = inflation(a, b, level=DESIGN.interim_p, assumed_poi=0.68, replicates=2_000)
+    labels = [label for label, _ in rows]
+    assert labels[0] == "none" and labels[-1] == "2 × observed" and "observed" in labels
+    assert [r.difference for _, r in rows] == sorted(r.difference for _, r in rows)
+    assert dict(rows)["observed"].difference == pytest.approx(5.0)
+
+
+def test_stopping_simulation_txt_is_what_its_script_prints():
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    script = STUDY / "stopping_simulation.py"
+    out = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True,
+                         check=True).stdout  # fmt: skip
+    assert out == (STUDY / "stopping_simulation.txt").read_text()
+
+
 # --------------------------------------------------------------------------- the section
 
 
@@ -147,6 +222,12 @@ def test_interim_look_stops_for_efficacy_on_a_large_effect(tmp_path):
     assert p < DESIGN.interim_p
     assert "**stopped for efficacy**" in text and "**Verdict: holds.**" in text
     assert f"p = {p:.1e}" in text and "17 seeds per arm" in text  # p < 0.001 here
+    u = stats.mannwhitneyu(a, b, alternative="greater").statistic
+    assert f"in which topk2 scored above uniform) is {u:g}, and the smallest U that stops at 17 " \
+        "against 17 is 218" in text  # fmt: skip
+    assert "| true effect | true mean difference |" in text
+    reading = "there is an effect; its size is not estimated well by a stopped trial."
+    assert f"**Reading:** {reading}" in text
     assert (tmp_path / "out" / "learning_curves.png").is_file()
 
 
@@ -154,6 +235,7 @@ def test_interim_look_without_a_stop_shows_nothing_more_until_the_end(tmp_path):
     text = _section(tmp_path, _areas(25, lead=0, rng=3))
     assert "not stopped for efficacy" in text and "No verdict yet" in text
     assert "Verdict" not in text and "median topk2" not in text  # no table between the looks
+    assert "stopping margin" not in text and "Reading" not in text
 
 
 def test_final_test_with_no_effect_is_not_shown(tmp_path):

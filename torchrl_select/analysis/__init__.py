@@ -1,5 +1,6 @@
 """Analysis of runs: :mod:`.model` (data), :mod:`.runs` (reading), :mod:`.stats`, :mod:`.sweep`
-(computing), :mod:`.report` (a sweep's files), :mod:`.results` (RESULTS.md), :mod:`.confirm`."""
+(computing), :mod:`.report` (a sweep's files), :mod:`.results` (RESULTS.md), :mod:`.confirm`
+(a pre-registered study) and :mod:`.stopping` (what its stop at an interim look can tell)."""
 
 from .model import Analysis, Comparison, Group, GroupSummary, Run, Settings
 from .report import write_sweep

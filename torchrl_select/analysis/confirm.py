@@ -1,7 +1,8 @@
 """The pre-registered analysis of a study holding ``PREREGISTRATION.md`` (figures in
 ``design.yaml``): :func:`confirmatory_section` shows the stage its runs reached, never more:
 the progress only before the interim look (no peeking), then the interim test (and, if it
-stopped the study, the verdict), with every seed the final test and figures.
+stopped the study, the verdict with what a stop can tell: its margin and the simulated
+inflation, :mod:`.stopping`), with every seed the final test and figures.
 
 Examples:
     >>> design = Design(seeds=tuple(range(100, 134)), interim_seeds=17)
@@ -19,6 +20,7 @@ import yaml
 from scipy import stats
 
 from . import stats as ours
+from . import stopping
 from .model import Group, Run, Settings
 from .report import markdown_table, plot_learning_curves, read_template
 from .runs import load_runs
@@ -156,6 +158,31 @@ def _by_arm(study_dir: Path, design: Design) -> tuple[dict[str, dict[int, Run]],
     return by_arm, len(skipped)
 
 
+def interim_areas(study_dir: Path | str) -> tuple[np.ndarray, np.ndarray]:
+    """The primary score (area) of arms A and B over the interim look's seeds, in seed order."""
+    design = Design.load(Path(study_dir) / DESIGN)
+    runs, _ = _by_arm(Path(study_dir), design)
+    seeds = list(design.seeds[: design.interim_seeds])
+    if missing := [(arm, s) for arm in design.arms for s in seeds if s not in runs[arm]]:
+        raise ValueError(f"{study_dir}: the interim look's runs are not all in: missing {missing}.")
+    scores = _scores(runs, seeds, design)
+    return scores[design.higher]["area"], scores[design.lower]["area"]
+
+
+def _stop(a: np.ndarray, b: np.ndarray, design: Design) -> dict[str, str]:
+    """The words of a stop at the interim look: its margin and the simulated inflation."""
+    m = stopping.margin(a, b, design.interim_p)
+    rows = stopping.inflation(a, b, level=design.interim_p, assumed_poi=design.assumed_poi)
+    edge = (": the study stopped at the smallest U that could stop it" if m.u <= m.u_stop
+            else f"; the observed U lies {m.u - m.u_stop:g} above it")  # fmt: skip
+    return {"u": f"{m.u:g}", "pairs": str(m.pairs), "u_stop": str(m.u_stop),
+            "p_stop": f"{m.p_stop:.5f}", "u_below": str(m.u_stop - 1),
+            "p_below": f"{m.p_below:.5f}", "edge": edge, "poi_stop": f"{m.u_stop / m.pairs:.3f}",
+            "sd_higher": f"{np.std(a, ddof=1):.0f}", "sd_lower": f"{np.std(b, ddof=1):.0f}",
+            "replicates": f"{stopping.REPLICATES:,}",
+            "inflation": stopping.inflation_table(rows)}  # fmt: skip
+
+
 def _fmt_p(p: float) -> str:
     if p < 0.001:
         return f"{p:.1e}"
@@ -252,6 +279,9 @@ def confirmatory_section(
     c = compare(*(scores[arm]["area"] for arm in design.arms), reps=reps, seed=seed)
     power = simulate_design(design, len(design.seeds), design.assumed_poi, rng=0)["reject"]
     _curves(runs, tested, design, out)
-    return lines + say("verdict", "final", "reruns", p=_fmt_p(c.rank_p), method=c.rank_method,
-                       n=len(tested), table=_table(scores, design, reps, seed),
-                       power=f"{power:.2f}", **_verdict(c, design, stopped))  # fmt: skip
+    lines += say("verdict", p=_fmt_p(c.rank_p), method=c.rank_method, n=len(tested),
+                 **_verdict(c, design, stopped))  # fmt: skip
+    if stopped:
+        lines += say("stop", **_stop(*(early[arm]["area"] for arm in design.arms), design))
+    return lines + say("final", "reruns", table=_table(scores, design, reps, seed),
+                       power=f"{power:.2f}")  # fmt: skip
