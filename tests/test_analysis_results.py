@@ -201,5 +201,8 @@ def test_results_md_names_each_machine_with_its_number_of_runs(tmp_path):
         record["software"]["code"] = f"commit {job}"  # the code does not split a machine
         rundir.write_record(study / str(job), record)
     text = write_results(runs, out, reps=100).read_text()
-    assert "Machine of 3 runs: cpu A (2 cores)" in text
-    assert "Machine of 1 run: cpu B (2 cores)" in text
+    assert "Machine of 3 runs: cpu A (2 cores)" in text and "(seed_study 3)." in text
+    assert "Machine of 1 run: cpu B (2 cores)" in text and "(seed_study 1)." in text
+    # each group's host CPUs: uniform is jobs 0 and 2, top-k jobs 1 and 3
+    assert "| DDPG · uniform | 0, 1 | 3,000 | 0 min | cpu A (2) |" in text
+    assert "| DDPG · top-k T=2 | 0, 1 | 3,000 | 0 min | cpu A (1), cpu B (1) |" in text

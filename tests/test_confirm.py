@@ -270,4 +270,6 @@ def test_the_results_page_puts_the_confirmatory_section_first_and_analyses_it_al
     text = write_results(runs, out, reps=200, curve_reps=20).read_text()
     assert text.index("## Confirmatory study") < text.index("## What ran")
     assert "### confirm_study" not in text  # never in the pilot's claims table
+    assert "| confirm_study | DDPG · uniform | 100, 101, 102 | 200,000 |" in text  # in What ran
+    assert "| fake cpu (3) |" in text and "(confirm_study 6)." in text  # its hosts
     assert not (out / "results" / "confirm_study" / "table.md").exists()

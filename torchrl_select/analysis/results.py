@@ -13,8 +13,9 @@ import numpy as np
 import yaml
 
 from .confirm import PREREGISTRATION, confirmatory_section
-from .model import Analysis, Comparison
+from .model import Analysis, Comparison, Group, Run, SkippedRun
 from .report import format_poi, markdown_table, read_template, write_sweep
+from .runs import group_runs, load_runs
 from .sweep import NoUsableRunsError, analyse, compare
 
 SCORES = {"auc": "area under the curve", "final": "return", "batch_median": "median batch |reward|"}
@@ -108,36 +109,65 @@ def claims_table(tests: list[ClaimTest]) -> str:
     return markdown_table(header, rows)
 
 
-def _what_ran(studies: dict[str, Analysis], out: Path) -> list[str]:
-    """The runs of every study, its command and skipped runs, and the machines."""
-    rows, lines, machines = [], [], Counter()
-    for name, analysis in studies.items():
-        for s in analysis.summaries:
-            walls = [r.finished.get("wall_time_s") for r in s.group.runs]
+@dataclass(frozen=True)
+class StudyRuns:
+    """What ran in one study, however it is analysed: its root, groups and skipped runs."""
+
+    root: Path
+    groups: list[Group]
+    skipped: list[SkippedRun]
+
+    @classmethod
+    def of(cls, analysis: Analysis) -> "StudyRuns":
+        return cls(analysis.root, [s.group for s in analysis.summaries], analysis.skipped)
+
+    @classmethod
+    def load(cls, root: Path) -> "StudyRuns":
+        runs, skipped = load_runs(root)
+        return cls(root, group_runs(runs), skipped)
+
+
+def _hosts(runs: list[Run]) -> str:
+    """The CPU kinds a group ran on, with their run counts: ``AMD EPYC (17)``."""
+    cpus = Counter(r.record["machine"].get("cpu") or "not recorded" for r in runs)
+    return ", ".join(f"{cpu} ({n})" for cpu, n in sorted(cpus.items()))
+
+
+def _what_ran(studies: dict[str, StudyRuns], out: Path) -> list[str]:
+    """The runs of every study, its host CPUs, its command and skipped runs, and the machines."""
+    rows, lines, machines = [], [], {}
+    for name, study in studies.items():
+        for g in study.groups:
+            walls = [r.finished.get("wall_time_s") for r in g.runs]
             walls = [w for w in walls if isinstance(w, int | float)]
-            seeds = ", ".join(sorted((str(r.seed) for r in s.group.runs), key=str))
+            seeds = ", ".join(sorted((str(r.seed) for r in g.runs), key=str))
             wall = f"{np.median(walls) / 60:.0f} min" if walls else "-"
-            rows.append([name, s.group.label, seeds, f"{int(s.frames[-1]):,}", wall])
-            for r in s.group.runs:  # a machine and its software, whatever code they ran
+            frames = min(int(r.frames[-1]) for r in g.runs)  # the range every seed covers
+            rows.append([name, g.label, seeds, f"{frames:,}", wall, _hosts(g.runs)])
+            for r in g.runs:  # a machine and its software, whatever code they ran
                 if r.record["machine"].get("cpu") is not None:
                     software = {**r.record["software"], "code": None}
-                    machines[json.dumps([r.record["machine"], software])] += 1
-        skipped = ", ".join(f"`{os.path.relpath(s.path, out)}`" for s in analysis.skipped)
+                    key = json.dumps([r.record["machine"], software])
+                    machines.setdefault(key, Counter())[name] += 1
+        skipped = ", ".join(f"`{os.path.relpath(s.path, out)}`" for s in study.skipped)
         skipped = skipped or "none"
-        hydra = yaml.safe_load((analysis.root / "multirun.yaml").read_text()) or {}
+        hydra = yaml.safe_load((study.root / "multirun.yaml").read_text()) or {}
         overrides = hydra.get("hydra", {}).get("overrides", {})
         words = (overrides.get("task") or []) + (overrides.get("hydra") or [])
         if words := [w for w in words if w != "hydra.mode=MULTIRUN"]:
             lines += [f"{name}: `python examples/ddpg_halfcheetah.py -m {' '.join(words)}`", ""]
         lines += [f"{name} skipped runs (unfinished or unusable): {skipped}", ""]
-    for text, n in machines.items():
+    for text, per_study in machines.items():
         machine, software = json.loads(text)
         pkgs = ", ".join(f"{k} {v}" for k, v in (software["packages"] or {}).items() if v)
         where = f"{machine['cpu']} ({machine['cpu_count']} cores), {machine['platform']}"
+        n = sum(per_study.values())
         runs = f"{n} run{'s' * (n != 1)}"
-        lines += [f"Machine of {runs}: {where}, Python {software['python']}; {pkgs}.", ""]
-    header = ["study", "group", "seeds", "frames", "wall time per run (median)"]
-    return [markdown_table(header, rows), "", *lines]
+        of = ", ".join(f"{study} {k}" for study, k in sorted(per_study.items()))
+        lines += [f"Machine of {runs}: {where}, Python {software['python']}; {pkgs} ({of}).", ""]
+    header = ["study", "group", "seeds", "frames", "wall time per run (median)", "host CPU (runs)"]
+    note = "A resumed run's wall time is its last leg's (`finished.json`)."
+    return [markdown_table(header, rows), "", note, "", *lines]
 
 
 def write_results(
@@ -153,9 +183,11 @@ def write_results(
         if (study / PREREGISTRATION).is_file():  # its own pre-registered analysis, only
             section = confirmatory_section(study, results / study.name, reps=reps, seed=seed)
             blocks["confirmatory"] += section
+            studies[study.name] = StudyRuns.load(study)
             continue
         try:
-            studies[study.name] = a = analyse(study, reps=reps, curve_reps=curve_reps, seed=seed)
+            a = analyse(study, reps=reps, curve_reps=curve_reps, seed=seed)
+            studies[study.name] = StudyRuns.of(a)
         except NoUsableRunsError as err:
             print(f"skipped study {study.name}: {err}", file=sys.stderr)
             continue
@@ -167,7 +199,7 @@ def write_results(
             name=study.name, episodes="/".join(sorted(episodes)),
             table=files["table.md"].read_text().strip(),
             histogram=histogram if "batch_reward_hist.png" in files else ""))  # fmt: skip
-    if not studies and not blocks["confirmatory"]:
+    if not studies:
         raise NoUsableRunsError(f"no study below {runs} has a finished run")
     found = [(n, alt) for n, alt in RENDERS if (results / f"{n}.png").is_file()]
     images = "\n".join(f"![{alt}](results/{n}.png)\n" for n, alt in found)
