@@ -16,6 +16,7 @@ from .confirm import PREREGISTRATION, confirmatory_section
 from .model import Analysis, Comparison, Group, Run, SkippedRun
 from .report import format_poi, markdown_table, read_template, write_sweep
 from .runs import group_runs, load_runs
+from .stratified_study import is_stratified, stratified_section
 from .sweep import NoUsableRunsError, analyse, compare
 
 SCORES = {"auc": "area under the curve", "final": "return", "batch_median": "median batch |reward|"}
@@ -181,7 +182,8 @@ def write_results(
     studies = {}
     for study in sorted(p for p in runs.iterdir() if (p / "multirun.yaml").is_file()):
         if (study / PREREGISTRATION).is_file():  # its own pre-registered analysis, only
-            section = confirmatory_section(study, results / study.name, reps=reps, seed=seed)
+            pre_registered = stratified_section if is_stratified(study) else confirmatory_section
+            section = pre_registered(study, results / study.name, reps=reps, seed=seed)
             blocks["confirmatory"] += section
             studies[study.name] = StudyRuns.load(study)
             continue
