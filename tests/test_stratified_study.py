@@ -50,7 +50,7 @@ def fabricate(root: Path, areas: dict) -> Path:
             write_run(root / f"{job}-{seed}", seed=seed, sampler=arm, algo=algorithm,
                       env_name=env, frames=FRAMES, returns=[area] * len(FRAMES))  # fmt: skip
     (root / "multirun.yaml").write_text("hydra: {}\n")
-    for name in ("PREREGISTRATION.md", "design.yaml", "RUNS.md"):
+    for name in ("PREREGISTRATION.md", "design.yaml", "RUNS.md", "published_baselines.csv"):
         shutil.copy(STUDY / name, root / name)
     return root
 
@@ -112,6 +112,8 @@ def test_final_test_gives_the_direction_of_a_clear_effect(tmp_path, lead, verdic
     assert f"**Verdict: {verdict}.**" in text and "6 seeds per arm per cell" in text
     assert f"p = {p:.1e}" in text or f"p = {p:.3f}" in text
     assert "| TD3, HalfCheetah-v5 | 6, 6 |" in text and "| SAC, Walker2d-v5 | 6, 6 |" in text
+    assert "| HalfCheetah-v5 | TD3 paper (v1), 10 seeds | 100000 | 5514 ± 584 |" in text
+    assert "| Hopper-v5 | ours, SAC uniform, 6 seeds | 100000 |" in text
 
 
 def test_the_results_page_runs_the_study_alone_next_to_the_confirmatory_one(tmp_path):

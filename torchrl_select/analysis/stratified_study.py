@@ -29,6 +29,7 @@ from .stratified import pooled_poi_ci, stratified_rank_test
 from .sweep import summarise_group
 
 DESIGN = "design.yaml"
+PUBLISHED = "published_baselines.csv"  # env,source,frames,mean,std,seeds
 Cell = tuple[str, str]  # (algorithm, env id)
 
 
@@ -150,6 +151,27 @@ def _cell_table(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...], re
     return markdown_table(header, rows)
 
 
+def _baseline_table(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...],
+                    published: Path) -> str:  # fmt: skip
+    """Our uniform arms beside published curves at the same frame counts (mean ± SD)."""
+    rows = []
+    for line in published.read_text().splitlines()[1:]:
+        env, source, frames, mean, sd, n = line.split(",")
+        rows.append([env, f"{source}, {n} seeds", frames, f"{float(mean):.0f} ± {float(sd):.0f}"])
+    for algorithm, env in design.cells:
+        members = [runs[(algorithm, env, design.lower)][s] for s in seeds]
+        at = {f"{f}": [float(np.interp(f, r.frames, r.returns)) for r in members]
+              for f in (50_000, design.budget)}  # fmt: skip
+        at[f"area {design.area_frames[0]}-{design.area_frames[1]}"] = [
+            _area(r, design.area_frames) for r in members]  # fmt: skip
+        for frames, values in at.items():
+            source = f"ours, {algorithm.upper()} {design.lower}, {len(values)} seeds"
+            spread = f"{np.mean(values):.0f} ± {np.std(values, ddof=1):.0f}"
+            rows.append([env, source, frames, spread])
+    rows.sort(key=lambda row: (row[0], row[2], row[1]))
+    return markdown_table(["env", "source", "frames", "eval return, mean ± SD"], rows)
+
+
 def _curves(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...], out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     summaries = []
@@ -201,7 +223,10 @@ def stratified_section(
     low, high = pooled_poi_ci(cells, reps=reps, rng=seed)
     verdict = _verdict(result.p_two_sided, result.poi, design)
     _curves(runs, design, tested, out)
-    return lines + say("verdict", "final", "reruns", verdict=verdict, n=len(tested),
+    published = study_dir / PUBLISHED
+    baselines = _baseline_table(runs, design, tested, published) if published.is_file() else ""
+    return lines + say("verdict", "final", "reruns", baselines=baselines, verdict=verdict,
+                       n=len(tested),
                        p=_fmt_p(result.p_two_sided), method=result.method,
                        poi=f"{result.poi:.2f}", poi_low=f"{low:.2f}", poi_high=f"{high:.2f}",
                        table=_cell_table(runs, design, tested, reps, seed))  # fmt: skip
