@@ -38,11 +38,17 @@ OURS_VARIANTS = {
     "threads=1": ["threads=1"],
     "threads=2": ["threads=2"],
     "threads=1,compile": ["threads=1", "compile=true"],
+    # a GPU host (benchmarks/gpu_check.sh): networks on CUDA, the replay storage on the CPU
+    "cuda": ["device=cuda", "threads=1"],
+    "cuda,compile": ["device=cuda", "threads=1", "compile=true"],
+    "cuda,topk2": ["device=cuda", "threads=1", "sampler=topk2"],
 }
 SOTA_VARIANTS = {
     "shipped (2 threads)": ({}, []),
     "1 thread": ({"OMP_NUM_THREADS": "1"}, []),
     "1 thread + compile": ({"OMP_NUM_THREADS": "1"}, ["compile.compile=True"]),
+    "as shipped": ({}, []),  # on a GPU host: the networks on CUDA, as the script picks them
+    "as shipped + compile": ({}, ["compile.compile=True"]),
 }
 SOTA_ARGS = [
     "env.name=HalfCheetah-v5",

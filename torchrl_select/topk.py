@@ -41,8 +41,12 @@ def draw_uniform(storage: Storage, count: int, filled: int) -> Index:
     wrapper costs about 13 µs per call on this CPU: 4 % of a whole ``rb.sample()`` at N=256.
     """
     if storage.ndim == 1:
-        device = getattr(storage, "device", None)
-        return torch.randint(0, filled, (count,), generator=storage._rng, device=device)
+        device, rng = getattr(storage, "device", None), storage._rng
+        if rng is not None and isinstance(device, torch.device) and rng.device != device:
+            # a seeded CPU generator beside a CUDA storage (or the reverse): torch draws only on
+            # the generator's device, so draw there and move the indices
+            return torch.randint(0, filled, (count,), generator=rng, device=rng.device).to(device)
+        return torch.randint(0, filled, (count,), generator=rng, device=device)
     return storage._rand_given_ndim(count)
 
 
