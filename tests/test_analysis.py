@@ -186,7 +186,7 @@ def test_bad_runs_are_skipped_listed_and_never_averaged_in(tmp_path):
         "unreadable_record": reasons["unreadable_record"],
     }
     assert reasons["broken_finished"].startswith("finished.json unreadable")
-    assert reasons["unreadable_record"].startswith("no readable run.json")
+    assert reasons["unreadable_record"] == "run.json has no 'run' object"
     uni = by_label(analysis)["DDPG · uniform"]
     assert uni.n_seeds == 3 and uni.final[0] == pytest.approx(-399.0)
     summary = write_sweep(analysis, tmp_path / "out")["summary.md"].read_text()

@@ -1,19 +1,57 @@
 """``python -m torchrl_select.analysis {sweep,export,results,migrate}``; the old spellings
-(``... DIR``, ``python -m torchrl_select.analysis.export`` and ``.results``) still work."""
+(``... DIR``, ``python -m torchrl_select.analysis.export`` and ``.results``) still work. The
+commands' modules import :mod:`.command`, never this one: imports run one way."""
 
 import argparse
 import os
 import sys
 from collections.abc import Sequence
 
-from .export import export_runs
+from . import export, results
+from .command import run
+from .model import count_skipped
 from .report import write_sweep
-from .results import write_results
 from .runs import migrate
-from .sweep import NoUsableRunsError, analyse
+from .sweep import analyse
 
-COMMANDS = ("sweep", "export", "results", "migrate")
 CONSOLE_SCRIPT = "torchrl-select-analysis"  # pyproject.toml's [project.scripts]
+
+
+def _sweep_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("runs_dir", help="a Hydra multirun directory, or any directory of runs")
+    parser.add_argument("--out", help="output directory (default: RUNS_DIR/analysis)")
+    parser.add_argument("--threshold", type=float, help="return to reach (default: the env's)")
+    parser.add_argument("--curve-reps", type=int, default=2_000, help="replicates of the bands")
+    parser.add_argument("--confidence", type=float, default=0.95, help="interval size (0.95)")
+    parser.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
+    parser.add_argument("--seed", type=int, default=0, help="bootstrap seed (0)")
+
+
+def _sweep(args: argparse.Namespace) -> list[str]:
+    keys = ("threshold", "reps", "curve_reps", "confidence", "seed")
+    analysis = analyse(args.runs_dir, **{k: getattr(args, k) for k in keys})
+    summary = write_sweep(analysis, args.out or analysis.root / "analysis")["summary.md"]
+    n_runs, skipped = sum(s.n_seeds for s in analysis.summaries), analysis.skipped
+    done = f"{n_runs} runs in {len(analysis.summaries)} group(s), {count_skipped(skipped)}"
+    return [f"{done}; wrote {summary}", *(f"  skipped {s.path}: {s.reason}" for s in skipped)]
+
+
+def _migrate_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("runs_dir", help="a directory of runs, e.g. docs")
+
+
+def _migrate(args: argparse.Namespace) -> list[str]:
+    written = migrate(args.runs_dir)
+    return [f"wrote {len(written)} run.json file(s)", *(f"  {path}" for path in written)]
+
+
+#: Each command: ``(help, add its arguments, run it)``.
+COMMANDS = {
+    "sweep": ("analyse a Hydra sweep, or any tree of runs", _sweep_arguments, _sweep),
+    "export": (export.HELP, export.add_arguments, export.command),
+    "results": (results.HELP, results.add_arguments, results.command),
+    "migrate": ("write run.json where a run has none", _migrate_arguments, _migrate),
+}
 
 
 def _program_name() -> str:
@@ -26,42 +64,9 @@ def build_parser() -> argparse.ArgumentParser:
     """The parser of every subcommand (``sweep DIR`` is also ``DIR``: see :func:`main`)."""
     parser = argparse.ArgumentParser(prog=_program_name())
     commands = parser.add_subparsers(dest="command", required=True)
-    sweep = commands.add_parser("sweep", help="analyse a Hydra sweep, or any tree of runs")
-    sweep.add_argument("runs_dir", help="a Hydra multirun directory, or any directory of runs")
-    sweep.add_argument("--out", help="output directory (default: RUNS_DIR/analysis)")
-    sweep.add_argument("--threshold", type=float, help="return to reach (default: the env's)")
-    sweep.add_argument("--curve-reps", type=int, default=2_000, help="replicates of the bands")
-    sweep.add_argument("--confidence", type=float, default=0.95, help="interval size (0.95)")
-    export = commands.add_parser("export", help="copy the small files of finished runs")
-    export.add_argument("source", help="a Hydra sweep directory")
-    export.add_argument("target", help="where the small files go (e.g. docs/runs/<study>)")
-    results = commands.add_parser("results", help="docs/runs/<study>/ -> docs/RESULTS.md")
-    results.add_argument("--runs", default="docs/runs", help="one directory per study")
-    results.add_argument("--out", default="docs", help="where RESULTS.md and results/ go")
-    for command in (sweep, results):
-        command.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
-        command.add_argument("--seed", type=int, default=0, help="bootstrap seed (0)")
-    migrate_ = commands.add_parser("migrate", help="write run.json where a run has none")
-    migrate_.add_argument("runs_dir", help="a directory of runs, e.g. docs")
+    for name, (text, add_arguments, _) in COMMANDS.items():
+        add_arguments(commands.add_parser(name, help=text))
     return parser
-
-
-def _run(args: argparse.Namespace) -> list[str]:
-    if args.command == "sweep":
-        keys = ("threshold", "reps", "curve_reps", "confidence", "seed")
-        analysis = analyse(args.runs_dir, **{k: getattr(args, k) for k in keys})
-        summary = write_sweep(analysis, args.out or analysis.root / "analysis")["summary.md"]
-        n_runs, skipped = sum(s.n_seeds for s in analysis.summaries), analysis.skipped
-        done = f"{n_runs} runs in {len(analysis.summaries)} group(s), {len(skipped)} skipped"
-        return [f"{done}; wrote {summary}", *(f"  skipped {s.path}: {s.reason}" for s in skipped)]
-    if args.command == "export":
-        copied, unfinished = export_runs(args.source, args.target)
-        left_out = (f"  not finished, left out: {run}" for run in unfinished)
-        return [f"copied {len(copied)} finished run(s) to {args.target}", *left_out]
-    if args.command == "results":
-        return [f"wrote {write_results(args.runs, args.out, reps=args.reps, seed=args.seed)}"]
-    written = migrate(args.runs_dir)
-    return [f"wrote {len(written)} run.json file(s)", *(f"  {path}" for path in written)]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -69,9 +74,4 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and not argv[0].startswith("-") and argv[0] not in COMMANDS:
         argv.insert(0, "sweep")  # the old spelling: python -m torchrl_select.analysis DIR
-    try:
-        print("\n".join(_run(build_parser().parse_args(argv))))
-    except (FileNotFoundError, NoUsableRunsError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 1
-    return 0
+    return run(build_parser(), lambda args: COMMANDS[args.command][2](args), argv)

@@ -2,12 +2,14 @@
 files (:data:`torchrl_select.rundir.EXPORTED`, never checkpoints) and ``multirun.yaml``;
 regular files only (a symbolic link is skipped with a warning naming it)."""
 
+import argparse
 import json
 import sys
 from pathlib import Path
 
 from torchrl_select import rundir
 
+from .command import main_of
 from .runs import find_run_dirs, migrate
 
 
@@ -43,7 +45,21 @@ def export_runs(source: Path | str, target: Path | str) -> tuple[list[Path], lis
     return copied, unfinished
 
 
-if __name__ == "__main__":  # the old spelling: python -m torchrl_select.analysis.export SRC DST
-    from .cli import main
+HELP = "copy the small files of finished runs"
 
-    sys.exit(main(["export", *sys.argv[1:]]))
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The ``export`` command's arguments."""
+    parser.add_argument("source", help="a Hydra sweep directory")
+    parser.add_argument("target", help="where the small files go (e.g. docs/runs/<study>)")
+
+
+def command(args: argparse.Namespace) -> list[str]:
+    """Runs ``export``; returns the lines to print."""
+    copied, unfinished = export_runs(args.source, args.target)
+    left_out = (f"  not finished, left out: {run}" for run in unfinished)
+    return [f"copied {len(copied)} finished run(s) to {args.target}", *left_out]
+
+
+if __name__ == "__main__":  # the old spelling: python -m torchrl_select.analysis.export SRC DST
+    sys.exit(main_of("python -m torchrl_select.analysis.export", add_arguments, command))

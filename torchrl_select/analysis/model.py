@@ -1,5 +1,6 @@
 """The data of an analysis: runs, groups of runs, and what is computed from them."""
 
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -49,7 +50,21 @@ class Run:
 @dataclass
 class SkippedRun:
     path: Path
-    reason: str  # why it was not used
+    reason: str  # why it was not used, naming the file
+    kind: str = "unreadable"  # what the skip count groups it under: "unfinished", ...
+
+
+def count_skipped(skipped: list[SkippedRun]) -> str:
+    """How many runs were skipped, and why.
+
+    Examples:
+        >>> count_skipped([SkippedRun(Path("a"), "no finished.json", "unfinished")] * 2)
+        '2 skipped (2 unfinished)'
+    """
+    kinds = Counter(s.kind for s in skipped)
+    return f"{len(skipped)} skipped" + (
+        f" ({', '.join(f'{n} {k}' for k, n in kinds.items())})" if kinds else ""
+    )
 
 
 @dataclass

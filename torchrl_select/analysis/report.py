@@ -5,6 +5,7 @@
 
 import os
 import re
+from collections.abc import Iterable
 from pathlib import Path
 from string import Template
 
@@ -13,14 +14,15 @@ from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from .model import Analysis, Comparison, GroupSummary
+from .model import Analysis, Comparison, GroupSummary, count_skipped
 
+FEW_SEEDS = 5  # fewer seeds an arm: a bootstrap interval looks tighter than it is
 SMALL_REWARD = 0.5  # the report's Fig. 6: "rewards smaller than 0.5 are filtered out"
 BATCH_HEADER = ["group", "batches", "transitions", "mean", "median", "10th pct",
                 f"share below {SMALL_REWARD} (report's cut)"]  # fmt: skip
 SUMMARY = Template("""# Sweep analysis: `$root`
 
-$n_runs usable runs in $n_groups group(s); $n_skipped skipped (listed below, never averaged in).
+$n_runs usable runs in $n_groups group(s); $n_skipped (listed below, never averaged in).
 
 ![learning curves](learning_curves.png)
 
@@ -116,9 +118,14 @@ def _batches(summaries: list[GroupSummary]) -> list[tuple]:
 
 
 def _warnings(summaries: list[GroupSummary]) -> str:
-    """What a reader must know about the pooling: repeated seeds, runs of unequal budgets."""
+    """What a reader must know: few seeds, repeated seeds, runs of unequal budgets pooled."""
     lines = []
     for s in summaries:
+        if s.n_seeds < FEW_SEEDS:
+            few = (
+                f"only {s.n_seeds} seed(s), fewer than {FEW_SEEDS}: its intervals are not reliable"
+            )
+            lines.append(f"Warning: group **{s.group.label}** has {few}.")
         seeds = [r.seed for r in s.group.runs]
         if repeated := sorted({str(x) for x in seeds if seeds.count(x) > 1}):
             same = f"the same seed ({', '.join(repeated)}); they count as separate seeds above"
@@ -143,8 +150,9 @@ def _summary_md(analysis: Analysis, table: str, batches: list[tuple]) -> str:
         groups += [f"- `{os.path.relpath(r.path, root)}`: {n}" for r, n in notes]
     return SUMMARY.substitute(
         root=root, n_runs=sum(s.n_seeds for s in summaries), n_groups=len(summaries),
-        n_skipped=len(skipped), pct=f"{opts.confidence:.0%}", curve_reps=f"{opts.curve_reps:,}",
-        reps=f"{opts.reps:,}", seed=opts.seed, table=table, warnings=_warnings(summaries),
+        n_skipped=count_skipped(skipped), pct=f"{opts.confidence:.0%}", seed=opts.seed,
+        curve_reps=f"{opts.curve_reps:,}", reps=f"{opts.reps:,}", table=table,
+        warnings=_warnings(summaries),
         batches=BATCHES + markdown_table(BATCH_HEADER, [
             [s.group.label, str(n), str(v.size), f"{v.mean():.3f}", f"{np.median(v):.3f}",
              f"{np.percentile(v, 10):.3f}", f"{(v < SMALL_REWARD).mean():.1%}"]
@@ -173,10 +181,15 @@ def plot_learning_curves(
         threshold, margin = shown[0][1].threshold, 0.25 * max(high - low, 1e-9)
         if threshold is not None and low - margin <= threshold <= high + margin:
             ax.axhline(threshold, color="0.4", ls=":", lw=1, label=f"threshold {threshold:g}")
-        title = panel if len(panels) > 1 else f"IQM, {confidence:.0%} bootstrap CI"
+        title = f"{algorithms(s for _, s in shown)} on {panel}: IQM, {confidence:.0%} bootstrap CI"
         _finish(ax, "collected frames", "eval return (IQM across seeds)", title)
     fig.savefig(path, dpi=120)
     return path
+
+
+def algorithms(summaries: Iterable[GroupSummary]) -> str:
+    """The algorithms of ``summaries`` for a plot's title: ``DDPG``, ``SAC, TD3``."""
+    return ", ".join(sorted({s.group.key[0].upper() for s in summaries}))
 
 
 def _finish(ax: Axes, xlabel: str, ylabel: str, title: str) -> None:
@@ -195,7 +208,9 @@ def _plot_batches(batches: list[tuple], path: Path, bins: int = 40) -> Path:
         ax.hist(
             values, bins=edges, density=True, histtype="step", lw=1.6, color=colour, label=label
         )
-    title = "Batch |reward|, all evaluations and seeds pooled"
+    title = (
+        f"{algorithms(s for _, s, _, _ in batches)}: batch |reward|, evaluations and seeds pooled"
+    )
     _finish(ax, "|reward| of a sampled training transition", "density", title)
     fig.savefig(path, dpi=120)
     return path

@@ -1,6 +1,7 @@
 """``docs/RESULTS.md``: a pre-registered study's section (:mod:`.confirm`), then every other
 study analysed and the report's :data:`CLAIMS` tested, in the words of ``template.md``."""
 
+import argparse
 import json
 import math
 import os
@@ -12,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .command import main_of
 from .confirm import PREREGISTRATION, confirmatory_section
 from .model import Analysis, Comparison, Group, Run, SkippedRun
 from .report import format_poi, markdown_table, read_template, write_sweep
@@ -214,7 +216,21 @@ def write_results(
     return Path(out) / "RESULTS.md"
 
 
-if __name__ == "__main__":  # the old spelling: python -m torchrl_select.analysis.results
-    from .cli import main
+HELP = "docs/runs/<study>/ -> docs/RESULTS.md"
 
-    sys.exit(main(["results", *sys.argv[1:]]))
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The ``results`` command's arguments."""
+    parser.add_argument("--runs", default="docs/runs", help="one directory per study")
+    parser.add_argument("--out", default="docs", help="where RESULTS.md and results/ go")
+    parser.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
+    parser.add_argument("--seed", type=int, default=0, help="bootstrap seed (0)")
+
+
+def command(args: argparse.Namespace) -> list[str]:
+    """Runs ``results``; returns the lines to print."""
+    return [f"wrote {write_results(args.runs, args.out, reps=args.reps, seed=args.seed)}"]
+
+
+if __name__ == "__main__":  # the old spelling: python -m torchrl_select.analysis.results
+    sys.exit(main_of("python -m torchrl_select.analysis.results", add_arguments, command))

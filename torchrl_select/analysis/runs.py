@@ -1,9 +1,9 @@
 """Reading run directories (layout: :mod:`torchrl_select.rundir`) and grouping them. A run
 without ``finished.json`` or a whole, finite eval curve is skipped with its reason."""
 
-import csv
 import json
 import math
+import os
 import re
 from pathlib import Path
 from typing import Any
@@ -21,7 +21,55 @@ DIGITS = re.compile(r"(\d+)")  # run directories sort as numbers: 2 before 10
 
 
 class RunSkipped(Exception):
-    """The reason a run cannot be used."""
+    """The reason a run cannot be used; ``kind`` is what the skip count groups it under."""
+
+    def __init__(self, reason: str, kind: str = "unreadable") -> None:
+        super().__init__(reason)
+        self.kind = kind
+
+
+class NoAliasLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses aliases (``*name``): no alias bomb can expand."""
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            mark = self.peek_event().start_mark
+            raise yaml.composer.ComposerError(None, None, "aliases are refused", mark)
+        return super().compose_node(parent, index)
+
+
+def read_text(path: Path, name: str) -> str:
+    """``path`` as UTF-8 text; :class:`RunSkipped` naming ``name`` when it cannot be read."""
+    try:
+        return path.read_bytes().decode()
+    except UnicodeDecodeError as err:
+        byte = err.object[err.start]
+        raise RunSkipped(f"{name} is not UTF-8 (byte {byte:#04x} at offset {err.start})") from None
+    except OSError as err:
+        raise RunSkipped(f"{name} unreadable: {err.strerror or err}") from None
+
+
+def read_lines(path: Path, name: str, notes: list[str]) -> list[str]:
+    """The non-blank lines of ``path``; a last line without its newline (a write cut off) is
+    dropped and noted in ``notes``."""
+    lines = read_text(path, name).splitlines(keepends=True)
+    if lines and not lines[-1].endswith(("\n", "\r")):
+        notes.append(f"last line of {name} cut off (no newline), dropped: {lines.pop()[:40]!r}")
+    return [line for line in lines if line.strip()]
+
+
+def _parse(path: Path, name: str, load: Any, text: str | None = None) -> Any:
+    """``load(text of path)``; :class:`RunSkipped` naming ``name`` for any way it can fail."""
+    try:
+        return load(read_text(path, name) if text is None else text)
+    except RecursionError:
+        raise RunSkipped(f"{name} unreadable: nested too deeply") from None
+    except (ValueError, yaml.YAMLError) as err:
+        raise RunSkipped(f"{name} unreadable: {str(err).splitlines()[0]}") from None
+
+
+def _yaml(text: str) -> Any:
+    return yaml.load(text, Loader=NoAliasLoader)  # noqa: S506 (aliases refused, safe tags)
 
 
 def default_threshold(env_id: str) -> float | None:
@@ -50,27 +98,53 @@ def arm_label(arm: str) -> str:
     return f"{base} ({extra.replace(',', ', ')})" if extra else base
 
 
+def _shown(path: Path) -> Path:
+    """``path`` with the bytes of a non-UTF-8 name escaped (``\\xff``), printable anywhere."""
+    return Path(str(path).encode(errors="surrogateescape").decode(errors="backslashreplace"))
+
+
+def walk_runs(root: Path | str) -> tuple[list[Path], list[SkippedRun]]:
+    """``(run directories at or below root, 2 before 10; directories that cannot be used)``: a
+    run holds ``run.json`` or ``.hydra/``; an unreadable directory or a non-UTF-8 name is listed
+    with its reason. Symbolic links are not followed."""
+    found, skipped = [], []
+
+    def unreadable(err: OSError) -> None:
+        why = f"directory unreadable: {err.strerror or err} (runs below it are not counted)"
+        skipped.append(SkippedRun(_shown(Path(err.filename)), why, "unreadable directory"))
+
+    for top, dirs, files in os.walk(root, onerror=unreadable):
+        if rundir.HYDRA in dirs or rundir.RUN_RECORD in files:
+            dirs[:] = [d for d in dirs if d not in (rundir.HYDRA, rundir.METRICS, "checkpoints")]
+            if (shown := _shown(Path(top))) != Path(top):
+                skipped.append(SkippedRun(shown, "directory name is not UTF-8", "name not UTF-8"))
+            else:
+                found.append(Path(top))
+    key = lambda p: [int(t) if t.isdigit() else t for t in DIGITS.split(str(p))]  # noqa: E731
+    return sorted(found, key=key), sorted(skipped, key=lambda s: key(s.path))
+
+
 def find_run_dirs(root: Path | str) -> list[Path]:
-    """The directories at or below ``root`` holding ``run.json`` or ``.hydra/``, 2 before 10."""
-    found = {p.parent for p in Path(root).rglob(rundir.HYDRA) if p.is_dir()}
-    found |= {p.parent for p in Path(root).rglob(rundir.RUN_RECORD) if p.is_file()}
-    return sorted(found, key=lambda p: [int(t) if t.isdigit() else t for t in DIGITS.split(str(p))])
+    """The usable run directories of :func:`walk_runs`."""
+    return walk_runs(root)[0]
 
 
 def record_of(run_dir: Path) -> tuple[dict[str, Any], bool]:
     """``(record, from run.json)``; else built from the run's Hydra config as training would."""
-    try:
-        if (record := rundir.read_record(run_dir)) is not None:
-            return record, True
-        config = yaml.safe_load((run_dir / rundir.HYDRA_CONFIG).read_text()) or {}
-        env, attempts = run_dir / rundir.ENVIRONMENT, run_dir / rundir.ATTEMPTS
-        first = attempts.read_text().splitlines()[:1] if attempts.is_file() else []
-        code = json.loads(first[0]).get("code") if first else None
-        env = json.loads(env.read_text()) if env.is_file() else None
-        return rundir.record_from_config(config, env, code), False
-    except (OSError, ValueError, yaml.YAMLError) as err:
-        names = f"{rundir.RUN_RECORD} or {rundir.HYDRA_CONFIG}"
-        raise RunSkipped(f"no readable {names}: {err}") from None
+    if (run_dir / rundir.RUN_RECORD).is_file():
+        record = _parse(run_dir / rundir.RUN_RECORD, rundir.RUN_RECORD, json.loads)
+        if not isinstance(record, dict) or not isinstance(record.get("run"), dict):
+            raise RunSkipped(f"{rundir.RUN_RECORD} has no 'run' object")
+        return record, True
+    config = _parse(run_dir / rundir.HYDRA_CONFIG, rundir.HYDRA_CONFIG, _yaml) or {}
+    if not isinstance(config, dict):
+        raise RunSkipped(f"{rundir.HYDRA_CONFIG} is not a mapping")
+    env, attempts, code = run_dir / rundir.ENVIRONMENT, run_dir / rundir.ATTEMPTS, None
+    if attempts.is_file() and (first := read_lines(attempts, rundir.ATTEMPTS, [])):
+        start = _parse(attempts, rundir.ATTEMPTS, json.loads, first[0])
+        code = start.get("code") if isinstance(start, dict) else None
+    env = _parse(env, rundir.ENVIRONMENT, json.loads) if env.is_file() else None
+    return rundir.record_from_config(config, env, code), False
 
 
 def migrate(root: Path | str) -> list[Path]:
@@ -86,70 +160,77 @@ def migrate(root: Path | str) -> list[Path]:
     return written
 
 
-def read_eval_curve(path: Path) -> tuple[np.ndarray, np.ndarray]:
+def read_eval_curve(path: Path, notes: list[str] | None = None) -> tuple[np.ndarray, ...]:
     """``(frames, returns)`` of a ``step,value`` CSV; a step logged twice keeps its last value."""
     name, points = rundir.EVAL_RETURN, {}
     if not path.is_file():
-        raise RunSkipped(f"missing {name}")
-    for lineno, line in enumerate(path.read_text().splitlines(), start=1):
-        if not line.strip():
-            continue
+        raise RunSkipped(f"missing {name}", "bad eval curve")
+    for lineno, line in enumerate(read_lines(path, name, [] if notes is None else notes), 1):
         try:
             step_text, value_text = line.split(",")
             step, value = int(float(step_text)), float(value_text)
-        except ValueError:
-            raise RunSkipped(f"malformed line {lineno} of {name}: {line!r}") from None
+        except (ValueError, OverflowError):  # OverflowError: a step of inf
+            raise RunSkipped(
+                f"malformed line {lineno} of {name}: {line.strip()!r}", "bad eval curve"
+            ) from None
         if not math.isfinite(value):
-            raise RunSkipped(f"non-finite eval return {value} at frame {step}")
+            raise RunSkipped(f"non-finite eval return {value} at frame {step}", "bad eval curve")
         points[step] = value
     if not points:
-        raise RunSkipped(f"empty {name}")
+        raise RunSkipped(f"empty {name}", "bad eval curve")
     frames = np.array(sorted(points))
     return frames, np.array([points[f] for f in frames])
+
+
+def _batch_rewards(run: Run) -> None:
+    """Reads ``batch_rewards.csv`` into ``run.batch_rewards``, or says in a note why not."""
+    path, name = run.path / rundir.BATCH_REWARDS, rundir.BATCH_REWARDS
+    try:
+        rows = (
+            [row.strip().split(",") for row in read_lines(path, name, run.notes)]
+            if path.is_file()
+            else []
+        )
+        assert len(rows) > 1  # a header, then rows of equal length: frame, one |value| each
+        key = rundir.batch_record_key(rows[0])
+        values = np.array(rows[1:], dtype=float)[:, 1:]
+    except RunSkipped as err:
+        return run.notes.append(f"{err}: not in the batch-reward histogram")
+    except (AssertionError, ValueError):
+        problem = "malformed" if path.is_file() else "no"
+        return run.notes.append(f"{problem} {name}: not in the batch-reward histogram")
+    if key == rundir.REWARD:
+        run.batch_rewards = values
+    else:  # a sampler that selects on another key records that key
+        run.notes.append(f"{name} records |{key}|, not the reward: not in the histogram")
 
 
 def load_run(run_dir: Path | str) -> Run:
     """One run directory; :class:`RunSkipped` with the reason when it cannot be used."""
     run_dir, name = Path(run_dir), rundir.FINISHED
     if not (run_dir / name).is_file():
-        raise RunSkipped(f"no {name} (unfinished or crashed)")
-    try:
-        finished = json.loads((run_dir / name).read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise RunSkipped(f"{name} unreadable: {err}") from None
-    if not isinstance(finished, dict):
-        raise RunSkipped(f"{name} is not an object: {finished!r}")
+        raise RunSkipped(f"no {name} (unfinished or crashed)", "unfinished")
+    if not isinstance(finished := _parse(run_dir / name, name, json.loads), dict):
+        raise RunSkipped(f"{name} is not an object: {finished!r:.40}")
     record, recorded = record_of(run_dir)
-    run = Run(run_dir, record, finished, *read_eval_curve(run_dir / rundir.EVAL_RETURN))
+    notes: list[str] = []
+    curve = read_eval_curve(run_dir / rundir.EVAL_RETURN, notes)
+    run = Run(run_dir, record, finished, *curve, notes=notes)
     if not recorded:
         run.notes.append(f"no {rundir.RUN_RECORD}: described from {rundir.HYDRA_CONFIG}")
-    batches = run_dir / rundir.BATCH_REWARDS
-    text = batches.read_text().splitlines() if batches.is_file() else []
-    rows = [row for row in csv.reader(text) if row]
-    try:  # a header, then rows of equal length: frame and the |reward| of one batch each
-        assert len(rows) > 1
-        key = rundir.batch_record_key(rows[0])
-        values = np.array(rows[1:], dtype=float)[:, 1:]
-    except (AssertionError, ValueError):
-        problem = "malformed" if rows else "no"
-        run.notes.append(f"{problem} {rundir.BATCH_REWARDS}: not in the batch-reward histogram")
-        return run
-    if key == rundir.REWARD:
-        run.batch_rewards = values
-    else:  # a sampler that selects on another key records that key
-        note = f"{rundir.BATCH_REWARDS} records |{key}|, not the reward: not in the histogram"
-        run.notes.append(note)
+    _batch_rewards(run)
     return run
 
 
 def load_runs(root: Path | str) -> tuple[list[Run], list[SkippedRun]]:
     """Every run directory below ``root``: ``(usable runs, skipped runs)``."""
-    runs, skipped = [], []
-    for run_dir in find_run_dirs(root):
+    found, skipped = walk_runs(root)
+    runs = []
+    for run_dir in found:
         try:
             runs.append(load_run(run_dir))
         except RunSkipped as err:
-            skipped.append(SkippedRun(run_dir, str(err)))
+            skipped.append(SkippedRun(run_dir, str(err), err.kind))
     return runs, skipped
 
 

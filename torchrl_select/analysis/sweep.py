@@ -107,7 +107,8 @@ def analyse(
         try:
             summaries.append(summarise_group(group, level, settings))
         except ValueError as err:  # e.g. seeds whose eval frames do not overlap
-            skipped += [SkippedRun(r.path, f"group {group.label}: {err}") for r in group.runs]
+            why, kind = f"group {group.label}: {err}", "no common frames"
+            skipped += [SkippedRun(r.path, why, kind) for r in group.runs]
     if not summaries:
         raise NoUsableRunsError(f"{root}: no group could be summarised: {skipped[-1].reason}")
     uniform = {s.group.key[:2]: s for s in summaries if s.group.is_uniform}
