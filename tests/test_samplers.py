@@ -505,3 +505,73 @@ def test_training_keeps_the_key_a_sampler_selects_on():
     ]  # fmt: skip
     assert batches_per_record(IntervalSampler(selected_batches=2, uniform_batches=3)) == 5
     assert batches_per_record(RandomSampler()) == batches_per_record(TopKRewardSampler()) == 1
+
+
+# ----------------------------------------------------------------------------- bad input (#29)
+
+
+@pytest.mark.parametrize(
+    "make", [TopKRewardSampler, IntervalSampler, lambda: TopKRewardSampler(T=1)]
+)
+def test_batch_size_0_is_a_one_line_error(make):
+    rb = filled_buffer(make(), transitions(50))
+    with pytest.raises(ValueError) as info:
+        rb.sample(0)
+    name = type(rb.sampler).__name__
+    assert str(info.value) == f"{name} draws batches of at least 1 transition, got batch_size=0."
+
+
+def test_candidates_over_the_cap_are_refused_naming_t_and_batch_size():
+    rb = filled_buffer(TopKRewardSampler(T=70_000), transitions(50))
+    with pytest.raises(ValueError) as info:
+        rb.sample(256)
+    assert str(info.value).startswith(
+        "TopKRewardSampler(T=70000) at batch_size=256 would draw 17,920,000 candidates per "
+        "batch; at most 16,777,216 (T * batch_size) are allowed."
+    )
+
+
+@pytest.mark.parametrize("drawn", [-5, 3.7, True, "3", None])
+def test_interval_state_with_a_bad_batches_drawn_is_refused(drawn):
+    sampler = IntervalSampler()
+    state = {**sampler.state_dict(), "batches_drawn": drawn}
+    if drawn is None:
+        del state["batches_drawn"]
+    with pytest.raises(ValueError, match=r"'batches_drawn' must be an int >= 0 .*, got "):
+        sampler.load_state_dict(state)
+    assert sampler.batches_drawn == 0
+
+
+def test_topk_state_of_another_sampler_is_refused():
+    TopKRewardSampler().load_state_dict({})
+    with pytest.raises(
+        ValueError, match=r"has no state; got a state with keys \['batches_drawn'\]"
+    ):
+        TopKRewardSampler().load_state_dict({"batches_drawn": 3})
+
+
+def test_non_finite_message_is_capped_at_a_few_values():
+    rb = filled_buffer(TopKRewardSampler(), with_reward([float("nan")] * 1000), batch_size=256)
+    with pytest.raises(ValueError) as info:
+        rb.sample()
+    message = str(info.value)
+    assert "found 512 non-finite value(s) (nan) under ('next', 'reward') among 512" in message
+    assert len(message) < 300, len(message)
+
+
+def test_a_score_stored_as_td_error_extends_without_priority_warnings(recwarn):
+    # TensorDictReplayBuffer's default priority_key is "td_error": every extend hands it on.
+    data = TensorDict(td_error=torch.linspace(0, 1, 100), batch_size=[100])
+    rb = filled_buffer(TopKSampler(key="td_error"), data, batch_size=8)
+    rb.extend(data)
+    assert not [w for w in recwarn if "update_priority" in str(w.message)]
+    assert rb.sample()["td_error"].min() > 0.0
+
+
+def test_int64_scores_above_2_53_rank_as_float64_as_documented():
+    big = 2**53
+    data = TensorDict(score=torch.tensor([big, big + 1, 3], dtype=torch.int64), batch_size=[3])
+    rb = filled_buffer(TopKSampler(T=50, key="score"), data, batch_size=2)
+    # big and big + 1 are one float64: both are kept, never the small one; their order is a tie
+    assert sorted(rb.sample()["score"].tolist()) in ([big, big], [big, big + 1], [big + 1] * 2)
+    assert "``2**53`` in magnitude" in TopKSampler.__doc__

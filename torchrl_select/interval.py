@@ -16,6 +16,7 @@ from torchrl_select.topk import (
     EMPTY_STORAGE_ERROR,
     Index,
     TopKRewardSampler,
+    check_batch_size,
     check_positive_int,
     draw_uniform,
 )
@@ -129,6 +130,7 @@ class IntervalSampler(Sampler):
         return self.batches_drawn % self.period < self.selected_batches
 
     def sample(self, storage: Storage, batch_size: int) -> tuple[Index, dict]:
+        check_batch_size(batch_size, type(self).__name__)
         filled = len(storage)
         if filled == 0:
             raise RuntimeError(EMPTY_STORAGE_ERROR)
@@ -161,10 +163,16 @@ class IntervalSampler(Sampler):
         if saved != ours:
             raise ValueError(
                 f"IntervalSampler state was saved with pattern {saved}, but this sampler has "
-                f"{ours}: its position ({state_dict['batches_drawn']} batches drawn) would mean "
-                "another phase here. Build the sampler with the saved pattern."
+                f"{ours}: its position ({state_dict.get('batches_drawn')} batches drawn) would "
+                "mean another phase here. Build the sampler with the saved pattern."
             )
-        self.batches_drawn = int(state_dict["batches_drawn"])
+        drawn = state_dict.get("batches_drawn")
+        if isinstance(drawn, bool) or not isinstance(drawn, int) or drawn < 0:
+            raise ValueError(
+                f"IntervalSampler state: 'batches_drawn' must be an int >= 0 (batches drawn so "
+                f"far), got {drawn!r}."
+            )
+        self.batches_drawn = drawn
 
     def dumps(self, path) -> None:
         path = Path(path)

@@ -33,6 +33,24 @@ def check_positive_int(value: Any, name: str, *, minimum: int = 1) -> int:
     return value
 
 
+def check_batch_size(batch_size: int, owner: str) -> None:
+    """Raises a one-line error for a batch of fewer than one transition."""
+    if batch_size < 1:
+        raise ValueError(
+            f"{owner} draws batches of at least 1 transition, got batch_size={batch_size}."
+        )
+
+
+def check_candidates(T: int, batch_size: int, owner: str) -> None:
+    """Raises a one-line error naming both values if ``T * batch_size`` exceeds the cap."""
+    if T * batch_size > MAX_CANDIDATES:
+        raise ValueError(
+            f"{owner}(T={T}) at batch_size={batch_size} would draw {T * batch_size:,} candidates "
+            f"per batch; at most {MAX_CANDIDATES:,} (T * batch_size) are allowed. Lower T or the "
+            f"batch size."
+        )
+
+
 def draw_uniform(storage: Storage, count: int, filled: int) -> Index:
     """Draws ``count`` indices uniformly from the ``filled`` part of ``storage``, as RandomSampler.
 
@@ -62,7 +80,14 @@ class TopKSampler(Sampler):
     Selection changes the training distribution towards high-scoring transitions and applies no
     importance weights. Because candidates are drawn with replacement, a large ``T`` keeps the same
     few high-scoring transitions over and over (the method report found ``T >= 3`` slower than
-    ``T = 2`` for that reason). Ties are broken by :func:`torch.topk`, i.e. arbitrarily.
+    ``T = 2`` for that reason; our pilot did not show it). Ties are broken by :func:`torch.topk`,
+    i.e. arbitrarily. With ``absolute=True`` integer scores are ranked as float64: exact up to
+    ``2**53`` in magnitude; larger int64 values that round to one float64 tie.
+
+    Scores are read from the storage, so priorities handed to the sampler are ignored, without
+    TorchRL's warning: :class:`~torchrl.data.TensorDictReplayBuffer` hands each ``extend``'s
+    ``priority_key`` entry (``"td_error"`` by default) to ``update_priority``. A score stored as
+    ``"td_error"`` therefore works; to change scores, write them into the storage.
 
     Args:
         T (int, optional): how many batches' worth of candidates to draw. ``T=1`` draws exactly what
@@ -128,6 +153,7 @@ class TopKSampler(Sampler):
         return self.key
 
     def sample(self, storage: Storage, batch_size: int) -> tuple[Index, dict]:
+        check_batch_size(batch_size, type(self).__name__)
         filled = len(storage)
         if filled == 0:
             raise RuntimeError(EMPTY_STORAGE_ERROR)
@@ -138,11 +164,7 @@ class TopKSampler(Sampler):
         if self.T == 1:
             return draw_uniform(storage, batch_size, filled), {}
         if batch_size * self.T > MAX_CANDIDATES:
-            raise ValueError(
-                f"{type(self).__name__}(T={self.T}) at batch_size={batch_size} would draw "
-                f"{batch_size * self.T:,} candidates per batch; at most {MAX_CANDIDATES:,} "
-                f"(T * batch_size) are allowed. Lower T or the batch size."
-            )
+            check_candidates(self.T, batch_size, type(self).__name__)
         candidates = draw_uniform(storage, batch_size * self.T, filled)
         scores = self._candidate_scores(storage, candidates)
         if self.absolute:
@@ -236,12 +258,14 @@ class TopKSampler(Sampler):
     def _raise_non_finite(self, storage: Storage, candidates: Index) -> None:
         column = stored_column(storage, self.key, type(self).__name__)
         values = self._candidate_values(storage, candidates, column)
-        bad = values[~torch.isfinite(values)].unique().tolist()
+        bad = values[~torch.isfinite(values)]
+        kinds = (("nan", bad.isnan()), ("inf", bad == torch.inf), ("-inf", bad == -torch.inf))
+        shown = ", ".join(name for name, found in kinds if found.any())  # NaNs are never equal
         raise ValueError(
-            f"{type(self).__name__} found non-finite values ({bad}) under {self.key!r} among the "
-            f"sampled candidates; a NaN would be ranked highest. Clean the data before it enters "
-            f"the buffer (or pass check_finite=False only if the stored values are guaranteed "
-            f"finite)."
+            f"{type(self).__name__} found {bad.numel()} non-finite value(s) ({shown}) under "
+            f"{self.key!r} among {values.numel()} sampled candidates; a NaN would be ranked "
+            f"highest. Clean the data before it enters the buffer (or pass check_finite=False "
+            f"only if the stored values are guaranteed finite)."
         )
 
     def _empty(self) -> None:
@@ -257,7 +281,13 @@ class TopKSampler(Sampler):
         return {}
 
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
-        return
+        if state_dict:  # stateless: what is handed in belongs to another sampler
+            raise ValueError(
+                f"{type(self).__name__} has no state; got a state with keys {sorted(state_dict)}."
+            )
+
+    def update_priority(self, index: Index, priority: Any, **kwargs: Any) -> None:
+        """Ignored: the scores are read from the storage itself (see the class docstring)."""
 
     def dumps(self, path) -> None:
         # Stateless, like RandomSampler: nothing to write.
