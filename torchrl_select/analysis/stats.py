@@ -10,6 +10,16 @@ from scipy import stats
 
 Scores = np.ndarray | Sequence[float]
 Rng = np.random.Generator | int | None
+#: Resampled values a bootstrap holds at once; above it, it runs in batches (bounded memory).
+#: Below it, as for every study so far, it runs in one batch, as it always did.
+BATCH_VALUES = 4_000_000
+#: ``n·m`` above which the rank test uses the normal approximation (exact: minutes at 300x300).
+EXACT_MAX = 2_500
+
+
+def _batch(reps: int, *samples: np.ndarray) -> int | None:
+    per_rep = sum(np.size(x) for x in samples)
+    return None if reps * per_rep <= BATCH_VALUES else max(1, BATCH_VALUES // per_rep)
 
 
 def iqm(scores: Scores, axis: int | None = None) -> np.ndarray | float:
@@ -36,7 +46,8 @@ def bootstrap_ci(
     if len(x) < 2:
         return estimate, estimate, estimate
     ci = stats.bootstrap((x,), statistic, n_resamples=reps, confidence_level=confidence,
-                         method="percentile", axis=0, rng=rng).confidence_interval  # fmt: skip
+                         method="percentile", axis=0, rng=rng,
+                         batch=_batch(reps, x)).confidence_interval  # fmt: skip
     if np.ndim(estimate):
         return estimate, ci.low, ci.high
     return float(estimate), float(ci.low), float(ci.high)
@@ -58,7 +69,8 @@ def probability_of_improvement_ci(
     if min(len(x), len(y)) < 2:
         return estimate, estimate, estimate
     ci = stats.bootstrap((x, y), probability_of_improvement, n_resamples=reps, rng=rng,
-                         confidence_level=confidence, method="percentile")  # fmt: skip
+                         confidence_level=confidence, method="percentile",
+                         batch=_batch(reps, np.asarray(x), np.asarray(y)))  # fmt: skip
     return estimate, float(ci.confidence_interval.low), float(ci.confidence_interval.high)
 
 
@@ -75,7 +87,8 @@ def probability_of_improvement_test(
     x: Scores, y: Scores, *, permutations: int = 100_000, rng: Rng = None
 ) -> RankTest:
     """Mann-Whitney's test of P(X > Y) = 0.5 both ways: exact over all ``C(n + m, n)`` splits or,
-    on tied scores, ``PermutationMethod(permutations, rng)`` (Monte Carlo above that many).
+    on tied scores, ``PermutationMethod(permutations, rng)`` (Monte Carlo above that many); the
+    normal approximation with tie correction where ``n·m`` exceeds :data:`EXACT_MAX`.
 
     Examples:
         >>> probability_of_improvement_test([5.0, 6.0, 7.0], [1.0, 2.0, 3.0])  # 1 split in 20
@@ -84,6 +97,10 @@ def probability_of_improvement_test(
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if x.ndim != 1 or y.ndim != 1 or min(x.size, y.size) < 2:
         raise ValueError(f"x and y need 2 or more scores each, got shapes {x.shape}, {y.shape}.")
+    if x.size * y.size > EXACT_MAX:
+        p = [stats.mannwhitneyu(x, y, alternative=side, method="asymptotic").pvalue
+             for side in ("greater", "less")]  # fmt: skip
+        return RankTest(float(p[0]), float(p[1]), f"normal approximation, {x.size}x{y.size}")
     splits = math.comb(x.size + y.size, x.size)
     tied = np.unique(np.concatenate([x, y])).size < x.size + y.size
     method = stats.PermutationMethod(n_resamples=permutations, rng=rng) if tied else "exact"
