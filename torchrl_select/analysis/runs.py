@@ -144,7 +144,7 @@ def record_of(run_dir: Path) -> tuple[dict[str, Any], bool]:
         start = _parse(attempts, rundir.ATTEMPTS, json.loads, first[0])
         code = start.get("code") if isinstance(start, dict) else None
     env = _parse(env, rundir.ENVIRONMENT, json.loads) if env.is_file() else None
-    return rundir.record_from_config(config, env, code), False
+    return rundir.record_from_config(config, env if isinstance(env, dict) else None, code), False
 
 
 def migrate(root: Path | str) -> list[Path]:
