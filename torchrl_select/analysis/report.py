@@ -39,7 +39,7 @@ $groups
 
 $skipped
 
-Definitions: README.md, "Analysing a sweep".
+Definitions: docs/analysis.md.
 """)
 BATCHES = """## Batch |reward| (the report's Fig. 6)
 
