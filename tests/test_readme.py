@@ -30,3 +30,10 @@ def test_python_snippets_run():
         namespace: dict = {}
         exec(compile(snippet, "README.md", "exec"), namespace)
         assert namespace["batch"].shape == (256,)
+
+
+def test_the_wheel_install_line_finds_its_constraints_outside_a_clone():
+    # from an empty directory holding only dist/ (issue 29): the build puts constraints.txt there
+    block = re.search(r"\*\*As a wheel.*?```bash\n(.*?)```", README, re.S).group(1)
+    build, install = block.splitlines()[:2]
+    assert "cp constraints.txt dist/" in build and "-c dist/constraints.txt" in install
