@@ -226,10 +226,10 @@ def test_old_module_invocations_still_work(tmp_path):
     sweep = make_sweep(tmp_path / "sweep", seeds=1, with_batches=False)
     target = tmp_path / "docs" / "runs" / "s"
     export = [sys.executable, "-m", "torchrl_select.analysis.export", str(sweep), str(target)]
-    done = subprocess.run(export, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(export, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0 and "copied 2 finished run(s)" in done.stdout, done.stderr
     results = [sys.executable, "-m", "torchrl_select.analysis.results", "--help"]
-    done = subprocess.run(results, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(results, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0 and "--runs" in done.stdout, done.stderr
 
 

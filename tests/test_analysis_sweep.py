@@ -33,7 +33,8 @@ def test_tiny_pendulum_sweep_then_analysis(tmp_path, capsys):
     sweep = tmp_path / "multirun"
     cmd = [sys.executable, str(ROOT / "examples" / "ddpg_halfcheetah.py"), "-m"]
     cmd += ["seed=0,1", "sampler=uniform,topk", *TINY, f"hydra.sweep.dir={sweep}"]
-    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=240)
+    # generous: 75 s alone, and 240 s was too little under load; only a hang should hit it
+    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=1800)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert sorted(p.name for p in sweep.iterdir() if p.is_dir()) == ["0", "1", "2", "3"]
 
