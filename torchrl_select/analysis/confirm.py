@@ -2,7 +2,9 @@
 ``design.yaml``): :func:`confirmatory_section` shows the stage its runs reached, never more:
 the progress only before the interim look (no peeking), then the interim test (and, if it
 stopped the study, the verdict with what a stop can tell: its margin and the simulated
-inflation, :mod:`.stopping`), with every seed the final test and figures.
+inflation, :mod:`.stopping`), with every seed the final test and figures. What every
+pre-registered study shares (:class:`StudyDesign`, :func:`study_runs`, :func:`sayer`) is here;
+:mod:`.stratified_study` adds the study across cells.
 
 Examples:
     >>> design = Design(seeds=tuple(range(100, 134)), interim_seeds=17)
@@ -13,6 +15,7 @@ Examples:
 """
 
 import dataclasses
+from collections.abc import Callable, Hashable
 from pathlib import Path
 
 import numpy as np
@@ -36,21 +39,14 @@ OTHER_WAY = " The estimate points the other way; that is an effect size, not a v
 
 
 @dataclasses.dataclass(frozen=True)
-class Design:
-    """The pre-registered design (``design.yaml``). Defaults are the confirm_study's."""
+class StudyDesign:
+    """What a pre-registered design (``design.yaml``) names, whatever its kind: the two arms."""
 
     higher: str = "topk2"  # arm A: the sampler preset claimed to learn faster
     lower: str = "uniform"  # arm B
-    seeds: tuple[int, ...] = tuple(range(100, 134))  # in the order the jobs run
-    interim_seeds: int = 17
-    interim_p: float = 0.0056  # stop for efficacy below this at the interim look
-    final_alpha: float = 0.045
-    assumed_poi: float = 0.68  # P(A > B) the study was sized for
-    area_frames: tuple[int, int] = (10_000, 200_000)
-    threshold: float = 4800.0  # secondary: frames to this return
 
     @classmethod
-    def load(cls, path: Path | str) -> "Design":
+    def load(cls, path: Path | str) -> "StudyDesign":
         """Reads ``design.yaml``; an unknown key is an error naming the allowed ones."""
         raw = yaml.safe_load(Path(path).read_text()) or {}
         allowed = {f.name for f in dataclasses.fields(cls)}
@@ -58,12 +54,33 @@ class Design:
             raise ValueError(f"{path}: unknown key(s) {unknown}; allowed: {sorted(allowed)}.")
         if isinstance(raw.get("seeds"), dict):  # {start: 100, stop: 134}
             raw["seeds"] = range(raw["seeds"]["start"], raw["seeds"]["stop"])
-        raw.update({key: tuple(raw[key]) for key in ("seeds", "area_frames") if key in raw})
-        return cls(**raw)
+        return cls(**{k: tuple(v) if isinstance(getattr(cls, k), tuple) else v
+                      for k, v in raw.items()})  # fmt: skip
 
     @property
     def arms(self) -> tuple[str, str]:
         return self.higher, self.lower
+
+    @property
+    def keys(self) -> list[Hashable]:
+        """What :func:`study_runs` files the runs under: here the arm."""
+        return list(self.arms)
+
+    def key_of(self, run: Run) -> Hashable:
+        return run.info.get("arm")
+
+
+@dataclasses.dataclass(frozen=True)
+class Design(StudyDesign):
+    """The pre-registered design of a study of two arms. Defaults are the confirm_study's."""
+
+    seeds: tuple[int, ...] = tuple(range(100, 134))  # in the order the jobs run
+    interim_seeds: int = 17
+    interim_p: float = 0.0056  # stop for efficacy below this at the interim look
+    final_alpha: float = 0.045
+    assumed_poi: float = 0.68  # P(A > B) the study was sized for
+    area_frames: tuple[int, int] = (10_000, 200_000)
+    threshold: float = 4800.0  # secondary: frames to this return
 
     def stage(self, finished: dict[str, set[int]]) -> int:
         """How many seeds, counted in run order from the first, have finished in both arms."""
@@ -73,6 +90,59 @@ class Design:
                 break
             done += 1
         return done
+
+
+def study_runs(study_dir: Path, design: StudyDesign) -> tuple[dict[Hashable, dict[int, Run]], int]:
+    """``({design key: {seed: run}}, how many runs are unusable)`` of the design's seeds."""
+    loaded, skipped = load_runs(study_dir)
+    runs: dict[Hashable, dict[int, Run]] = {key: {} for key in design.keys}
+    for run in loaded:
+        if (key := design.key_of(run)) in runs and run.seed in design.seeds:
+            runs[key][run.seed] = run
+    return runs, len(skipped)
+
+
+def sayer(study_dir: Path, out: Path, kind: str, design: StudyDesign, n_skipped: int,
+          **values: object) -> Callable[..., list[str]]:  # fmt: skip
+    """``say(*names, **more)``: the lines of the ``{kind}-NAME`` snippets of out/../template.md,
+    filled with the design, what every study shows, ``values`` and ``more``."""
+    snippets = read_template(out.parent / "template.md")
+    runs_md = (study_dir / "RUNS.md").read_text() if (study_dir / "RUNS.md").is_file() else ""
+    common = {**dataclasses.asdict(design), "study": study_dir.name, "n_seeds": len(design.seeds),
+              "first_seed": design.seeds[0], "last_seed": design.seeds[-1],
+              "area_start": f"{design.area_frames[0]:,}", "area_stop": f"{design.area_frames[1]:,}",
+              "unusable": f"; {n_skipped} run(s) unusable." if n_skipped else ".",
+              "reruns": runs_md.partition("## Reruns")[2].split("\n## ")[0].strip() or "(none)",
+              **values}  # fmt: skip
+
+    def say(*names: str, **more: object) -> list[str]:
+        texts = (snippets[f"{kind}-{name}"].substitute(common, **more) for name in names)
+        return [line for text in texts for line in text.split("\n")]
+
+    return say
+
+
+def area(run: Run, frames: tuple[int, int]) -> float:
+    """The run's normalised area under its eval curve over ``frames``, which it must cover."""
+    keep = (run.frames >= frames[0]) & (run.frames <= frames[1])
+    got = run.frames[keep]
+    if len(got) < 2 or got[0] != frames[0] or got[-1] != frames[1]:
+        raise ValueError(f"{run.path}: eval frames do not cover {frames[0]:,}-{frames[1]:,}.")
+    return ours.normalised_auc(got, run.returns[keep])
+
+
+def plot_groups(groups: list[Group], threshold: float | None, out: Path) -> None:
+    """``out/learning_curves.png`` of ``groups`` (bands of 200 replicates)."""
+    summaries = [summarise_group(group, threshold, Settings(reps=200)) for group in groups]
+    out.mkdir(parents=True, exist_ok=True)
+    plot_learning_curves(summaries, out / "learning_curves.png")
+
+
+def format_p(p: float, four_below: float = 0.01) -> str:
+    """``p`` as shown: 1.0e-04 below 0.001, four decimals below ``four_below``, else three."""
+    if p < 0.001:
+        return f"{p:.1e}"
+    return f"{p:.4f}" if p < four_below else f"{p:.3f}"
 
 
 def rank_test(a: np.ndarray, b: np.ndarray) -> float:
@@ -127,21 +197,13 @@ def simulate_design(
             "reject_if_futility_binding": float(np.mean(interim | (final & ~futile)))}  # fmt: skip
 
 
-def _area(run: Run, frames: tuple[int, int]) -> float:
-    keep = (run.frames >= frames[0]) & (run.frames <= frames[1])
-    got = run.frames[keep]
-    if len(got) < 2 or got[0] != frames[0] or got[-1] != frames[1]:
-        raise ValueError(f"{run.path}: eval frames do not cover {frames[0]:,}-{frames[1]:,}.")
-    return ours.normalised_auc(got, run.returns[keep])
-
-
 def _scores(runs: dict[str, dict[int, Run]], seeds: list[int], design: Design) -> dict:
     out, budget = {}, design.area_frames[1]
     for arm in design.arms:
         chosen = [runs[arm][s] for s in seeds]
         reached = [ours.frames_to_threshold(r.frames, r.returns, design.threshold) for r in chosen]
         out[arm] = {
-            "area": np.array([_area(r, design.area_frames) for r in chosen]),
+            "area": np.array([area(r, design.area_frames) for r in chosen]),
             "return": np.array([np.interp(budget, r.frames, r.returns) for r in chosen]),
             # never reached: +inf, censored (all such runs tie, below every run that reached it)
             "frames_to": np.array([np.inf if f is None else f for f in reached], dtype=float),
@@ -149,19 +211,10 @@ def _scores(runs: dict[str, dict[int, Run]], seeds: list[int], design: Design) -
     return out
 
 
-def _by_arm(study_dir: Path, design: Design) -> tuple[dict[str, dict[int, Run]], int]:
-    runs, skipped = load_runs(study_dir)
-    by_arm: dict[str, dict[int, Run]] = {arm: {} for arm in design.arms}
-    for run in runs:
-        if run.info.get("arm") in by_arm and run.seed in design.seeds:
-            by_arm[run.info["arm"]][run.seed] = run
-    return by_arm, len(skipped)
-
-
 def interim_areas(study_dir: Path | str) -> tuple[np.ndarray, np.ndarray]:
     """The primary score (area) of arms A and B over the interim look's seeds, in seed order."""
     design = Design.load(Path(study_dir) / DESIGN)
-    runs, _ = _by_arm(Path(study_dir), design)
+    runs, _ = study_runs(Path(study_dir), design)
     seeds = list(design.seeds[: design.interim_seeds])
     if missing := [(arm, s) for arm in design.arms for s in seeds if s not in runs[arm]]:
         raise ValueError(f"{study_dir}: the interim look's runs are not all in: missing {missing}.")
@@ -183,12 +236,6 @@ def _stop(a: np.ndarray, b: np.ndarray, design: Design) -> dict[str, str]:
             "inflation": stopping.inflation_table(rows)}  # fmt: skip
 
 
-def _fmt_p(p: float) -> str:
-    if p < 0.001:
-        return f"{p:.1e}"
-    return f"{p:.4f}" if p < 0.01 else f"{p:.3f}"
-
-
 def _table(scores: dict, design: Design, reps: int, seed: int) -> str:
     a, b = (scores[arm] for arm in design.arms)
     rows = []
@@ -198,7 +245,7 @@ def _table(scores: dict, design: Design, reps: int, seed: int) -> str:
             name, f"{np.median(a[key]):.0f} / {np.median(b[key]):.0f}",
             f"{c.mean_difference:+.0f} [{c.difference_ci[0]:+.0f}, {c.difference_ci[1]:+.0f}]",
             f"{c.poi:.2f} [{c.poi_ci[0]:.2f}, {c.poi_ci[1]:.2f}]",
-            f"{_fmt_p(c.rank_p)} ({c.rank_method})", _fmt_p(c.welch_p),
+            f"{format_p(c.rank_p)} ({c.rank_method})", format_p(c.welch_p),
         ])  # fmt: skip
     fa, fb = a["frames_to"], b["frames_to"]
     fastest = -fa, -fb  # fewer frames is better; +inf (never reached) ties below all
@@ -209,22 +256,12 @@ def _table(scores: dict, design: Design, reps: int, seed: int) -> str:
         " / ".join(f"{np.median(f):,.0f}" if np.isfinite(np.median(f)) else "not reached"
                    for f in (fa, fb)),
         "- (censored)", f"{ours.probability_of_improvement(*fastest):.2f}",
-        f"{_fmt_p(rank.p_greater)} ({rank.method})", "-",
+        f"{format_p(rank.p_greater)} ({rank.method})", "-",
     ])  # fmt: skip
     header = ["score", f"median {design.higher} / {design.lower}",
               "mean difference [95% CI, Welch]", "P(A > B) [95% bootstrap CI]",
               "rank test p (one-sided)", "Welch t p (one-sided)"]  # fmt: skip
     return markdown_table(header, rows)
-
-
-def _curves(runs: dict[str, dict[int, Run]], seeds: list[int], design: Design, out: Path) -> None:
-    summaries = []
-    for arm in design.arms:
-        chosen = [runs[arm][s] for s in seeds]
-        group = Group(chosen[0].key, chosen, arm)
-        summaries.append(summarise_group(group, design.threshold, Settings(reps=200)))
-    out.mkdir(parents=True, exist_ok=True)
-    plot_learning_curves(summaries, out / "learning_curves.png")
 
 
 def _verdict(c: Comparison, design: Design, stopped: bool) -> dict[str, str]:
@@ -246,23 +283,12 @@ def confirmatory_section(
 ) -> list[str]:
     """The section's lines at its runs' stage, in the ``confirm-*`` words of out/../template.md."""
     study_dir, out = Path(study_dir), Path(out)
-    design, snippets = Design.load(study_dir / DESIGN), read_template(out.parent / "template.md")
-    runs, n_skipped = _by_arm(study_dir, design)
-    runs_md = (study_dir / "RUNS.md").read_text() if (study_dir / "RUNS.md").is_file() else ""
-    reruns = runs_md.partition("## Reruns")[2].split("\n## ")[0].strip() or "(none)"
+    design = Design.load(study_dir / DESIGN)
+    runs, n_skipped = study_runs(study_dir, design)
     k = design.stage({arm: set(r) for arm, r in runs.items()})
-    common = {**dataclasses.asdict(design), "study": study_dir.name, "k": k,
-              "n_seeds": len(design.seeds), "first_seed": design.seeds[0],
-              "last_seed": design.seeds[-1], "interim_last": design.seeds[design.interim_seeds - 1],
-              "area_start": f"{design.area_frames[0]:,}", "area_stop": f"{design.area_frames[1]:,}",
-              "n_jobs": sum(map(len, runs.values())), "n_all": 2 * len(design.seeds),
-              "unusable": f"; {n_skipped} run(s) unusable." if n_skipped else ".",
-              "reruns": reruns}  # fmt: skip
-
-    def say(*names: str, **values: object) -> list[str]:
-        texts = (snippets[f"confirm-{name}"].substitute(common, **values) for name in names)
-        return [line for text in texts for line in text.split("\n")]
-
+    say = sayer(study_dir, out, "confirm", design, n_skipped, k=k,
+                interim_last=design.seeds[design.interim_seeds - 1],
+                n_jobs=sum(map(len, runs.values())), n_all=2 * len(design.seeds))  # fmt: skip
     if k < design.interim_seeds:
         return say("header", "before-interim", "reruns")
     first = list(design.seeds[: design.interim_seeds])
@@ -270,7 +296,7 @@ def confirmatory_section(
     c = compare(*(early[arm]["area"] for arm in design.arms), reps=reps, seed=seed)
     stopped = c.rank_p < design.interim_p
     outcome = INTERIM[0 if stopped else 1 if c.mean_difference <= 0 else 2]
-    lines = say("header", "interim", p=_fmt_p(c.rank_p), method=c.rank_method, poi=f"{c.poi:.2f}",
+    lines = say("header", "interim", p=format_p(c.rank_p), method=c.rank_method, poi=f"{c.poi:.2f}",
                 difference=f"{c.mean_difference:+.0f}", outcome=outcome)  # fmt: skip
     if not stopped and k < len(design.seeds):
         return lines + say("before-final", "reruns")
@@ -278,8 +304,9 @@ def confirmatory_section(
     scores = _scores(runs, tested, design)
     c = compare(*(scores[arm]["area"] for arm in design.arms), reps=reps, seed=seed)
     power = simulate_design(design, len(design.seeds), design.assumed_poi, rng=0)["reject"]
-    _curves(runs, tested, design, out)
-    lines += say("verdict", p=_fmt_p(c.rank_p), method=c.rank_method, n=len(tested),
+    plot_groups([Group(runs[arm][tested[0]].key, [runs[arm][s] for s in tested], arm)
+                 for arm in design.arms], design.threshold, out)  # fmt: skip
+    lines += say("verdict", p=format_p(c.rank_p), method=c.rank_method, n=len(tested),
                  **_verdict(c, design, stopped))  # fmt: skip
     if stopped:
         lines += say("stop", **_stop(*(early[arm]["area"] for arm in design.arms), design))

@@ -22,23 +22,20 @@ import yaml
 from scipy import stats
 
 from . import stats as ours
-from .model import Group, Run, Settings
-from .report import markdown_table, plot_learning_curves, read_template
-from .runs import load_runs
+from .confirm import DESIGN, StudyDesign, area, format_p, plot_groups, sayer, study_runs
+from .model import Group, Run
+from .report import markdown_table
 from .stratified import pooled_poi_ci, stratified_rank_test
-from .sweep import summarise_group
 
-DESIGN = "design.yaml"
 PUBLISHED = "published_baselines.csv"  # env,source,frames,mean,std,seeds
 Cell = tuple[str, str]  # (algorithm, env id)
+Runs = dict[tuple[str, str, str], dict[int, Run]]  # (algorithm, env, arm) -> seed -> run
 
 
 @dataclasses.dataclass(frozen=True)
-class StratifiedDesign:
-    """The pre-registered design (``design.yaml``). Defaults are the sota study's."""
+class StratifiedDesign(StudyDesign):
+    """The pre-registered design of a study across cells. Defaults are the sota study's."""
 
-    higher: str = "topk2"  # arm A
-    lower: str = "uniform"  # arm B
     algorithms: tuple[str, ...] = ("td3", "sac")
     environments: tuple[str, ...] = ("HalfCheetah-v5", "Hopper-v5", "Walker2d-v5")
     seeds: tuple[int, ...] = tuple(range(200, 206))  # in the order the jobs run
@@ -49,24 +46,6 @@ class StratifiedDesign:
     area_frames: tuple[int, int] = (25_000, 100_000)
     budget: int = 100_000
 
-    @classmethod
-    def load(cls, path: Path | str) -> StratifiedDesign:
-        """Reads ``design.yaml``; an unknown key is an error naming the allowed ones."""
-        raw = yaml.safe_load(Path(path).read_text()) or {}
-        allowed = {f.name for f in dataclasses.fields(cls)}
-        if unknown := sorted(set(raw) - allowed):
-            raise ValueError(f"{path}: unknown key(s) {unknown}; allowed: {sorted(allowed)}.")
-        if isinstance(raw.get("seeds"), dict):  # {start: 200, stop: 206}
-            raw["seeds"] = range(raw["seeds"]["start"], raw["seeds"]["stop"])
-        for key in ("seeds", "area_frames", "algorithms", "environments"):
-            if key in raw:
-                raw[key] = tuple(raw[key])
-        return cls(**raw)
-
-    @property
-    def arms(self) -> tuple[str, str]:
-        return self.higher, self.lower
-
     @property
     def cells(self) -> list[Cell]:
         return [(a, e) for a in self.algorithms for e in self.environments]
@@ -75,6 +54,13 @@ class StratifiedDesign:
     def n_jobs(self) -> int:
         return len(self.cells) * 2 * len(self.seeds)
 
+    @property
+    def keys(self) -> list[tuple[str, str, str]]:
+        return [(*cell, arm) for cell in self.cells for arm in self.arms]
+
+    def key_of(self, run: Run) -> tuple:
+        return run.info.get("algorithm"), run.info.get("env"), run.info.get("arm")
+
 
 def is_stratified(study_dir: Path | str) -> bool:
     """Whether ``study_dir``'s ``design.yaml`` describes a study across cells."""
@@ -82,29 +68,8 @@ def is_stratified(study_dir: Path | str) -> bool:
     return path.is_file() and "algorithms" in (yaml.safe_load(path.read_text()) or {})
 
 
-Runs = dict[tuple[str, str, str], dict[int, Run]]  # (algorithm, env, arm) -> seed -> run
-
-
-def _by_cell(study_dir: Path, design: StratifiedDesign) -> tuple[Runs, int]:
-    loaded, skipped = load_runs(study_dir)
-    runs: Runs = {(*cell, arm): {} for cell in design.cells for arm in design.arms}
-    for run in loaded:
-        key = (run.info.get("algorithm"), run.info.get("env"), run.info.get("arm"))
-        if key in runs and run.seed in design.seeds:
-            runs[key][run.seed] = run
-    return runs, len(skipped)
-
-
 def _complete(runs: Runs, seeds: tuple[int, ...]) -> bool:
     return all(all(s in per_seed for s in seeds) for per_seed in runs.values())
-
-
-def _area(run: Run, frames: tuple[int, int]) -> float:
-    keep = (run.frames >= frames[0]) & (run.frames <= frames[1])
-    got = run.frames[keep]
-    if len(got) < 2 or got[0] != frames[0] or got[-1] != frames[1]:
-        raise ValueError(f"{run.path}: eval frames do not cover {frames[0]:,}-{frames[1]:,}.")
-    return ours.normalised_auc(got, run.returns[keep])
 
 
 def _scores(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...], metric: str) -> list:
@@ -112,21 +77,11 @@ def _scores(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...], metric
 
     def score(run: Run) -> float:
         if metric == "area":
-            return _area(run, design.area_frames)
+            return area(run, design.area_frames)
         return float(np.interp(design.budget, run.frames, run.returns))
 
     return [tuple(np.array([score(runs[(*cell, arm)][s]) for s in seeds]) for arm in design.arms)
             for cell in design.cells]  # fmt: skip
-
-
-def _fmt_p(p: float) -> str:
-    return f"{p:.1e}" if p < 0.001 else f"{p:.3f}"
-
-
-def _verdict(p: float, poi: float, design: StratifiedDesign) -> str:
-    if p <= design.alpha:
-        return "helps" if poi > 0.5 else "hurts"
-    return "no difference detected"
 
 
 def _difference(a: np.ndarray, b: np.ndarray) -> str:
@@ -163,7 +118,7 @@ def _baseline_table(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...]
         at = {f"{f}": [float(np.interp(f, r.frames, r.returns)) for r in members]
               for f in (50_000, design.budget)}  # fmt: skip
         at[f"area {design.area_frames[0]}-{design.area_frames[1]}"] = [
-            _area(r, design.area_frames) for r in members]  # fmt: skip
+            area(r, design.area_frames) for r in members]  # fmt: skip
         for frames, values in at.items():
             source = f"ours, {algorithm.upper()} {design.lower}, {len(values)} seeds"
             spread = f"{np.mean(values):.0f} ± {np.std(values, ddof=1):.0f}"
@@ -172,48 +127,23 @@ def _baseline_table(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...]
     return markdown_table(["env", "source", "frames", "eval return, mean ± SD"], rows)
 
 
-def _curves(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...], out: Path) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    summaries = []
-    for algorithm, env in design.cells:
-        for arm in design.arms:
-            members = [runs[(algorithm, env, arm)][s] for s in seeds]
-            label = f"{algorithm.upper()} · {arm}"
-            summaries.append(summarise_group(Group((algorithm, env, arm), members, label), None,
-                                             Settings(reps=200)))  # fmt: skip
-    plot_learning_curves(summaries, out / "learning_curves.png")
-
-
 def stratified_section(
     study_dir: Path | str, out: Path | str, *, reps: int = 10_000, seed: int = 0
 ) -> list[str]:
     """The section's lines at its runs' stage, in the ``cells-*`` words of out/../template.md."""
     study_dir, out = Path(study_dir), Path(out)
     design = StratifiedDesign.load(study_dir / DESIGN)
-    snippets = read_template(out.parent / "template.md")
-    runs, n_skipped = _by_cell(study_dir, design)
-    runs_md = (study_dir / "RUNS.md").read_text() if (study_dir / "RUNS.md").is_file() else ""
-    reruns = runs_md.partition("## Reruns")[2].split("\n## ")[0].strip() or "(none)"
+    runs, n_skipped = study_runs(study_dir, design)
     first = design.seeds[: design.futility_seeds]
-    common = {**dataclasses.asdict(design), "study": study_dir.name,
-              "algorithms": " and ".join(a.upper() for a in design.algorithms),
-              "environments": ", ".join(design.environments), "n_cells": len(design.cells),
-              "n_seeds": len(design.seeds), "first_seed": design.seeds[0],
-              "last_seed": design.seeds[-1], "futility_last": first[-1],
-              "area_start": f"{design.area_frames[0]:,}", "area_stop": f"{design.area_frames[1]:,}",
-              "n_done": sum(map(len, runs.values())), "n_all": design.n_jobs,
-              "unusable": f"; {n_skipped} run(s) unusable." if n_skipped else ".",
-              "reruns": reruns}  # fmt: skip
-
-    def say(*names: str, **values: object) -> list[str]:
-        texts = (snippets[f"cells-{name}"].substitute(common, **values) for name in names)
-        return [line for text in texts for line in text.split("\n")]
-
+    say = sayer(study_dir, out, "cells", design, n_skipped, futility_last=first[-1],
+                algorithms=" and ".join(a.upper() for a in design.algorithms),
+                environments=", ".join(design.environments), n_cells=len(design.cells),
+                n_done=sum(map(len, runs.values())), n_all=design.n_jobs)  # fmt: skip
     if not _complete(runs, first):
         return say("header", "before-futility", "reruns")
     look = stratified_rank_test(_scores(runs, design, first, "area"))
     futile = look.p_two_sided > design.futility_p
-    lines = say("header", "futility", p=_fmt_p(look.p_two_sided), method=look.method,
+    lines = say("header", "futility", p=format_p(look.p_two_sided, 0.001), method=look.method,
                 stopped="**stopped for futility**." if futile else "not stopped.")  # fmt: skip
     if not futile and not _complete(runs, design.seeds):
         return lines + say("before-final", "reruns")
@@ -221,12 +151,13 @@ def stratified_section(
     cells = _scores(runs, design, tested, "area")
     result = stratified_rank_test(cells)
     low, high = pooled_poi_ci(cells, reps=reps, rng=seed)
-    verdict = _verdict(result.p_two_sided, result.poi, design)
-    _curves(runs, design, tested, out)
+    helps = "helps" if result.poi > 0.5 else "hurts"
+    verdict = helps if result.p_two_sided <= design.alpha else "no difference detected"
+    plot_groups([Group(key, [runs[key][s] for s in tested], f"{key[0].upper()} · {key[2]}")
+                 for key in design.keys], None, out)  # fmt: skip
     published = study_dir / PUBLISHED
     baselines = _baseline_table(runs, design, tested, published) if published.is_file() else ""
     return lines + say("verdict", "final", "reruns", baselines=baselines, verdict=verdict,
-                       n=len(tested),
-                       p=_fmt_p(result.p_two_sided), method=result.method,
+                       n=len(tested), p=format_p(result.p_two_sided, 0.001), method=result.method,
                        poi=f"{result.poi:.2f}", poi_low=f"{low:.2f}", poi_high=f"{high:.2f}",
                        table=_cell_table(runs, design, tested, reps, seed))  # fmt: skip
