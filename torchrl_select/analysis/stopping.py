@@ -21,6 +21,7 @@ import numpy as np
 from scipy import stats
 
 from .report import markdown_table
+from .stratified import u_counts
 
 REPLICATES = 200_000  # simulated trials per true effect (about 1,000 stop when there is none)
 SEED = 20261221
@@ -28,24 +29,11 @@ FRACTIONS = (0.0, 0.25, 0.5, 1.0, 1.5, 2.0)  # true effects, as fractions of the
 
 
 def u_tail(m: int, n: int) -> np.ndarray:
-    """``P(U >= u)`` for ``u = 0 .. m·n`` under H0, U = #(x_i > y_j), no ties: exact, by counting.
-
-    The count of orderings with a given U follows
-    ``f(i, j)(u) = f(i - 1, j)(u - j) + f(i, j - 1)(u)``: the largest of the ``i + j`` values is
-    an x, which beats every y, or a y.
-    """
+    """``P(U >= u)`` for ``u = 0 .. m·n`` under H0, U = #(x_i > y_j), no ties: exact, by counting
+    (:func:`~.stratified.u_counts`)."""
     if min(m, n) < 1:
         raise ValueError(f"u_tail needs one value a side or more, got m={m}, n={n}.")
-    previous = [np.ones(1, dtype=np.int64) for _ in range(n + 1)]  # i = 0: U = 0 only
-    for i in range(1, m + 1):
-        row = [np.ones(1, dtype=np.int64)]  # j = 0
-        for j in range(1, n + 1):
-            f = np.zeros(i * j + 1, dtype=np.int64)
-            f[j:] += previous[j]  # the largest value is an x: it adds j to U
-            f[: i * (j - 1) + 1] += row[j - 1]  # it is a y: U unchanged
-            row.append(f)
-        previous = row
-    counts = previous[n]
+    counts = u_counts(m, n)
     return counts[::-1].cumsum()[::-1] / counts.sum()
 
 
@@ -122,15 +110,10 @@ def true_effects(observed: float, spreads: tuple[float, float], assumed_poi: flo
     """``(label, difference)``: no effect, fractions of the observed difference, and the effect
     the study was sized for (P(A > B) = ``assumed_poi`` at these spreads), smallest first."""
     assumed = float(np.hypot(*spreads) * stats.norm.ppf(assumed_poi))
-    effects = [(_fraction_label(f), f * observed) for f in FRACTIONS]
+    labels = {0.0: "none", 1.0: "observed"}
+    effects = [(labels.get(f, f"{f:g} × observed"), f * observed) for f in FRACTIONS]
     effects.append((f"assumed (P(A > B) = {assumed_poi:g})", assumed))
     return sorted(effects, key=lambda e: e[1])
-
-
-def _fraction_label(fraction: float) -> str:
-    if fraction == 0:
-        return "none"
-    return "observed" if fraction == 1 else f"{fraction:g} × observed"
 
 
 def inflation(
@@ -140,14 +123,10 @@ def inflation(
     """:func:`simulate_stopped` at the observed spreads of ``a`` and ``b``, for each of
     :func:`true_effects`; row ``i`` draws from the generator seeded ``[seed, i]``."""
     spreads = (float(np.std(a, ddof=1)), float(np.std(b, ddof=1)))
-    observed = float(np.mean(a) - np.mean(b))
-    rows = []
-    for i, (label, d) in enumerate(true_effects(observed, spreads, assumed_poi)):
-        row = simulate_stopped(
-            d, spreads, n=len(a), level=level, replicates=replicates, rng=[seed, i]
-        )
-        rows.append((label, row))
-    return rows
+    effects = true_effects(float(np.mean(a) - np.mean(b)), spreads, assumed_poi)
+    run = dict(n=len(a), level=level, replicates=replicates)
+    return [(label, simulate_stopped(d, spreads, **run, rng=[seed, i]))
+            for i, (label, d) in enumerate(effects)]  # fmt: skip
 
 
 def inflation_table(rows: list[tuple[str, StoppedTrials]]) -> str:

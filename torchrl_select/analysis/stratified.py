@@ -46,14 +46,14 @@ class StratifiedResult:
 
 
 @functools.cache
-def _u_counts(n: int, m: int) -> np.ndarray:
+def u_counts(n: int, m: int) -> np.ndarray:
     """How many of the C(n+m, n) labellings give U = 0, 1, ..., n·m (no ties)."""
     if n == 0 or m == 0:
         return np.ones(1)
     # The largest value is in A (it beats all m of B: U shifts by m) or in B (no shift).
     counts = np.zeros(n * m + 1)
-    counts[m:] += _u_counts(n - 1, m)
-    counts[: n * (m - 1) + 1] += _u_counts(n, m - 1)
+    counts[m:] += u_counts(n - 1, m)
+    counts[: n * (m - 1) + 1] += u_counts(n, m - 1)
     return counts
 
 
@@ -66,7 +66,7 @@ def null_distribution(sizes: Sequence[tuple[int, int]]) -> np.ndarray:
     """
     law = np.ones(1)
     for n, m in sizes:
-        counts = _u_counts(n, m)
+        counts = u_counts(n, m)
         law = np.convolve(law, counts / counts.sum())
     return law
 
