@@ -10,7 +10,7 @@ from pathlib import Path
 from torchrl_select import rundir
 
 from .command import main_of
-from .runs import find_run_dirs, migrate
+from .runs import migrate, walk_runs
 
 
 def export_runs(source: Path | str, target: Path | str) -> tuple[list[Path], list[Path]]:
@@ -20,7 +20,7 @@ def export_runs(source: Path | str, target: Path | str) -> tuple[list[Path], lis
     if not source.is_dir():
         raise FileNotFoundError(f"{source} is not a directory.")
     copied, unfinished = [], []
-    for run in find_run_dirs(source):
+    for run in walk_runs(source)[0]:
         finished = run / rundir.FINISHED
         if not finished.is_file():
             unfinished.append(run)

@@ -1,6 +1,7 @@
 """Reading run directories (layout: :mod:`torchrl_select.rundir`) and grouping them. A run
 without ``finished.json`` or a whole, finite eval curve is skipped with its reason."""
 
+import functools
 import json
 import math
 import os
@@ -68,10 +69,6 @@ def _parse(path: Path, name: str, load: Any, text: str | None = None) -> Any:
         raise RunSkipped(f"{name} unreadable: {str(err).splitlines()[0]}") from None
 
 
-def _yaml(text: str) -> Any:
-    return yaml.load(text, Loader=NoAliasLoader)  # noqa: S506 (aliases refused, safe tags)
-
-
 def default_threshold(env_id: str) -> float | None:
     """Gymnasium's registered ``reward_threshold`` of ``env_id``, else :data:`THRESHOLDS`'s."""
     try:
@@ -124,11 +121,6 @@ def walk_runs(root: Path | str) -> tuple[list[Path], list[SkippedRun]]:
     return sorted(found, key=key), sorted(skipped, key=lambda s: key(s.path))
 
 
-def find_run_dirs(root: Path | str) -> list[Path]:
-    """The usable run directories of :func:`walk_runs`."""
-    return walk_runs(root)[0]
-
-
 def record_of(run_dir: Path) -> tuple[dict[str, Any], bool]:
     """``(record, from run.json)``; else built from the run's Hydra config as training would."""
     if (run_dir / rundir.RUN_RECORD).is_file():
@@ -136,7 +128,8 @@ def record_of(run_dir: Path) -> tuple[dict[str, Any], bool]:
         if not isinstance(record, dict) or not isinstance(record.get("run"), dict):
             raise RunSkipped(f"{rundir.RUN_RECORD} has no 'run' object")
         return record, True
-    config = _parse(run_dir / rundir.HYDRA_CONFIG, rundir.HYDRA_CONFIG, _yaml) or {}
+    load = functools.partial(yaml.load, Loader=NoAliasLoader)  # safe tags, aliases refused
+    config = _parse(run_dir / rundir.HYDRA_CONFIG, rundir.HYDRA_CONFIG, load) or {}
     if not isinstance(config, dict):
         raise RunSkipped(f"{rundir.HYDRA_CONFIG} is not a mapping")
     env, attempts, code = run_dir / rundir.ENVIRONMENT, run_dir / rundir.ATTEMPTS, None
@@ -150,7 +143,7 @@ def record_of(run_dir: Path) -> tuple[dict[str, Any], bool]:
 def migrate(root: Path | str) -> list[Path]:
     """Writes :func:`record_of` as ``run.json`` where a run has none; returns the files."""
     written = []
-    for run_dir in find_run_dirs(root):
+    for run_dir in walk_runs(root)[0]:
         try:
             record, recorded = record_of(run_dir)
         except RunSkipped:
@@ -185,20 +178,16 @@ def read_eval_curve(path: Path, notes: list[str] | None = None) -> tuple[np.ndar
 def _batch_rewards(run: Run) -> None:
     """Reads ``batch_rewards.csv`` into ``run.batch_rewards``, or says in a note why not."""
     path, name = run.path / rundir.BATCH_REWARDS, rundir.BATCH_REWARDS
-    try:
-        rows = (
-            [row.strip().split(",") for row in read_lines(path, name, run.notes)]
-            if path.is_file()
-            else []
-        )
-        assert len(rows) > 1  # a header, then rows of equal length: frame, one |value| each
+    if not path.is_file():
+        return run.notes.append(f"no {name}: not in the batch-reward histogram")
+    try:  # a header, then rows of equal length: frame, one |value| each
+        rows = [row.strip().split(",") for row in read_lines(path, name, run.notes)]
         key = rundir.batch_record_key(rows[0])
         values = np.array(rows[1:], dtype=float)[:, 1:]
     except RunSkipped as err:
         return run.notes.append(f"{err}: not in the batch-reward histogram")
-    except (AssertionError, ValueError):
-        problem = "malformed" if path.is_file() else "no"
-        return run.notes.append(f"{problem} {name}: not in the batch-reward histogram")
+    except (IndexError, ValueError):
+        return run.notes.append(f"malformed {name}: not in the batch-reward histogram")
     if key == rundir.REWARD:
         run.batch_rewards = values
     else:  # a sampler that selects on another key records that key
