@@ -15,7 +15,7 @@ import yaml
 
 from .command import main_of
 from .confirm import PREREGISTRATION, confirmatory_section
-from .model import Analysis, Comparison, Group, Run, SkippedRun
+from .model import Analysis, Comparison, Run
 from .report import format_poi, markdown_table, read_template, write_sweep
 from .runs import group_runs, load_runs
 from .stratified_study import is_stratified, stratified_section
@@ -112,35 +112,18 @@ def claims_table(tests: list[ClaimTest]) -> str:
     return markdown_table(header, rows)
 
 
-@dataclass(frozen=True)
-class StudyRuns:
-    """What ran in one study, however it is analysed: its root, groups and skipped runs."""
-
-    root: Path
-    groups: list[Group]
-    skipped: list[SkippedRun]
-
-    @classmethod
-    def of(cls, analysis: Analysis) -> "StudyRuns":
-        return cls(analysis.root, [s.group for s in analysis.summaries], analysis.skipped)
-
-    @classmethod
-    def load(cls, root: Path) -> "StudyRuns":
-        runs, skipped = load_runs(root)
-        return cls(root, group_runs(runs), skipped)
-
-
 def _hosts(runs: list[Run]) -> str:
     """The CPU kinds a group ran on, with their run counts: ``AMD EPYC (17)``."""
     cpus = Counter(r.record["machine"].get("cpu") or "not recorded" for r in runs)
     return ", ".join(f"{cpu} ({n})" for cpu, n in sorted(cpus.items()))
 
 
-def _what_ran(studies: dict[str, StudyRuns], out: Path) -> list[str]:
-    """The runs of every study, its host CPUs, its command and skipped runs, and the machines."""
+def _what_ran(studies: dict[str, tuple], out: Path) -> list[str]:
+    """The runs of every study (``name: (root, groups, skipped runs)``), its host CPUs, its
+    command and skipped runs, and the machines."""
     rows, lines, machines = [], [], {}
-    for name, study in studies.items():
-        for g in study.groups:
+    for name, (root, groups, skipped) in studies.items():
+        for g in groups:
             walls = [r.finished.get("wall_time_s") for r in g.runs]
             walls = [w for w in walls if isinstance(w, int | float)]
             seeds = ", ".join(sorted((str(r.seed) for r in g.runs), key=str))
@@ -152,9 +135,8 @@ def _what_ran(studies: dict[str, StudyRuns], out: Path) -> list[str]:
                     software = {**r.record["software"], "code": None}
                     key = json.dumps([r.record["machine"], software])
                     machines.setdefault(key, Counter())[name] += 1
-        skipped = ", ".join(f"`{os.path.relpath(s.path, out)}`" for s in study.skipped)
-        skipped = skipped or "none"
-        hydra = yaml.safe_load((study.root / "multirun.yaml").read_text()) or {}
+        skipped = ", ".join(f"`{os.path.relpath(s.path, out)}`" for s in skipped) or "none"
+        hydra = yaml.safe_load((root / "multirun.yaml").read_text()) or {}
         overrides = hydra.get("hydra", {}).get("overrides", {})
         words = (overrides.get("task") or []) + (overrides.get("hydra") or [])
         if words := [w for w in words if w != "hydra.mode=MULTIRUN"]:
@@ -187,11 +169,12 @@ def write_results(
             pre_registered = stratified_section if is_stratified(study) else confirmatory_section
             section = pre_registered(study, results / study.name, reps=reps, seed=seed)
             blocks["confirmatory"] += section
-            studies[study.name] = StudyRuns.load(study)
+            loaded, skipped = load_runs(study)
+            studies[study.name] = study, group_runs(loaded), skipped
             continue
         try:
             a = analyse(study, reps=reps, curve_reps=curve_reps, seed=seed)
-            studies[study.name] = StudyRuns.of(a)
+            studies[study.name] = study, [s.group for s in a.summaries], a.skipped
         except NoUsableRunsError as err:
             print(f"skipped study {study.name}: {err}", file=sys.stderr)
             continue
