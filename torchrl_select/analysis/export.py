@@ -26,9 +26,7 @@ def export_runs(source: Path | str, target: Path | str) -> tuple[list[Path], lis
             unfinished.append(run)
             continue
         dest = target / run.relative_to(source)
-        if (dest / rundir.FINISHED).is_file() and (
-            dest / rundir.FINISHED
-        ).read_bytes() == finished.read_bytes():
+        if (old := dest / rundir.FINISHED).is_file() and old.read_bytes() == finished.read_bytes():
             continue
         dest.mkdir(parents=True, exist_ok=True)
         for name in rundir.EXPORTED:

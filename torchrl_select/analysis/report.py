@@ -122,10 +122,8 @@ def _warnings(summaries: list[GroupSummary]) -> str:
     lines = []
     for s in summaries:
         if s.n_seeds < FEW_SEEDS:
-            few = (
-                f"only {s.n_seeds} seed(s), fewer than {FEW_SEEDS}: its intervals are not reliable"
-            )
-            lines.append(f"Warning: group **{s.group.label}** has {few}.")
+            few = f"{s.n_seeds} seed(s), fewer than {FEW_SEEDS}: its intervals are not reliable"
+            lines.append(f"Warning: group **{s.group.label}** has only {few}.")
         seeds = [r.seed for r in s.group.runs]
         if repeated := sorted({str(x) for x in seeds if seeds.count(x) > 1}):
             same = f"the same seed ({', '.join(repeated)}); they count as separate seeds above"
@@ -205,12 +203,8 @@ def _plot_batches(batches: list[tuple], path: Path, bins: int = 40) -> Path:
     ax = fig.subplots()
     for i, s, values, n in batches:
         label, colour = f"{s.group.label} ({n} batches)", colormaps["tab10"](i % 10)
-        ax.hist(
-            values, bins=edges, density=True, histtype="step", lw=1.6, color=colour, label=label
-        )
-    title = (
-        f"{algorithms(s for _, s, _, _ in batches)}: batch |reward|, evaluations and seeds pooled"
-    )
+        ax.hist(values, edges, density=True, histtype="step", lw=1.6, color=colour, label=label)
+    title = f"{algorithms(b[1] for b in batches)}: batch |reward|, evaluations and seeds pooled"
     _finish(ax, "|reward| of a sampled training transition", "density", title)
     fig.savefig(path, dpi=120)
     return path

@@ -155,22 +155,20 @@ def migrate(root: Path | str) -> list[Path]:
 
 def read_eval_curve(path: Path, notes: list[str] | None = None) -> tuple[np.ndarray, ...]:
     """``(frames, returns)`` of a ``step,value`` CSV; a step logged twice keeps its last value."""
-    name, points = rundir.EVAL_RETURN, {}
+    name, points, bad = rundir.EVAL_RETURN, {}, "bad eval curve"  # bad: the skip's kind
     if not path.is_file():
-        raise RunSkipped(f"missing {name}", "bad eval curve")
+        raise RunSkipped(f"missing {name}", bad)
     for lineno, line in enumerate(read_lines(path, name, [] if notes is None else notes), 1):
         try:
             step_text, value_text = line.split(",")
             step, value = int(float(step_text)), float(value_text)
         except (ValueError, OverflowError):  # OverflowError: a step of inf
-            raise RunSkipped(
-                f"malformed line {lineno} of {name}: {line.strip()!r}", "bad eval curve"
-            ) from None
+            raise RunSkipped(f"malformed line {lineno} of {name}: {line.strip()!r}", bad) from None
         if not math.isfinite(value):
-            raise RunSkipped(f"non-finite eval return {value} at frame {step}", "bad eval curve")
+            raise RunSkipped(f"non-finite eval return {value} at frame {step}", bad)
         points[step] = value
     if not points:
-        raise RunSkipped(f"empty {name}", "bad eval curve")
+        raise RunSkipped(f"empty {name}", bad)
     frames = np.array(sorted(points))
     return frames, np.array([points[f] for f in frames])
 

@@ -101,12 +101,9 @@ def _monte_carlo_u(cells: list[Cell], permutations: int, rng: np.random.Generato
 
 
 def stratified_rank_test(
-    cells: Sequence[Cell],
-    *,
-    permutations: int = 100_000,
-    rng: np.random.Generator | int | None = 0,
-    method: str = "auto",
-) -> StratifiedResult:
+    cells: Sequence[Cell], *, permutations: int = 100_000,
+    rng: np.random.Generator | int | None = 0, method: str = "auto",
+) -> StratifiedResult:  # fmt: skip
     """Tests P(A > B) = 0.5 with the arms compared only within cells, then pooled.
 
     Args:
@@ -153,12 +150,9 @@ def stratified_rank_test(
 
 
 def pooled_poi_ci(
-    cells: Sequence[Cell],
-    *,
-    reps: int = 10_000,
-    confidence: float = 0.95,
+    cells: Sequence[Cell], *, reps: int = 10_000, confidence: float = 0.95,
     rng: np.random.Generator | int | None = 0,
-) -> tuple[float, float]:
+) -> tuple[float, float]:  # fmt: skip
     """Percentile interval of the pooled P(A > B), resampling seeds within each cell and arm.
 
     Examples:
