@@ -21,6 +21,7 @@ from hydra import compose, initialize_config_dir
 import torchrl_select.training as training
 from torchrl_select.training.checkpoint import (
     checkpoint_dir,
+    find_resume,
     latest_checkpoint,
     truncate_metrics,
 )
@@ -183,7 +184,9 @@ def test_resume_needs_an_existing_run_with_a_checkpoint(tmp_path):
 def test_resume_with_another_config_names_the_keys(run_copy):
     cfg = _compose([*SMALL, "optim.batch_size=64", f"resume={run_copy}"])
     with pytest.raises(ValueError, match="different config") as err:
-        resume_run_config(cfg, overrides=["optim.batch_size=64", f"resume={run_copy}"])
+        resume_run_config(
+            cfg, find_resume(run_copy), overrides=["optim.batch_size=64", f"resume={run_copy}"]
+        )
     print(err.value)
     assert "optim.batch_size: 32 in the checkpoint, 64 asked" in str(err.value)
     with pytest.raises(ValueError, match="optim.batch_size: 32 in the checkpoint, 64 asked"):
@@ -191,11 +194,13 @@ def test_resume_with_another_config_names_the_keys(run_copy):
 
 
 def test_resume_alone_or_restated_uses_the_saved_config(run_copy):
-    alone = resume_run_config(_compose([f"resume={run_copy}"]), overrides=[f"resume={run_copy}"])
+    alone = resume_run_config(
+        _compose([f"resume={run_copy}"]), find_resume(run_copy), overrides=[f"resume={run_copy}"]
+    )
     assert alone.env.name == "Pendulum-v1" and alone.optim.batch_size == 32
     assert alone.resume == str(run_copy)
     longer = [*SMALL, "collector.total_frames=600", f"resume={run_copy}"]
-    restated = resume_run_config(_compose(longer), overrides=longer)
+    restated = resume_run_config(_compose(longer), find_resume(run_copy), overrides=longer)
     assert restated.collector.total_frames == 600  # extending a run is allowed
 
 

@@ -34,6 +34,7 @@ from torchrl_select.analysis.export import export_runs
 from torchrl_select.training.checkpoint import (
     checkpoint_dir,
     find_checkpoint,
+    find_resume,
     latest_checkpoint,
 )
 from torchrl_select.training.integrity import (
@@ -180,7 +181,11 @@ def test_a_foreign_target_in_the_saved_config_does_not_run(run_copy, tmp_path):
     assert "sampler._target_: 'torch.load'" in str(err.value)
     assert TRUST_ENV in str(err.value) and not marker.exists()
     with pytest.raises(ValueError, match="sampler._target_: 'torch.load'"):  # the Hydra path
-        resume_run_config(_compose([f"resume={run_copy}"]), overrides=[f"resume={run_copy}"])
+        resume_run_config(
+            _compose([f"resume={run_copy}"]),
+            find_resume(run_copy),
+            overrides=[f"resume={run_copy}"],
+        )
     assert not marker.exists()
 
 
@@ -393,7 +398,7 @@ def test_a_resume_override_equal_to_the_default_is_refused(run_copy):
     edit_config(run_copy, lambda config: config.update(seed=3))
     typed = ["optim.batch_size=256", "seed=0", f"resume={run_copy}"]
     with pytest.raises(ValueError, match="different config") as err:
-        resume_run_config(_compose(typed), overrides=typed)
+        resume_run_config(_compose(typed), find_resume(run_copy), overrides=typed)
     print(err.value)
     assert "optim.batch_size: 32 in the checkpoint, 256 asked" in str(err.value)
     assert "seed: 3 in the checkpoint, 0 asked" in str(err.value)
@@ -401,14 +406,21 @@ def test_a_resume_override_equal_to_the_default_is_refused(run_copy):
         typed = [group, "algo=td3" if group == "algo=ddpg" else "seed=3", f"resume={run_copy}"]
         if group == "env=halfcheetah":
             with pytest.raises(ValueError, match="env.name: 'Pendulum-v1' in the checkpoint"):
-                resume_run_config(_compose(typed), overrides=typed)
+                resume_run_config(_compose(typed), find_resume(run_copy), overrides=typed)
         elif group == "algo=ddpg":
             with pytest.raises(ValueError, match="algo._target_: "):
-                resume_run_config(_compose(typed), overrides=typed)
+                resume_run_config(_compose(typed), find_resume(run_copy), overrides=typed)
         else:  # sampler=uniform agrees with this run, and so does seed=3
-            assert resume_run_config(_compose(typed), overrides=typed).seed == 3
+            assert (
+                resume_run_config(_compose(typed), find_resume(run_copy), overrides=typed).seed == 3
+            )
     agreeing = [*SMALL, "seed=3", "env=pendulum", "algo=ddpg", f"resume={run_copy}"]
-    assert resume_run_config(_compose(agreeing), overrides=agreeing).optim.batch_size == 32
+    assert (
+        resume_run_config(
+            _compose(agreeing), find_resume(run_copy), overrides=agreeing
+        ).optim.batch_size
+        == 32
+    )
 
 
 def test_a_resume_preset_counts_every_key_it_pulls_in_even_the_root_defaults(run_copy):
@@ -417,9 +429,12 @@ def test_a_resume_preset_counts_every_key_it_pulls_in_even_the_root_defaults(run
     edit_config(run_copy, lambda config: config["env"].update(library="gym"))
     typed = ["experiment=pendulum_study", *SMALL[1:], f"resume={run_copy}"]  # no env=pendulum
     with pytest.raises(ValueError, match="env.library: 'gym' in the checkpoint, 'gymnasium' asked"):
-        resume_run_config(_compose(typed), overrides=typed)
+        resume_run_config(_compose(typed), find_resume(run_copy), overrides=typed)
     edit_config(run_copy, lambda config: config["env"].update(library="gymnasium"))
-    assert resume_run_config(_compose(typed), overrides=typed).env.library == "gymnasium"
+    assert (
+        resume_run_config(_compose(typed), find_resume(run_copy), overrides=typed).env.library
+        == "gymnasium"
+    )
 
 
 def test_the_script_refuses_a_default_valued_resume_override(checkpointed_run, tmp_path):

@@ -45,6 +45,8 @@ from __future__ import annotations
 import json
 import logging
 import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -70,7 +72,7 @@ from torchrl_select.training.integrity import (
 )
 from torchrl_select.training.progress import Progress
 from torchrl_select.training.records import log_attempt
-from torchrl_select.training.safe_state import data_checkpoint
+from torchrl_select.training.safe_state import data_checkpoint, read_component
 
 log = logging.getLogger(__name__)
 
@@ -124,9 +126,46 @@ def latest_checkpoint(run_dir: str | Path) -> Path:
     Args:
         run_dir: a run directory (the value of ``resume``) or its ``checkpoints`` folder.
     """
+    return find_resume(run_dir).checkpoint
+
+
+@dataclass(frozen=True)
+class ResumePoint:
+    """Where a resume continues: found and verified once, then handed down.
+
+    Attributes:
+        run_dir: the run directory being continued.
+        checkpoint: its newest checkpoint that verifies.
+        frame: the collected frame the checkpoint was taken at.
+        failures: the newer checkpoints that failed verification, newest first.
+    """
+
+    run_dir: Path
+    checkpoint: Path
+    frame: int
+    failures: tuple[UnverifiedCheckpoint, ...] = ()
+
+    def component(self, name: str) -> Any:
+        """One component of the checkpoint, read as data (``None`` if it has none)."""
+        return read_component(self.checkpoint, name)
+
+
+def find_resume(run_dir: str | Path) -> ResumePoint:
+    """The :class:`ResumePoint` of ``run_dir``; ``ValueError`` if no checkpoint verifies.
+
+    What a cut-off save left is cleared first: a ``.backup-*`` of a replaced checkpoint may be
+    the checkpoint to resume.
+
+    Args:
+        run_dir: a run directory (the value of ``resume``) or its ``checkpoints`` folder.
+    """
+    clear_stale(_rotation_dir(run_dir))
     path, failures = find_checkpoint(run_dir)
     if path is not None:
-        return path
+        frame = int(Checkpoint.manifest(path)["metadata"]["step"])
+        run = Path(run_dir)
+        run = run.parent if run.name == CHECKPOINT_DIR else run
+        return ResumePoint(run, path, frame, tuple(failures))
     directory = _rotation_dir(run_dir)
     if not failures:
         found = sorted(p.name for p in directory.glob("*")) if directory.is_dir() else []
@@ -158,8 +197,11 @@ def _none_verifies(directory: Path, failures: list[UnverifiedCheckpoint]) -> str
 AUTO_RESUME = "auto"  #: ``resume=auto``: continue this run directory if it holds a checkpoint
 
 
-def auto_resume_decision(run_dir: str | Path, total_frames: int) -> str:
-    """What ``resume=auto`` does in ``run_dir``: ``"finished"``, ``"resume"`` or ``"fresh"``.
+def auto_resume_decision(
+    run_dir: str | Path, total_frames: int
+) -> tuple[str, ResumePoint | None, list[UnverifiedCheckpoint]]:
+    """What ``resume=auto`` does in ``run_dir``: ``"finished"``, ``"resume"`` or ``"fresh"``,
+    with the :class:`ResumePoint` of a resume and the checkpoints that fail verification.
 
     ``resume=auto`` makes a job idempotent, so a sweep relaunched into the same sweep directory
     (after the session, the node or a Slurm requeue ended it) continues where it stopped: a run
@@ -179,7 +221,7 @@ def auto_resume_decision(run_dir: str | Path, total_frames: int) -> str:
     Examples:
         >>> import tempfile
         >>> auto_resume_decision(tempfile.mkdtemp(), 1000)
-        'fresh'
+        ('fresh', None, [])
     """
     finished = Path(run_dir) / rundir.FINISHED
     if finished.is_file():
@@ -188,18 +230,22 @@ def auto_resume_decision(run_dir: str | Path, total_frames: int) -> str:
         except (ValueError, KeyError, TypeError) as err:
             raise ValueError(f"resume=auto: unreadable {str(finished)!r} ({err}).") from err
         if frames >= total_frames:
-            return "finished"
+            return "finished", None, []
     if not Path(run_dir).is_dir():
-        return "fresh"
+        return "fresh", None, []
+    clear_stale(checkpoint_dir(run_dir))
     path, failures = find_checkpoint(run_dir)
     if path is not None:
-        return "resume"
+        frame = int(Checkpoint.manifest(path)["metadata"]["step"])
+        return "resume", ResumePoint(Path(run_dir), path, frame, tuple(failures)), failures
     if any(failure.legacy for failure in failures):
         raise ValueError(_none_verifies(checkpoint_dir(run_dir), failures))
-    return "fresh"
+    return "fresh", None, failures
 
 
-def set_aside_unverified(run_dir: str | Path, resumed: Path | None = None) -> list[Path]:
+def set_aside_unverified(
+    run_dir: str | Path, failures: Sequence[UnverifiedCheckpoint], resumed: Path | None = None
+) -> list[Path]:
     """Moves every checkpoint newer than ``resumed`` that fails verification to ``set_aside/``.
 
     Each move is logged (warning) and recorded in ``attempts.jsonl`` (event ``set-aside``,
@@ -208,16 +254,12 @@ def set_aside_unverified(run_dir: str | Path, resumed: Path | None = None) -> li
 
     Args:
         run_dir: the run directory.
-        resumed: the checkpoint being resumed, or ``None`` (a fresh start: all failures).
+        failures: the checkpoints that failed verification (:func:`find_checkpoint`).
+        resumed: the checkpoint being resumed, or ``None`` (a fresh start).
 
     Returns:
         The new paths of the checkpoints set aside.
     """
-    if not Path(run_dir).is_dir():
-        return []
-    path, failures = find_checkpoint(run_dir)
-    if path != resumed:
-        raise ValueError(f"The checkpoints of {str(run_dir)!r} changed during the resume.")
     moved = []
     for failure in failures:
         target = set_aside(failure.path)
@@ -351,9 +393,17 @@ class RunCheckpoints:
         parts: the run's :class:`~torchrl_select.training.build.Parts`.
         logger: the TorchRL logger, or ``None``.
         run_dir: the run directory; checkpoints go to ``<run_dir>/checkpoints``.
+        point: where a resume continues (:func:`find_resume`), or ``None`` for a fresh run.
     """
 
-    def __init__(self, cfg: DictConfig, parts: Any, logger: Any, run_dir: str | Path) -> None:
+    def __init__(
+        self,
+        cfg: DictConfig,
+        parts: Any,
+        logger: Any,
+        run_dir: str | Path,
+        point: ResumePoint | None = None,
+    ) -> None:
         self.run_dir = Path(run_dir)
         self.learner = parts.learner
         self.envs = EnvStates(parts)
@@ -376,8 +426,7 @@ class RunCheckpoints:
         if logger is not None:
             components["logger"] = logger
         self.checkpoint = data_checkpoint(**components)  # no component can hold code
-        if cfg.resume:  # before choosing a checkpoint: a cut-off save may have left a backup
-            clear_stale(checkpoint_dir(cfg.resume))
+        self.point = point
         every = cfg.checkpoint_every
         self.runner = RunCheckpointer(
             self.checkpoint,
@@ -386,7 +435,7 @@ class RunCheckpoints:
             keep_last=KEEP_LAST,
             # "logger": a run with logger.backend=none saves none; "learner" is newer than some runs
             optional=("logger", "learner"),
-            resume_path=latest_checkpoint(cfg.resume) if cfg.resume else None,  # verified
+            resume_path=point.checkpoint if point is not None else None,  # verified
         )
         if self.runner.rotation is not None:  # seal each save; never prune the last good one
             directory = self.runner.rotation.directory
@@ -407,10 +456,10 @@ class RunCheckpoints:
         Raises:
             ValueError: the checkpoint cannot be restored into this run's parts.
         """
-        path = self.runner.resume_path
-        if path is None:
+        if self.point is None:
             return None
-        set_aside_unverified(self.run_dir, resumed=path)  # newer ones that fail: say so, keep
+        path = self.point.checkpoint
+        set_aside_unverified(self.run_dir, self.point.failures, resumed=path)  # say so, keep
         try:
             self.runner.restore()
         except (CheckpointError, KeyError, RuntimeError, OSError, ValueError) as err:
@@ -422,7 +471,7 @@ class RunCheckpoints:
         progress = self.progress.progress
         if "learner" not in manifest["components"]:
             self.learner.updates = progress.updates
-        frame = int(manifest["metadata"]["step"])
+        frame = self.point.frame
         if not self.envs.apply():
             log.warning(
                 "Checkpoint at frame %d was taken mid-episode: the resumed run starts a new "

@@ -126,22 +126,6 @@ def seal(checkpoint: str | Path) -> Path:
     return target
 
 
-def _signature(checkpoint: Path) -> tuple:
-    """Cheap identity of a checkpoint's files (name, size, mtime, inode), record included."""
-    out = []
-    for path in sorted(checkpoint.rglob("*")):
-        if path.is_file() or path.is_symlink():
-            stat = path.lstat()
-            name = path.relative_to(checkpoint).as_posix()
-            out.append((name, stat.st_size, stat.st_mtime_ns, stat.st_ino))
-    return tuple(out)
-
-
-# Checkpoints verified in this process, with the signature of their files then: a resume
-# verifies once, though it resolves the checkpoint three times (decision, config, restore).
-_verified: dict[Path, tuple] = {}
-
-
 def verify(checkpoint: str | Path) -> None:
     """Raises :class:`UnverifiedCheckpoint` unless ``checkpoint`` matches its integrity record.
 
@@ -154,9 +138,6 @@ def verify(checkpoint: str | Path) -> None:
         checkpoint: a checkpoint directory with a readable manifest.
     """
     checkpoint = Path(checkpoint)
-    key = checkpoint.absolute()
-    if key in _verified and _verified[key] == _signature(checkpoint):
-        return
     _check_adapters(checkpoint)
     record = _read_record(checkpoint)
     files = _files(checkpoint)
@@ -185,7 +166,6 @@ def verify(checkpoint: str | Path) -> None:
                 f"is damaged: the content of {name!r} differs from its record ({HASH}; same "
                 "size, so overwritten, e.g. zero-filled).",
             )
-    _verified[key] = _signature(checkpoint)
 
 
 def is_verified(checkpoint: str | Path) -> bool:
@@ -267,7 +247,6 @@ def set_aside(checkpoint: str | Path) -> Path:
     while target.exists():
         target, n = folder / f"{checkpoint.name}-{n}", n + 1
     os.replace(checkpoint, target)
-    _verified.pop(checkpoint.absolute(), None)
     return target
 
 

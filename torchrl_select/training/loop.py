@@ -35,8 +35,10 @@ from torchrl_select import rundir
 from torchrl_select.training.build import Parts, build, instantiate_groups, resolve_device
 from torchrl_select.training.checkpoint import (
     AUTO_RESUME,
+    ResumePoint,
     RunCheckpoints,
     auto_resume_decision,
+    find_resume,
     set_aside_unverified,
     truncate_metrics,
 )
@@ -200,23 +202,26 @@ def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
         The final :class:`Progress`.
     """
     start = time.perf_counter()
+    point = None  # where a resume continues: found and verified once, here
     if cfg.resume == AUTO_RESUME:
-        decision = auto_resume_decision(run_dir, cfg.collector.total_frames)
+        decision, point, failures = auto_resume_decision(run_dir, cfg.collector.total_frames)
         if decision == "finished":
             log.info("resume=auto: %s is finished; nothing to do.", run_dir)
             return _finished_progress(run_dir)
         if decision == "fresh":
-            set_aside_unverified(run_dir)  # checkpoints that fail verification: kept, not used
+            set_aside_unverified(run_dir, failures)  # failing checkpoints: kept, not used
             truncate_metrics(run_dir, 0)  # rows an earlier, uncheckpointed attempt logged
         cfg = cfg.copy()
         cfg.resume = str(run_dir) if decision == "resume" else None
-    if cfg.resume:  # continue that run in place, with its saved config
-        cfg = resume_run_config(cfg)
+    elif cfg.resume:
+        point = find_resume(cfg.resume)
+    if point is not None:  # continue that run in place, with its saved config
+        cfg = resume_run_config(cfg, point)
         run_dir = cfg.resume
     # SIGTERM, Ctrl-C, USR2 (submitit's time-limit signal): finish the batch, checkpoint, return
     with StopOnSignal(stop_signals()) as stop:
         parts, device = setup(cfg)
-        progress = run(cfg, parts, device, run_dir, stop=stop)
+        progress = run(cfg, parts, device, run_dir, stop=stop, point=point)
         close(parts)
     if progress.stopped_by is not None:
         log_attempt(run_dir, "stopped", progress.frames, signal=progress.stopped_by)
@@ -252,6 +257,7 @@ def run(
     device: torch.device,
     run_dir: str | Path,
     stop: StopOnSignal | None = None,
+    point: ResumePoint | None = None,
 ) -> Progress:
     """The loop proper: collect, store, learn, evaluate, log — until ``collector.total_frames``.
 
@@ -265,13 +271,14 @@ def run(
         device: device of the networks.
         run_dir: where metrics, ``batch_rewards.csv`` and ``checkpoints/`` go.
         stop: when it has seen a signal, the loop checkpoints and returns after the batch.
+        point: the checkpoint a resume continues from, or ``None`` for a fresh run.
 
     Returns:
         The final :class:`Progress` (its ``timings`` cover this process's learning phase).
     """
     run_dir, c = Path(run_dir), cfg.collector
-    logger = make_logger(cfg.logger, run_dir, cfg)
-    checkpoints = RunCheckpoints(cfg, parts, logger, run_dir)
+    logger = make_logger(cfg.logger, run_dir, cfg, point)
+    checkpoints = RunCheckpoints(cfg, parts, logger, run_dir, point)
     progress, resumed = _start(cfg, checkpoints, run_dir)
     sampler = parts.replay_buffer.sampler
     batch_log = BatchRewardWriter(

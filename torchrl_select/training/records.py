@@ -16,17 +16,16 @@ import platform
 from collections.abc import Sequence
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import NestedKey, TensorDictBase
-from torchrl.checkpoint import Checkpoint
 from torchrl.record.loggers import Logger, get_logger
 
 from torchrl_select import rundir
 from torchrl_select._keys import normalize_key
 from torchrl_select.rundir import code_commit
-from torchrl_select.training.safe_state import read_component
 
 FINISHED_FILE = rundir.FINISHED  # the name loop.py and checkpoint.py import from here
 
@@ -35,10 +34,12 @@ FINISHED_FILE = rundir.FINISHED  # the name loop.py and checkpoint.py import fro
 RESUMABLE_BACKENDS = ("csv", "tensorboard", "wandb")
 
 
-def make_logger(logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig) -> Logger | None:
+def make_logger(
+    logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig, point: Any = None
+) -> Logger | None:
     """TorchRL logger for ``logger.backend``: ``csv``, ``tensorboard``, ``wandb``; ``none``: none.
 
-    A run that resumes (``cfg.resume`` set) gets its logger from the state saved in the
+    A run that resumes (``point`` given) gets its logger from the state saved in the
     checkpoint it resumes from, through TorchRL's ``get_logger(..., state_dict=...)``: W&B
     continues the saved run (same id, ``resume="must"``), TensorBoard writes into the same run
     directory (and hides there the steps after the checkpoint that the stopped attempt
@@ -48,7 +49,9 @@ def make_logger(logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig) ->
     Args:
         logger_cfg: the ``logger`` config node.
         run_dir: the Hydra run directory.
-        cfg: the whole config (sent to wandb; its ``resume`` names the run to continue).
+        cfg: the whole config (sent to wandb).
+        point: the :class:`~torchrl_select.training.checkpoint.ResumePoint` of a resume (its
+            ``checkpoint`` and ``frame``), or ``None``.
 
     Returns:
         The logger, or ``None``.
@@ -60,7 +63,8 @@ def make_logger(logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig) ->
     backend = logger_cfg.backend
     if backend in (None, "", "none"):
         return None
-    state, frame = saved_logger_state(cfg.resume) if cfg.get("resume") else (None, 0)
+    state = point.component("logger") if point is not None else None
+    frame = point.frame if point is not None else 0
     if state is not None:
         if backend not in RESUMABLE_BACKENDS:
             raise ValueError(
@@ -69,7 +73,7 @@ def make_logger(logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig) ->
             )
         if backend == "wandb" and not state.get("local", {}).get("id"):
             raise ValueError(
-                f"Config key 'logger.backend={backend}': the checkpoint of {str(cfg.resume)!r} "
+                f"Config key 'logger.backend={backend}': the checkpoint {str(point.checkpoint)!r} "
                 "holds no W&B run id to continue."
             )
         # Where the logger writes follows the run directory, not the saved absolute path:
@@ -107,25 +111,6 @@ def _purge_tensorboard_after(logger: Logger, frame: int) -> None:
 
     start = Event(step=frame + 1, session_log=SessionLog(status=SessionLog.START))
     logger.experiment.file_writer.add_event(start)
-
-
-def saved_logger_state(resume: str | Path) -> tuple[dict | None, int]:
-    """The logger's state in the checkpoint a resume of ``resume`` restores, and its frame.
-
-    Args:
-        resume: the run directory being resumed (the value of ``resume``).
-
-    Returns:
-        ``(state, frame)``: the state dict of :meth:`Logger.state_dict
-        <torchrl.record.loggers.Logger.state_dict>`, or ``None`` when the checkpoint holds no
-        logger (``logger.backend=none``), and the collected frame the checkpoint was taken at.
-    """
-    # checkpoint.py imports this module (log_attempt), so this import waits until called
-    from torchrl_select.training.checkpoint import latest_checkpoint
-
-    path = latest_checkpoint(resume)
-    frame = int(Checkpoint.manifest(path)["metadata"]["step"])
-    return read_component(path, "logger"), frame
 
 
 class BatchRewardWriter:

@@ -19,7 +19,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from torchrl.checkpoint import Checkpoint, CheckpointError, resume_config
 
-from torchrl_select.training.checkpoint import latest_checkpoint
+from torchrl_select.training.checkpoint import ResumePoint
 from torchrl_select.training.targets import CONF_DIR, check_targets, config_dirs
 
 #: Keys a resume may change; any other difference from the checkpoint's config is an error.
@@ -34,7 +34,9 @@ RESUME_MAY_CHANGE = (
 )
 
 
-def resume_run_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -> DictConfig:
+def resume_run_config(
+    cfg: DictConfig, point: ResumePoint, overrides: Sequence[str] | None = None
+) -> DictConfig:
     """The config of the run ``cfg.resume`` names: its saved config plus allowed overrides.
 
     Under Hydra, ``resume=<run dir>`` alone continues the run as it was configured, and a
@@ -48,13 +50,15 @@ def resume_run_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -
 
     Args:
         cfg: the config composed for this invocation (``resume`` set).
+        point: the checkpoint the resume continues from
+            (:func:`~torchrl_select.training.checkpoint.find_resume`).
         overrides: this invocation's command-line overrides. Defaults to Hydra's task
             overrides; outside a Hydra app, ``None`` means "all of ``cfg``".
 
     Returns:
         The config to run, with ``resume`` set.
     """
-    path = latest_checkpoint(cfg.resume)
+    path = point.checkpoint
     try:
         saved = Checkpoint.read_component(path, "config")
     except (KeyError, CheckpointError, OSError, ValueError) as err:
