@@ -20,6 +20,7 @@ By hand: ``python tests/_slurm.py`` starts one and prints its ``SLURM_CONF``; Ct
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pwd
 import shutil
@@ -315,13 +316,80 @@ class SlurmCluster:
         (self.etc / "plugstack.conf").write_text("")
 
 
+PREFIX = "torchrl-select-slurm-"  #: the clusters' directories: /tmp/torchrl-select-slurm-*
+OWNER = "owner.pid"  #: in a cluster's directory: the process (the test session) it serves
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _daemons_of(root: Path) -> list[int]:
+    """The processes started for the cluster in ``root``: their environment names its conf."""
+    mark = f"SLURM_CONF={root / 'etc' / 'slurm.conf'}".encode()
+    pids = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            if mark in (proc / "environ").read_bytes().split(b"\0"):
+                pids.append(int(proc.name))
+        except OSError:  # gone, or not ours to read
+            continue
+    return pids
+
+
+def sweep_stale_clusters(tmp: str | Path = "/tmp") -> list[Path]:
+    """Stops the daemons of every test cluster whose session has ended, and removes its
+    directory; returns the directories swept.
+
+    A test session stopped hard (SIGKILL, a second Ctrl-C during teardown) never reaches
+    :meth:`SlurmCluster.stop`: its daemons keep running. A cluster belongs to the process
+    named in its ``owner.pid``; one whose owner is gone (or that has no owner file) is stale.
+    Only processes whose environment names that cluster's ``slurm.conf`` are signalled.
+    """
+    swept = []
+    for root in sorted(Path(tmp).glob(f"{PREFIX}*")):
+        owner = root / OWNER
+        try:
+            pid = int(owner.read_text())
+        except (OSError, ValueError):
+            pid = None
+        if pid is not None and _alive(pid):
+            continue  # a running session's cluster
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            daemons = _daemons_of(root)
+            for daemon in daemons:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(daemon, sig)
+            end = time.monotonic() + 10
+            while daemons and _daemons_of(root) and time.monotonic() < end:
+                time.sleep(0.2)
+        shutil.rmtree(root, ignore_errors=True)
+        swept.append(root)
+    return swept
+
+
 def start_cluster(root: str | Path | None = None) -> SlurmCluster:
     """A started :class:`SlurmCluster` in ``root`` (default: a new directory under /tmp);
-    raises :class:`SlurmUnavailable` saying why when it cannot run here."""
+    raises :class:`SlurmUnavailable` saying why when it cannot run here.
+
+    Clusters left running by a test session that ended without stopping them are stopped
+    first (:func:`sweep_stale_clusters`).
+    """
     reason = missing_requirements()
     if reason:
         raise SlurmUnavailable(reason)
-    cluster = SlurmCluster(root or tempfile.mkdtemp(prefix="torchrl-select-slurm-", dir="/tmp"))
+    for stale in sweep_stale_clusters():
+        REPORT.append(f"stopped the stale test cluster {stale}")
+    cluster = SlurmCluster(root or tempfile.mkdtemp(prefix=PREFIX, dir="/tmp"))
+    (cluster.root / OWNER).write_text(f"{os.getpid()}\n")
     try:
         cluster.start()
     except BaseException:

@@ -16,6 +16,7 @@ The terminal summary shows the cluster's ``sinfo`` line and every job's ``sacct`
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import subprocess
@@ -24,7 +25,16 @@ import time
 from pathlib import Path
 
 import pytest
-from _slurm import PARTITION, REPORT, SlurmCluster, SlurmUnavailable, start_cluster
+from _slurm import (
+    OWNER,
+    PARTITION,
+    PREFIX,
+    REPORT,
+    SlurmCluster,
+    SlurmUnavailable,
+    start_cluster,
+    sweep_stale_clusters,
+)
 from _tiny import CONF, ROOT, TINY_PENDULUM
 
 from torchrl_select.analysis.cli import main as analyse
@@ -277,3 +287,25 @@ def test_a_stopped_job_hands_only_the_preemption_signal_back_to_submitit(
     assert seen == ([signal.SIGUSR2] if handed_over else [])
     err = capsys.readouterr().err
     assert ("not requeued" in err) is (stopped_by == "SIGUSR2" and not resume), err
+
+
+def test_a_cluster_left_by_an_interrupted_session_is_stopped_by_the_next(tmp_path):
+    # What a pytest killed during the Slurm tests leaves: a cluster directory whose owner is
+    # gone, and a daemon whose environment names that cluster's slurm.conf.
+    stale = tmp_path / f"{PREFIX}stale"
+    (stale / "etc").mkdir(parents=True)
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    (stale / OWNER).write_text(f"{dead.pid}\n")
+    env = {**os.environ, "SLURM_CONF": str(stale / "etc" / "slurm.conf")}
+    daemon = subprocess.Popen(["sleep", "300"], env=env)
+    live = tmp_path / f"{PREFIX}live"  # a running session's cluster: left alone
+    live.mkdir()
+    (live / OWNER).write_text(f"{os.getpid()}\n")
+    try:
+        assert sweep_stale_clusters(tmp_path) == [stale]
+        assert daemon.wait(timeout=30) == -signal.SIGTERM
+        assert not stale.exists() and live.is_dir()
+    finally:
+        if daemon.poll() is None:
+            daemon.kill()
