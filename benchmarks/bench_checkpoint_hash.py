@@ -2,8 +2,8 @@
 
 A HalfCheetah-shaped buffer (observation 17, action 6, next observation 17, reward, done
 flags; 500k transitions by default, all of its capacity filled) is checkpointed the way a run
-does it: a :func:`~torchrl_select.training.safe_state.data_checkpoint` saved through a
-:class:`~torchrl_select.training.integrity.SealedRotation`. Each round times TorchRL's save
+does it: a :func:`~torchrl_select.training.resume.data_checkpoint` saved through a
+:class:`~torchrl_select.training.resume.SealedRotation`. Each round times TorchRL's save
 (staging, writing, publishing), the seal (hashing every file and writing ``integrity.json``)
 and a verification from a cold process cache (what a resume pays first). The figures are
 medians over rounds; the files are in the page cache, as right after a save.
@@ -25,8 +25,7 @@ import torch
 from bench_samplers import halfcheetah_transitions
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
 
-from torchrl_select.training.integrity import SealedRotation, seal, verify
-from torchrl_select.training.safe_state import data_checkpoint
+from torchrl_select.training.resume import SealedRotation, data_checkpoint, seal, verify
 
 
 def size_mb(path: Path) -> float:

@@ -5,7 +5,7 @@ round, figures the median over rounds:
 
 * ``raw gymnasium``: ``gymnasium.make(env.name).step`` with pre-drawn random actions;
 * ``GymEnv``: TorchRL's wrapper, ``rand_action`` + ``step_and_maybe_reset``;
-* ``+ transforms``: the run's env (:func:`~torchrl_select.training.env.make_env`: InitTracker,
+* ``+ transforms``: the run's env (:func:`~torchrl_select.training.parts.make_env`: InitTracker,
   StepCounter, DoubleToFloat, RewardSum), same loop;
 * ``Collector, random``: the run's collector during its random frames;
 * ``Collector, policy``: the run's collector with its exploration policy (actor, noise);
@@ -36,7 +36,7 @@ from torchrl.envs import EnvBase
 from torchrl.envs.libs.gym import GymEnv
 
 import torchrl_select.training as training
-from torchrl_select.training.env import make_env
+from torchrl_select.training.parts import make_env
 
 ROOT = Path(__file__).resolve().parent.parent
 CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.thread_time}

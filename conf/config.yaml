@@ -1,7 +1,7 @@
 # Training config of examples/ddpg_halfcheetah.py and torchrl-select-train: DDPG. The primary
 # configs td3.yaml and sac.yaml build on it (--config-name td3|sac). Keys follow TorchRL's sota
 # DDPG config (sota-implementations/ddpg/config.yaml) where one exists; the schema
-# (torchrl_select/training/schema.py) rejects unknown keys and bad values.
+# (torchrl_select/training/config.py) rejects unknown keys and bad values.
 defaults:
   - torchrl_select_train_schema
   - env: halfcheetah

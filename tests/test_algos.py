@@ -19,7 +19,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import ProbabilisticActor
 
 import torchrl_select.training as training
-from torchrl_select.training.exploration import NoExploration
+from torchrl_select.training.parts import NoExploration
 
 
 def _filled(algo: str, *overrides: str):
@@ -186,7 +186,7 @@ def test_tiny_td3_pendulum_run_through_the_script(tmp_path):
     assert "config_name: td3\n" in hydra_yaml  # conf/td3.yaml, not an argv edit
     assert "algo=td3" not in (run_dir / ".hydra" / "overrides.yaml").read_text()
     assert (
-        "_target_: torchrl_select.training.learner.td3"
+        "_target_: torchrl_select.training.parts.td3"
         in (run_dir / ".hydra" / "config.yaml").read_text()
     )
     assert (run_dir / "td3_halfcheetah.log").is_file()  # the job name of conf/td3.yaml

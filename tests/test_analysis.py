@@ -60,7 +60,7 @@ def write_run(
         "collector": {"total_frames": frames[-1]},
         "logger": {"eval_episodes": 10},
         "sampler": sampler_config(sampler, T),
-        "algo": {"_target_": f"torchrl_select.training.learner.{algo}", "_partial_": True},
+        "algo": {"_target_": f"torchrl_select.training.parts.{algo}", "_partial_": True},
     }
     (run_dir / rundir.HYDRA).mkdir(parents=True)
     (run_dir / rundir.HYDRA_CONFIG).write_text(yaml.safe_dump(config))

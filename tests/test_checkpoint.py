@@ -19,15 +19,15 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 import torchrl_select.training as training
-from torchrl_select.training.checkpoint import (
+from torchrl_select.training.records import write_finished
+from torchrl_select.training.resume import (
     checkpoint_dir,
     find_resume,
     latest_checkpoint,
+    resume_run_config,
+    seal,
     truncate_metrics,
 )
-from torchrl_select.training.integrity import seal
-from torchrl_select.training.records import write_finished
-from torchrl_select.training.resume_config import resume_run_config
 
 ROOT = Path(__file__).resolve().parent.parent
 CONF = ROOT / "conf"

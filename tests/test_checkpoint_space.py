@@ -12,11 +12,16 @@ import torch
 from test_checkpoint import SMALL, _compose, _metrics
 
 import torchrl_select.training as training
-import torchrl_select.training.diskspace as diskspace
-from torchrl_select.training.checkpoint import checkpoint_dir, latest_checkpoint
-from torchrl_select.training.diskspace import CheckpointSpaceError, clear_stale
-from torchrl_select.training.integrity import SealedRotation, is_verified
-from torchrl_select.training.safe_state import data_checkpoint
+import torchrl_select.training.resume as diskspace
+from torchrl_select.training.resume import (
+    CheckpointSpaceError,
+    SealedRotation,
+    checkpoint_dir,
+    clear_stale,
+    data_checkpoint,
+    is_verified,
+    latest_checkpoint,
+)
 
 Usage = namedtuple("Usage", "total used free")
 

@@ -11,7 +11,7 @@ import time
 import pytest
 from _tiny import CONF, ROOT
 
-from torchrl_select.training.commandline import config_error
+from torchrl_select.training.app import config_error
 
 SCRIPT = ROOT / "examples" / "ddpg_halfcheetah.py"
 PENDULUM = ["env=pendulum", "collector.total_frames=1000", "collector.init_random_frames=200",

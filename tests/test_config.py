@@ -13,10 +13,8 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 import torchrl_select.training as training
-from torchrl_select.training.build import instantiate_groups
-from torchrl_select.training.env import make_env
-from torchrl_select.training.learner import Learner
-from torchrl_select.training.loop import setup
+from torchrl_select.training.parts import Learner, instantiate_groups, make_env
+from torchrl_select.training.train import setup
 
 GROUPS = ("env", "sampler", "exploration", "network", "algo", "experiment")
 OPTIONS = [(g, p.stem) for g in GROUPS for p in sorted((CONF / g).glob("*.yaml"))]

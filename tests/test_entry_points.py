@@ -17,8 +17,8 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 import torchrl_select.configs  # noqa: F401  (TorchRL's ConfigStore too: names must not clash)
-from torchrl_select.training.commandline import check_command_line
-from torchrl_select.training.configdir import CONF_DIR, PRIMARY_CONFIGS, find_conf_dir
+from torchrl_select.training.app import check_command_line
+from torchrl_select.training.config import CONF_DIR, PRIMARY_CONFIGS, find_conf_dir
 
 
 def _compose(name: str, overrides: list[str]):

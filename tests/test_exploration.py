@@ -14,7 +14,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import OrnsteinUhlenbeckProcessModule
 
 import torchrl_select.training as training
-from torchrl_select.training.exploration import exploration_parts
+from torchrl_select.training.parts import exploration_parts
 
 # sigma 5 on Pendulum's [-2, 2] box: a good share of the noisy actions leave the box
 LOUD = ["exploration=ou", "exploration.sigma=5.0", "logger.backend=none"]

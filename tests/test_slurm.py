@@ -38,7 +38,7 @@ from _slurm import (
 from _tiny import CONF, ROOT, TINY_PENDULUM
 
 from torchrl_select.analysis.cli import main as analyse
-from torchrl_select.training.submitit_job import end_stopped_job, stop_signals
+from torchrl_select.training.slurm import end_stopped_job, stop_signals
 
 ENTRY = ROOT / "examples" / "ddpg_halfcheetah.py"
 # every run of these tests: the preset, on the test partition, with the environment activated

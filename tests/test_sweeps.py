@@ -218,7 +218,7 @@ def test_submitit_local_sac_sweep_then_analysis(tmp_path, capsys):
         assert json.loads((run / "finished.json").read_text())["updates"] == 300, job
         assert (run / "metrics" / "scalars" / "train" / "loss_alpha.csv").is_file(), job
         config = yaml.safe_load((run / ".hydra" / "config.yaml").read_text())
-        assert config["algo"]["_target_"] == "torchrl_select.training.learner.sac", job
+        assert config["algo"]["_target_"] == "torchrl_select.training.parts.sac", job
         assert "config_name: sac\n" in (run / ".hydra" / "hydra.yaml").read_text(), job
 
     assert analyse([str(sweep), "--reps", "500", "--curve-reps", "200"]) == 0

@@ -16,7 +16,7 @@ import torch
 from _tiny import CONF, ROOT, TINY_PENDULUM, compose
 
 import torchrl_select.training as training
-from torchrl_select.training.networks import PaperCritic
+from torchrl_select.training.parts import PaperCritic
 from torchrl_select.training.records import BatchRewardWriter
 
 SCRIPT = ROOT / "examples" / "ddpg_halfcheetah.py"

@@ -28,25 +28,25 @@ from torchrl.checkpoint import Checkpoint, CheckpointRotation
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
 
 import torchrl_select.training as training
-import torchrl_select.training.checkpoint as checkpoint_module
+import torchrl_select.training.resume as checkpoint_module
 from torchrl_select import IntervalSampler
 from torchrl_select.analysis.export import export_runs
-from torchrl_select.training.checkpoint import (
-    checkpoint_dir,
-    find_checkpoint,
-    find_resume,
-    latest_checkpoint,
-)
-from torchrl_select.training.integrity import (
+from torchrl_select.training.resume import (
+    DATA_SUFFIXES,
     INTEGRITY_FILE,
     SET_ASIDE_DIR,
+    TRUST_ENV,
     SealedRotation,
+    check_targets,
+    checkpoint_dir,
+    data_checkpoint,
+    find_checkpoint,
+    find_resume,
     is_verified,
+    latest_checkpoint,
+    resume_run_config,
     seal,
 )
-from torchrl_select.training.resume_config import resume_run_config
-from torchrl_select.training.safe_state import DATA_SUFFIXES, data_checkpoint
-from torchrl_select.training.targets import TRUST_ENV, check_targets
 
 # The checkpointed 400-frame Pendulum run of test_checkpoint (checkpoints at 200 and 400), and
 # a fresh copy of it per test.

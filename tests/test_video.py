@@ -19,8 +19,7 @@ from hydra import compose, initialize_config_dir
 
 import torchrl_select.training as training
 import torchrl_select.training.video as video
-from torchrl_select.training.env import make_env
-from torchrl_select.training.networks import sota_mlp
+from torchrl_select.training.parts import make_env, sota_mlp
 
 CONF = Path(__file__).resolve().parent.parent / "conf"
 HAS_DISPLAY = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))

@@ -26,7 +26,7 @@ SOURCES = ("pyproject.toml", "README.md", "torchrl_select", "conf")
 
 # Which package runs, where its configs are, and Hydra's pkg:// path to them (another app's way).
 PROBE = """
-import torchrl_select.training.configdir as c
+import torchrl_select.training.config as c
 from hydra import compose, initialize_config_module
 print(c.__file__, c.CONF_DIR)
 with initialize_config_module("torchrl_select.conf", version_base="1.3"):
@@ -102,12 +102,12 @@ def test_installed_console_scripts_train_and_analyse_from_an_empty_directory(ins
     print(module, conf_dir, pkg_algo)
     assert Path(module).is_relative_to(site) and not Path(module).is_relative_to(ROOT)
     assert Path(conf_dir) == Path(module).parent.parent / "conf"  # inside the installed package
-    assert pkg_algo == "torchrl_select.training.learner.td3"
+    assert pkg_algo == "torchrl_select.training.parts.td3"
 
     td3 = _run(
         [str(installed / "torchrl-select-train"), "--config-name", "td3", "--cfg", "job"], tmp_path
     )
-    assert "_target_: torchrl_select.training.learner.td3" in td3.stdout
+    assert "_target_: torchrl_select.training.parts.td3" in td3.stdout
 
     work = tmp_path / "empty"
     work.mkdir()

@@ -160,7 +160,7 @@ def describe(config: Mapping[str, Any]) -> dict[str, Any]:
 
     Examples:
         >>> config = {"seed": 1, "env": {"name": "Pendulum-v1"}, "collector": {"total_frames": 400},
-        ...           "algo": {"_target_": "torchrl_select.training.learner.sac"},
+        ...           "algo": {"_target_": "torchrl_select.training.parts.sac"},
         ...           "sampler": {"_target_": "torchrl.data.RandomSampler"},
         ...           "logger": {"eval_episodes": 10}}
         >>> describe(config)["algorithm"], describe(config)["arm"]

@@ -12,7 +12,7 @@ defaults:
   - override /exploration: none
 
 algo:
-  _target_: torchrl_select.training.learner.sac
+  _target_: torchrl_select.training.parts.sac
   _partial_: true
   num_qvalue_nets: 2       # twin critics; the target is their minimum
   alpha_init: 1.0          # initial entropy temperature

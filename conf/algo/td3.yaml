@@ -10,7 +10,7 @@ defaults:
   - override /exploration: gaussian   # sota TD3: a + N(0, 0.1), constant
 
 algo:
-  _target_: torchrl_select.training.learner.td3
+  _target_: torchrl_select.training.parts.td3
   _partial_: true
   num_qvalue_nets: 2    # twin critics; the target is their minimum
   policy_noise: 0.2     # std of the Gaussian noise on the target action (action units)

@@ -1,6 +1,6 @@
 # TorchRL sota SAC networks: [256, 256] MLP actor → (loc, scale) → TanhNormal in the action box,
 # scale = biased_softplus(default_policy_scale) ≥ scale_lb; Q critic on concat(observation, action).
-_target_: torchrl_select.training.networks.tanh_normal_mlp
+_target_: torchrl_select.training.parts.tanh_normal_mlp
 _partial_: true
 hidden_sizes: [256, 256]         # units per hidden layer, actor and critic alike
 activation: relu                 # activation of the hidden layers

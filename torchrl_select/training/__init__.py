@@ -3,12 +3,17 @@
 Importing this package registers the schema in Hydra's ConfigStore (see ``schema``).
 """
 
-from torchrl_select.training.build import Parts, build, instantiate_groups, resolve_device
-from torchrl_select.training.evaluation import evaluate
-from torchrl_select.training.learner import Learner, ddpg
-from torchrl_select.training.loop import close, run, setup, train
-from torchrl_select.training.progress import Progress, Timings
-from torchrl_select.training.schema import SCHEMA_NAME, TrainConfig, register_schema, validate
+from torchrl_select.training.config import SCHEMA_NAME, TrainConfig, register_schema, validate
+from torchrl_select.training.parts import (
+    Learner,
+    Parts,
+    build,
+    ddpg,
+    instantiate_groups,
+    resolve_device,
+)
+from torchrl_select.training.records import Progress, Timings
+from torchrl_select.training.train import close, evaluate, run, setup, train
 
 register_schema()
 

@@ -1,4 +1,4 @@
-"""The training entry point: one Hydra app, run by the console script and the example scripts.
+"""The training entry point: one Hydra app, and config and resume errors as one line.
 
 .. code-block:: bash
 
@@ -8,33 +8,41 @@
     python -m torchrl_select.training.app experiment=quick   # the same app, without the script
 
 The primary configs are ``config`` (DDPG), ``td3`` and ``sac`` in this install's config
-directory (:data:`~torchrl_select.training.configdir.CONF_DIR`); ``--config-name`` picks one,
-and :func:`entry_point` makes an entry whose default is another (``examples/td3_halfcheetah.py``).
-Before Hydra starts, :func:`~torchrl_select.training.commandline.check_command_line` turns a
-config that cannot run into one line on stderr and exit status 2. Hydra then writes the run
-directory (``outputs/<date>/<time>`` under the working directory; ``hydra.job.chdir`` stays
-off, so relative paths on the command line mean what they say).
+directory (:data:`~torchrl_select.training.config.CONF_DIR`); ``--config-name`` picks one, and
+:func:`entry_point` makes an entry whose default is another (``examples/td3_halfcheetah.py``).
+Before Hydra starts, :func:`check_command_line` composes the command line's overrides and
+turns a config that cannot run into one line on stderr and exit status 2 (Hydra reports a
+composition error with advice that does not fit a schema, and a value error as a traceback).
+Hydra then writes the run directory (``outputs/<date>/<time>``; ``hydra.job.chdir`` stays off,
+so relative paths on the command line mean what they say).
 """
 
 from __future__ import annotations
 
+import difflib
 import os
+import re
 import signal
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import hydra
+from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from hydra.errors import HydraException
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
-import torchrl_select.training as training  # registers the config schema
-from torchrl_select.training.commandline import check_command_line, stop_message
-from torchrl_select.training.configdir import CONF_DIR, PRIMARY_CONFIGS
-from torchrl_select.training.schema import ConfigError
-from torchrl_select.training.submitit_job import end_stopped_job, under_submitit
+from torchrl_select.training.config import CONF_DIR, PRIMARY_CONFIGS, ConfigError
+from torchrl_select.training.slurm import end_stopped_job, under_submitit
+from torchrl_select.training.train import train
 
-__all__ = ["entry_point", "main"]
+# --------------------------------------------------------------------------- app
+
+
+__all__ = ["check_command_line", "config_error", "entry_point", "main", "stop_message"]
 
 CONSOLE_SCRIPT = "torchrl-select-train"
 
@@ -53,7 +61,7 @@ def _train_job(cfg: DictConfig) -> None:
     """One Hydra job: train in Hydra's run directory; a config error ends it with one line."""
     run_dir = HydraConfig.get().runtime.output_dir
     try:
-        progress = training.train(cfg, run_dir)
+        progress = train(cfg, run_dir)
     except ConfigError as err:  # one line, not a traceback (HYDRA_FULL_ERROR=1 shows it)
         if os.environ.get("HYDRA_FULL_ERROR") == "1" or under_submitit():
             raise  # submitit records an exception as the job's failure, not a SystemExit
@@ -105,6 +113,151 @@ def entry_point(config_name: str = "config") -> Callable[[], None]:
 
 #: The console script ``torchrl-select-train`` and ``examples/ddpg_halfcheetah.py``.
 main = entry_point("config")
+
+
+# --------------------------------------------------------------------------- commandline
+
+
+_COULD_NOT_OVERRIDE = re.compile(r"Could not override '([^']+)'")
+_MULTIRUN_FLAGS = ("-m", "--multirun")
+_CONFIG_NAME_FLAGS = ("--config-name", "-cn")
+
+
+def _keys(node: Any, prefix: str = "") -> list[str]:
+    if not isinstance(node, DictConfig):
+        return [prefix[:-1]]
+    out = []
+    for key in node:
+        out += _keys(node._get_node(key), f"{prefix}{key}.")
+    return out
+
+
+def _unknown_key(key: str, overrides: Sequence[str], config_name: str) -> str:
+    """What to say about an override of ``key``, which the composed config does not have."""
+    others = [o for o in overrides if not o.lstrip("+~").startswith(key + "=")]
+    cfg = compose(config_name, overrides=others)
+    parent, _, leaf = key.rpartition(".")
+    node = OmegaConf.select(cfg, parent) if parent else cfg
+    siblings = sorted(k for k in node if k != "_target_") if isinstance(node, DictConfig) else []
+    valid = [k for k in _keys(cfg) if not k.endswith("_target_")]
+    near = difflib.get_close_matches(key, valid, n=3, cutoff=0.75)
+    message = f"Config key '{key}' does not exist."
+    if near:
+        message += f" Did you mean {', '.join(repr(k) for k in near)}?"
+    if isinstance(node, DictConfig):
+        choice = OmegaConf.select(cfg, f"{parent}._target_", default=None) if parent else None
+        where = f"'{parent}'" + (f" ({choice})" if choice else "") if parent else "The top level"
+        has = f"has the keys {', '.join(siblings)}" if siblings else "takes no keys"
+        message += f" {where} {has}."
+        if choice:
+            message += f" Another option of the group may have it: {parent}=<option>."
+    return message
+
+
+def _one_line(err: Exception) -> str:
+    """Hydra's message without its search-path listing, options on one line, plus the cause."""
+    text = str(err).split("\nConfig search path")[0].removeprefix("In 'config': ").strip()
+    head, _, options = text.partition("\n\nAvailable options in ")
+    if options:
+        group, _, names = options.partition(":")
+        head += f". Available options in {group}: {', '.join(names.split())}."
+    cause = str(err.__cause__).split("\n")[0] if err.__cause__ else ""
+    return f"{head}: {cause}" if cause else head
+
+
+def config_error(
+    overrides: Sequence[str], conf_dir: str, config_name: str = "config"
+) -> str | None:
+    """The one-line error the run would end with for these overrides, or ``None``.
+
+    Args:
+        overrides: the command line's ``key=value`` overrides.
+        conf_dir: the primary config directory (``conf/``).
+        config_name: the primary config (``--config-name``). Defaults to ``"config"``.
+    """
+    from torchrl_select.training.config import validate
+    from torchrl_select.training.parts import instantiate_groups, resolve_device
+    from torchrl_select.training.resume import AUTO_RESUME
+
+    with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
+        try:
+            cfg = compose(config_name, overrides=list(overrides))
+        except (HydraException, OmegaConfBaseException) as err:
+            found = _COULD_NOT_OVERRIDE.search(str(err))
+            if found:
+                return _unknown_key(found.group(1), overrides, config_name)
+            return _one_line(err)
+    if cfg.get("resume") not in (None, "", AUTO_RESUME):
+        return None  # resume=<run dir>: the saved config governs, checked when it is read
+    try:
+        validate(cfg)
+        resolve_device(cfg.device)
+        instantiate_groups(cfg)  # the samplers' and builders' own argument checks
+    except ConfigError as err:
+        return str(err)
+    return None
+
+
+def _without_config_name(args: list[str], config_name: str) -> tuple[list[str], str]:
+    """``args`` less Hydra's ``--config-name``/``-cn`` flag, and the primary config it names."""
+    rest: list[str] = []
+    words = iter(args)
+    for arg in words:
+        flag, equals, value = arg.partition("=")
+        if flag in _CONFIG_NAME_FLAGS:
+            config_name = value if equals else next(words, config_name)
+        else:
+            rest.append(arg)
+    return rest, config_name
+
+
+def check_command_line(
+    conf_dir: str, argv: Sequence[str] | None = None, config_name: str = "config"
+) -> None:
+    """Exits with status 2 and one line on stderr if the command line's config cannot run.
+
+    Sweeps (``-m``), Hydra's other flags (``--cfg``, ``--help``, ``--config-dir``, …) and
+    ``hydra.*`` overrides are left to Hydra; ``HYDRA_FULL_ERROR=1`` turns the check off
+    (Hydra's full traceback).
+
+    Args:
+        conf_dir: the primary config directory (``conf/``).
+        argv: the command line's arguments. Defaults to ``sys.argv[1:]``.
+        config_name: the entry point's primary config; ``--config-name``/``-cn`` in ``argv``
+            wins. Defaults to ``"config"``.
+    """
+    args = list(sys.argv[1:] if argv is None else argv)
+    if os.environ.get("HYDRA_FULL_ERROR") == "1" or any(a in _MULTIRUN_FLAGS for a in args):
+        return
+    args, config_name = _without_config_name(args, config_name)
+    if any(a.startswith("-") for a in args):
+        return
+    overrides = [a for a in args if not a.lstrip("+~").startswith(("hydra.", "hydra/"))]
+    message = config_error(overrides, conf_dir, config_name)
+    if message is not None:
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def stop_message(run_dir: str, progress: Any, command: str) -> str:
+    """What a run stopped by a signal tells the user: where it stopped and how to go on.
+
+    Args:
+        run_dir: the run directory to resume.
+        progress: the loop's record (``stopped_by``, ``frames``).
+        command: how the run was launched, e.g. ``"python examples/ddpg_halfcheetah.py"``.
+    """
+    from torchrl_select.training.resume import latest_checkpoint
+
+    try:
+        saved = f"checkpoint {latest_checkpoint(run_dir)}"
+    except ValueError:
+        saved = "no checkpoint (it was not written)"
+    return (
+        f"Stopped by {progress.stopped_by} at frame {progress.frames:,}; {saved}. Resume with:\n"
+        f"  {command} resume={run_dir}"
+    )
+
 
 if __name__ == "__main__":
     main()

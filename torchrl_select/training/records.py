@@ -1,10 +1,10 @@
-"""Writing the run directory's files (their names and layout: :mod:`torchrl_select.rundir`).
+"""The run's files and counters (names and layout: :mod:`torchrl_select.rundir`).
 
 ``run.json`` when the run starts, ``attempts.jsonl`` at each start, resume and end, the TorchRL
 logger's ``metrics/``, ``batch_rewards.csv`` (the absolute values of the sampler's selection
-key, the reward for reward samplers, in the batches drawn just before each evaluation: the last
-batch, or the last whole cycle of a sampler with a pattern: see ``loop.batches_per_record``),
-``learning_curve.png`` and, last, ``finished.json``.
+key in the batches drawn just before each evaluation), ``learning_curve.png`` and, last,
+``finished.json``. :class:`Progress` is what a checkpoint saves of the loop; :class:`Timings`
+is what this process measured (never restored, so a resumed run reports its own speed).
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import json
 import os
 import platform
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -27,7 +28,10 @@ from torchrl_select import rundir
 from torchrl_select._keys import normalize_key
 from torchrl_select.rundir import code_commit
 
-FINISHED_FILE = rundir.FINISHED  # the name loop.py and checkpoint.py import from here
+# --------------------------------------------------------------------------- records
+
+
+FINISHED_FILE = rundir.FINISHED
 
 
 #: Backends whose TorchRL logger can be rebuilt from a checkpoint (``get_logger(state_dict=)``).
@@ -50,7 +54,7 @@ def make_logger(
         logger_cfg: the ``logger`` config node.
         run_dir: the Hydra run directory.
         cfg: the whole config (sent to wandb).
-        point: the :class:`~torchrl_select.training.checkpoint.ResumePoint` of a resume (its
+        point: the :class:`~torchrl_select.training.resume.ResumePoint` of a resume (its
             ``checkpoint`` and ``frame``), or ``None``.
 
     Returns:
@@ -229,3 +233,94 @@ def log_attempt(run_dir: str | Path, event: str, frame: int, **details: object) 
     with path.open("a") as f:
         f.write(json.dumps(line) + "\n")
     return path
+
+
+# --------------------------------------------------------------------------- progress
+
+
+@dataclass
+class Timings:
+    """Wall-clock measurements of the learning phase of this process (evaluation excluded).
+
+    Examples:
+        >>> timings = Timings()
+        >>> timings.add_iteration(2.0, frames=1000, updates=1000)
+        >>> timings.add_splits({"update": 1.5})
+        >>> timings.updates_per_s, timings.frames_per_s, timings.split
+        (500.0, 500.0, {'update': 1.5})
+    """
+
+    learn_time_s: float = 0.0  #: seconds of learning iterations (collection included)
+    learn_frames: int = 0  #: frames collected in those iterations
+    learn_updates: int = 0  #: updates made in those iterations
+    split: dict[str, float] = field(default_factory=dict)  #: seconds per ``timeit`` split
+    iteration_s: list[float] = field(default_factory=list)  #: per learning iteration
+
+    def add_iteration(self, seconds: float, *, frames: int, updates: int) -> None:
+        """Adds one learning iteration (collect, store, learn): wall time, frames, updates."""
+        self.iteration_s.append(seconds)
+        self.learn_time_s += seconds
+        self.learn_frames += frames
+        self.learn_updates += updates
+
+    def add_splits(self, splits: dict[str, float]) -> None:
+        """Adds a learning iteration's ``timeit`` splits (seconds per name, eval included)."""
+        for name, value in splits.items():
+            self.split[name] = self.split.get(name, 0.0) + value
+
+    @property
+    def updates_per_s(self) -> float:
+        """Optimizer steps per wall-clock second of the learning phase, collection included."""
+        return self.learn_updates / self.learn_time_s if self.learn_time_s else 0.0
+
+    @property
+    def frames_per_s(self) -> float:
+        """Collected frames per wall-clock second of the learning phase."""
+        return self.learn_frames / self.learn_time_s if self.learn_time_s else 0.0
+
+
+@dataclass
+class Progress:
+    """Counters of a run; :meth:`state_dict` is what a checkpoint saves of the loop.
+
+    Examples:
+        >>> progress = Progress(frames=400, updates=200, evals=2)
+        >>> state = progress.state_dict()
+        >>> Progress.from_state_dict({**state, "learn_time_s": 3.0}) == progress
+        True
+    """
+
+    frames: int = 0  #: frames collected
+    updates: int = 0  #: optimizer steps made
+    evals: int = 0  #: evaluations made (``frames // logger.eval_iter`` at the last one)
+    eval_frames: list[int] = field(default_factory=list)  #: frame of each evaluation
+    eval_returns: list[float] = field(default_factory=list)  #: mean return of each
+    stopped_by: str | None = None  #: the signal that stopped the run after a checkpoint
+    timings: Timings = field(default_factory=Timings, compare=False, repr=False)
+
+    #: the fields a checkpoint holds
+    CHECKPOINTED = ("frames", "updates", "evals", "eval_frames", "eval_returns")
+
+    @property
+    def updates_per_s(self) -> float:
+        """This process's learning speed (:attr:`Timings.updates_per_s`)."""
+        return self.timings.updates_per_s
+
+    def state_dict(self) -> dict[str, Any]:
+        """The counters in :attr:`CHECKPOINTED`; no timing, no stop signal."""
+        return {name: getattr(self, name) for name in self.CHECKPOINTED}
+
+    @classmethod
+    def from_state_dict(cls, state: dict[str, Any]) -> Progress:
+        """The progress saved in ``state``.
+
+        Checkpoints written before timings were split off also hold ``learn_time_s``,
+        ``learn_frames``, ``split``, ``iteration_s`` and ``stopped_by``: those are ignored.
+
+        Raises:
+            ValueError: a counter is missing from ``state``.
+        """
+        missing = [name for name in cls.CHECKPOINTED if name not in state]
+        if missing:
+            raise ValueError(f"The saved progress lacks {missing} (it holds {sorted(state)}).")
+        return cls(**{name: state[name] for name in cls.CHECKPOINTED})

@@ -1,15 +1,4 @@
-"""A rendered look at the trained policy: an mp4 clip and a PNG strip (``logger.video=true``).
-
-Frames come from Gymnasium's ``rgb_array`` rendering through TorchRL's
-``GymEnv(from_pixels=True, pixels_only=False)``; files are written with ``imageio`` (mp4 via
-``imageio-ffmpeg``). TorchRL's own CSV video path needs torchcodec, which cannot be installed
-beside this torch, hence imageio.
-
-MuJoCo needs an OpenGL context. Without a display, :func:`set_gl_defaults` picks OSMesa
-(software rendering: Debian's ``libosmesa6``, about 5–7 frames/s at 320×240 on this CPU);
-``MUJOCO_GL=egl`` uses a GPU instead. A failure to render is logged with what to install and
-never fails the finished run (:func:`write_policy_video` returns no paths).
-"""
+"""TODO docstring of video."""
 
 from __future__ import annotations
 
@@ -27,6 +16,9 @@ from torchrl.envs.libs.gym import GymEnv, set_gym_backend
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_select import rundir
+
+# --------------------------------------------------------------------------- video
+
 
 log = logging.getLogger(__name__)
 

@@ -10,7 +10,7 @@
 # Time limit: Slurm sends USR2 `signal_delay_s` before `timeout_min`; the run finishes its
 # collector batch, checkpoints, and submitit requeues the job (at most `max_num_timeout`
 # times). The requeued job runs the same command line: with `resume=auto` it continues from
-# that checkpoint (without, it is not requeued). See torchrl_select/training/submitit_job.py.
+# that checkpoint (without, it is not requeued). See torchrl_select/training/slurm.py.
 defaults:
   - submitit_slurm
 

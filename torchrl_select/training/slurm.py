@@ -1,29 +1,14 @@
 """Runs under submitit (``hydra/launcher=slurm`` or ``submitit_local``): which signals stop a
 run, and how a job stopped by one ends.
 
-Submitit runs each job through ``python -m submitit.core._submit``, which installs a handler
-for its preemption signal (``USR2``; on Slurm, ``#SBATCH --signal=USR2@<signal_delay_s>``
-sends it that long before the time limit). Because the submitted callable is checkpointable
-(it has a ``checkpoint`` method), the handler asks it for a resubmission, saves that, runs
-``scontrol requeue`` and exits; the requeue counts against ``max_num_timeout`` when the job
-has timed out. The submitted callable is Hydra's launcher, not our function, and Hydra's
-``BaseSubmititLauncher.checkpoint`` does what ``submitit.helpers.Checkpointable.checkpoint``
-does: it resubmits the same call, i.e. the same job with the same command line.
-
-So we use submitit's own requeue, not a ``Checkpointable`` of ours (there is no state to hand
-over in the pickle: it is all in the run's checkpoint, and ``resume=auto`` finds it), and put
-the run's checkpoint in front of it:
-
-1. the loop's :class:`~torchrl.checkpoint.StopOnSignal` listens to the preemption signal as
-   well as SIGTERM and SIGINT (:func:`stop_signals`): the collector batch finishes, a
-   checkpoint is written and ``train()`` returns;
-2. the entry point calls :func:`end_stopped_job`: for the preemption signal it raises the
-   signal again, now that StopOnSignal has put submitit's handler back, and submitit
-   requeues the job; ``resume=auto`` on the command line continues it from that checkpoint.
-
-For any other signal (``scancel`` sends SIGTERM) the job *returns*: submitit writes a result
-file only when the function returns or raises an ``Exception``, and a ``SystemExit(143)``
-would leave the launcher waiting for a job that is gone. Outside submitit nothing changes.
+Submitit's handler for its preemption signal (``USR2``; on Slurm ``#SBATCH
+--signal=USR2@<signal_delay_s>``) resubmits the same job (Hydra's launcher is checkpointable)
+and runs ``scontrol requeue``. We put the run's checkpoint in front of it: the loop's
+:class:`~torchrl.checkpoint.StopOnSignal` listens to that signal, SIGTERM and SIGINT
+(:func:`stop_signals`), finishes its batch, checkpoints and returns; then
+:func:`end_stopped_job` raises the preemption signal again for submitit to requeue, and
+``resume=auto`` on the same command line continues the run. On any other signal (``scancel``
+sends SIGTERM) the job returns, so submitit writes its result file.
 """
 
 from __future__ import annotations

@@ -1,15 +1,12 @@
-"""The training loop: collect → extend → sample → update, evaluate every ``logger.eval_iter``.
+"""Training, top to bottom: setup → loop (collect → extend → sample → update → evaluate) → finish.
 
-Why not TorchRL's config-driven ``DDPGTrainer`` (``torchrl.trainers.algorithms``)? We weighed
-it: it would own the loop through hooks (replay-buffer, UTD, target-update, logging hooks),
-takes one optimizer with gradient clipping on by default, logs on its own cadence and has no
-place for the two things this project is about — recording the sampled batches' selection
-key (the reward for the reward samplers) and a noise-free evaluation on the frame axis —
-without writing custom hooks that a reader must chase across files. Its components are the
-same TorchRL parts used here (``Collector``, ``TensorDictReplayBuffer``, ``DDPGLoss``,
-``SoftUpdate``, loggers), so the explicit loop below loses nothing and reads top to bottom
-in the order it runs; it also let us measure and remove per-update overhead
-(benchmarks/bench_training.py).
+Why not TorchRL's config-driven ``DDPGTrainer`` (``torchrl.trainers.algorithms``)? It would own
+the loop through hooks, takes one optimizer with gradient clipping on by default, logs on its
+own cadence and has no place for the two things this project is about — recording the sampled
+batches' selection key and a noise-free evaluation on the frame axis — without custom hooks a
+reader must chase across files. Its components are the same TorchRL parts used here
+(``Collector``, ``TensorDictReplayBuffer``, ``DDPGLoss``, ``SoftUpdate``, loggers), so the
+explicit loop below loses nothing and reads in the order it runs.
 """
 
 from __future__ import annotations
@@ -25,38 +22,44 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import NestedKey, TensorDictBase
+from tensordict.nn import TensorDictModuleBase
 from torchrl._utils import timeit
 from torchrl.checkpoint import StopOnSignal
 from torchrl.data.replay_buffers.samplers import Sampler
+from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.record.loggers import Logger
 from tqdm import tqdm
 
 from torchrl_select import rundir
-from torchrl_select.training.build import Parts, build, instantiate_groups, resolve_device
-from torchrl_select.training.checkpoint import (
-    AUTO_RESUME,
-    ResumePoint,
-    RunCheckpoints,
-    auto_resume_decision,
-    find_resume,
-    set_aside_unverified,
-    truncate_metrics,
-)
-from torchrl_select.training.evaluation import evaluate
-from torchrl_select.training.progress import Progress, Timings
+from torchrl_select.training.config import validate
+from torchrl_select.training.parts import Parts, build, instantiate_groups, resolve_device
 from torchrl_select.training.records import (
     FINISHED_FILE,
     BatchRewardWriter,
+    Progress,
+    Timings,
     log_attempt,
     make_logger,
     plot_curve,
     write_finished,
     write_run_record,
 )
-from torchrl_select.training.resume_config import resume_run_config
-from torchrl_select.training.schema import validate
-from torchrl_select.training.submitit_job import stop_signals
+from torchrl_select.training.resume import (
+    AUTO_RESUME,
+    ResumePoint,
+    RunCheckpoints,
+    auto_resume_decision,
+    find_resume,
+    resume_run_config,
+    set_aside_unverified,
+    truncate_metrics,
+)
+from torchrl_select.training.slurm import stop_signals
 from torchrl_select.training.video import write_policy_video
+
+# --------------------------------------------------------------------------- loop
+
 
 REWARD_KEY = ("next", "reward")
 log = logging.getLogger(__name__)
@@ -324,3 +327,26 @@ def run(
     if logger is not None:
         logger.close()  # W&B ends its run, TensorBoard flushes its events: a resume reopens them
     return progress
+
+
+# --------------------------------------------------------------------------- evaluation
+
+
+def evaluate(env: EnvBase, actor: TensorDictModuleBase, episodes: int, max_steps: int) -> float:
+    """Mean return of ``episodes`` episodes of the deterministic actor.
+
+    Args:
+        env: the evaluation environment (its own seed; never the training env).
+        actor: the policy without exploration noise.
+        episodes: number of episodes to average.
+        max_steps: cap on each episode's length.
+
+    Returns:
+        The mean undiscounted return.
+    """
+    returns = []
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        for _ in range(episodes):
+            rollout = env.rollout(max_steps, actor, break_when_any_done=True)
+            returns.append(rollout["next", "reward"].sum().item())
+    return sum(returns) / len(returns)

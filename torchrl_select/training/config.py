@@ -1,14 +1,14 @@
-"""Structured-config schema of the training scripts.
+"""The training config: where this install's configs are, the schema, and its validation.
 
-The YAML files in ``conf/`` are merged onto these dataclasses (the first entry of
-``conf/config.yaml``'s defaults list is :data:`SCHEMA_NAME`), so an unknown key or a
-value of the wrong type fails at composition with Hydra's message naming the key.
-Range checks (``optim.batch_size=-1``) are declared next to each field and run by
-:func:`validate` before anything is built.
-
-The component groups (``sampler``, ``exploration``, ``network``, ``algo``) are
-``_target_`` nodes: they are checked by instantiating them, which happens before the
-first environment step.
+The configs live in the repository's top-level ``conf/`` and ship inside the wheel as the
+package ``torchrl_select.conf``, so an installed package finds them beside its modules and a
+clone beside the package directory (:data:`CONF_DIR`). The YAML files are merged onto the
+dataclasses below (the first entry of ``conf/config.yaml``'s defaults list is
+:data:`SCHEMA_NAME`), so an unknown key or a value of the wrong type fails at composition with
+Hydra's message naming the key. Range checks are declared next to each field and run by
+:func:`validate` before anything is built. The component groups (``sampler``, ``exploration``,
+``network``, ``algo``) are ``_target_`` nodes, checked by instantiating them before the first
+environment step.
 """
 
 from __future__ import annotations
@@ -16,10 +16,14 @@ from __future__ import annotations
 import importlib.util
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, is_dataclass
+from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
+
+# --------------------------------------------------------------------------- schema
+
 
 SCHEMA_NAME = "torchrl_select_train_schema"
 # Not mlflow or trackio: TorchRL's get_logger cannot rebuild them from a checkpoint's state,
@@ -135,7 +139,7 @@ class TrainConfig:
     compile: bool = False
     flush_denormal: bool = True
     checkpoint_every: int = _num(100_000, NON_NEGATIVE)  # frames; 0: only on SIGTERM/Ctrl-C
-    resume: str | None = None  # a run directory to continue, or 'auto' (training/checkpoint.py)
+    resume: str | None = None  # a run directory to continue, or 'auto' (training/resume.py)
     env: EnvConfig = field(default_factory=EnvConfig)
     collector: CollectorConfig = field(default_factory=CollectorConfig)
     replay_buffer: ReplayBufferConfig = field(default_factory=ReplayBufferConfig)
@@ -204,3 +208,41 @@ def validate(cfg: DictConfig) -> None:
             f"every batch needs at least one: utd_ratio >= 1 / frames_per_batch = "
             f"{1 / c.frames_per_batch:g}."
         )
+
+
+# --------------------------------------------------------------------------- configdir
+
+
+#: The primary configs of the entry point (``--config-name``): DDPG, TD3, SAC.
+PRIMARY_CONFIGS = ("config", "td3", "sac")
+_PACKAGE = Path(__file__).resolve().parents[1]  # torchrl_select/
+
+
+def find_conf_dir(package: Path = _PACKAGE) -> Path:
+    """The config directory of the ``torchrl_select`` package at ``package``.
+
+    Args:
+        package: the directory of the ``torchrl_select`` package. Defaults to this one.
+
+    Returns:
+        ``<package>/conf`` (an installed wheel), else ``<package>/../conf`` (a clone).
+
+    Raises:
+        FileNotFoundError: neither holds ``config.yaml``.
+
+    Examples:
+        >>> (find_conf_dir() / "config.yaml").is_file()
+        True
+    """
+    candidates = (package / "conf", package.parent / "conf")
+    for candidate in candidates:
+        if (candidate / "config.yaml").is_file():
+            return candidate
+    where = " or ".join(str(c) for c in candidates)
+    raise FileNotFoundError(
+        f"torchrl_select's configs are missing: no config.yaml in {where}. Install the package "
+        "from its wheel or from a clone of the repository (README.md, section Install)."
+    )
+
+
+CONF_DIR: Path = find_conf_dir()  #: this install's config directory

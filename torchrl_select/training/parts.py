@@ -1,0 +1,935 @@
+"""The parts of a run, built from the composed config: env, networks, exploration, learner,
+replay buffer and collector.
+
+Config groups with a ``_target_`` are instantiated before any environment exists (cheapest
+first), so a bad sampler, exploration, network or algorithm option fails in a second. A
+network preset is a function ``(observation_dim, action_spec, **yaml_keys) -> (actor, critic)``
+and an algorithm a builder ``(actor, critic, optim_cfg, *, action_spec, compile, **yaml_keys)
+-> Learner``, each named by ``_target_`` in ``conf/network/`` or ``conf/algo/``. The
+:class:`Learner` owns the algorithm's schedule (TD3's policy-update delay) and checkpoints it.
+The training env carries a :class:`ResetSnapshot`, which an exact resume needs.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import functools
+import logging
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from hydra.utils import instantiate
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from tensordict.nn import (
+    NormalParamExtractor,
+    TensorDictModule,
+    TensorDictModuleBase,
+    TensorDictSequential,
+)
+from torch import nn
+from torchrl.collectors import Collector
+from torchrl.data import (
+    Bounded,
+    LazyMemmapStorage,
+    LazyTensorStorage,
+    TensorDictReplayBuffer,
+    TensorSpec,
+)
+from torchrl.data.replay_buffers import Sampler
+from torchrl.envs import (
+    Compose,
+    DoubleToFloat,
+    EnvBase,
+    InitTracker,
+    RewardSum,
+    StepCounter,
+    Transform,
+    TransformedEnv,
+)
+from torchrl.envs.libs.gym import GymEnv, set_gym_backend
+from torchrl.envs.utils import ExplorationType
+from torchrl.modules import (
+    MLP,
+    OrnsteinUhlenbeckProcessModule,
+    ProbabilisticActor,
+    TanhModule,
+    TanhNormal,
+    ValueOperator,
+)
+from torchrl.objectives import DDPGLoss, LossModule, SACLoss, SoftUpdate, TD3Loss
+from torchrl.objectives.utils import TargetNetUpdater
+
+from torchrl_select.training.config import EVAL_SEED_OFFSET, ConfigError
+
+# --------------------------------------------------------------------------- env
+
+
+log = logging.getLogger(__name__)
+# Gymnasium's own HalfCheetah asset uses this deprecated MuJoCo attribute; not ours to fix.
+_KNOWN_MUJOCO_WARNINGS = ("compiler attribute 'settotalmass' is deprecated",)
+
+
+def _mujoco_warning(message: str) -> None:
+    known = any(message.startswith(k) for k in _KNOWN_MUJOCO_WARNINGS)
+    log.log(logging.DEBUG if known else logging.WARNING, "MuJoCo: %s", message)
+
+
+def route_mujoco_warnings() -> None:
+    """Sends MuJoCo's warnings to this module's logger (the run's log) instead of stderr and a
+    ``MUJOCO_LOG.TXT`` in the working directory; the one known deprecation goes to DEBUG."""
+    try:
+        import mujoco
+    except ImportError:  # not a MuJoCo task
+        return
+    mujoco.set_mju_user_warning(_mujoco_warning)
+
+
+def _unknown_env(name: str, err: Exception) -> ConfigError:
+    try:
+        from gymnasium.envs.registration import registry
+    except ImportError:
+        return ConfigError(f"Config key 'env.name={name}': {err}")
+    near = difflib.get_close_matches(name, list(registry), n=3, cutoff=0.6)
+    hint = f"Did you mean {', '.join(near)}?" if near else f"({err})"
+    return ConfigError(f"Config key 'env.name={name}': Gymnasium has no such environment. {hint}")
+
+
+def gym_generator(env: EnvBase) -> np.random.Generator:
+    """The NumPy generator of the Gymnasium env inside TorchRL's ``GymEnv`` (transformed or not)."""
+    base = env.base_env if isinstance(env, TransformedEnv) else env
+    return base._env.unwrapped.np_random
+
+
+class ResetSnapshot(Transform):
+    """Records the Gymnasium generator's state before each reset and the steps since it.
+
+    With it, a checkpoint taken right after an episode ended (the collector has already
+    reset the env) can replay that reset on resume: same first observation, same generator.
+    It reads the generator's state and draws nothing, so the env's output is unchanged.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.before_reset: dict | None = None
+        self.steps_since_reset = 0
+
+    def _reset_env_preprocess(self, tensordict: TensorDictBase | None) -> TensorDictBase | None:
+        self.before_reset = copy.deepcopy(gym_generator(self.parent).bit_generator.state)
+        self.steps_since_reset = 0
+        return tensordict
+
+    def _reset(
+        self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
+    ) -> TensorDictBase:
+        return tensordict_reset
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        self.steps_since_reset += 1
+        return next_tensordict
+
+
+def reset_snapshot(env: EnvBase) -> ResetSnapshot | None:
+    """The :class:`ResetSnapshot` among ``env``'s transforms, or ``None``."""
+    transform = env.transform if isinstance(env, TransformedEnv) else None
+    found = transform if isinstance(transform, Compose) else [transform]
+    return next((t for t in found if isinstance(t, ResetSnapshot)), None)
+
+
+def make_env(
+    env_cfg: DictConfig, seed: int, *, device: str = "cpu", resumable: bool = False
+) -> EnvBase:
+    """Builds ``GymEnv(env.name)`` with float32 observations, a step counter and a return sum.
+
+    ``InitTracker`` marks episode starts (the OU noise resets on it); ``StepCounter`` cuts
+    episodes at ``env.max_episode_steps``; ``RewardSum`` writes ``episode_reward``; with
+    ``resumable``, a last :class:`ResetSnapshot` lets a checkpoint resume exactly.
+
+    Args:
+        env_cfg: the ``env`` config node (``name``, ``library``, ``max_episode_steps``).
+        seed: seed of the environment's random generator.
+        device: device of the environment's output tensors.
+        resumable: add the :class:`ResetSnapshot` (the training env). Defaults to ``False``.
+
+    Returns:
+        The transformed, seeded environment.
+    """
+    route_mujoco_warnings()
+    try:
+        with set_gym_backend(env_cfg.library):
+            base = GymEnv(env_cfg.name, device=device)
+    except Exception as err:
+        if type(err).__module__.startswith("gymnasium") and "NotFound" in type(err).__name__:
+            raise _unknown_env(env_cfg.name, err) from err
+        raise
+    env = TransformedEnv(
+        base,
+        Compose(
+            InitTracker(),
+            StepCounter(env_cfg.max_episode_steps),
+            DoubleToFloat(),
+            RewardSum(),
+            *([ResetSnapshot()] if resumable else []),
+        ),
+    )
+    env.set_seed(seed)
+    return env
+
+
+# --------------------------------------------------------------------------- networks
+
+
+ACTIVATIONS: dict[str, type[nn.Module]] = {
+    "relu": nn.ReLU,
+    "tanh": nn.Tanh,
+    "leaky_relu": nn.LeakyReLU,
+    "elu": nn.ELU,
+}
+
+
+def _activation(name: str) -> type[nn.Module]:
+    if name not in ACTIVATIONS:
+        raise ValueError(
+            f"Config key 'network.activation' must be one of {sorted(ACTIVATIONS)}, got {name!r}."
+        )
+    return ACTIVATIONS[name]
+
+
+def _tanh_actor(net: nn.Module, action_spec: TensorSpec) -> TensorDictSequential:
+    # TanhModule maps (-inf, inf) onto the spec's [low, high] box.
+    return TensorDictSequential(
+        TensorDictModule(net, in_keys=["observation"], out_keys=["param"]),
+        TanhModule(in_keys=["param"], out_keys=["action"], spec=action_spec),
+    )
+
+
+def sota_mlp(
+    observation_dim: int,
+    action_spec: TensorSpec,
+    *,
+    hidden_sizes: Sequence[int] = (256, 256),
+    activation: str = "relu",
+) -> tuple[TensorDictSequential, ValueOperator]:
+    """TorchRL's sota DDPG networks: MLPs, the critic on ``concat(observation, action)``.
+
+    Args:
+        observation_dim: size of the flat observation.
+        action_spec: the unbatched action spec (size and bounds of the action).
+        hidden_sizes: hidden layer widths of both MLPs. Defaults to ``(256, 256)``.
+        activation: hidden activation, a key of :data:`ACTIVATIONS`. Defaults to ``"relu"``.
+
+    Returns:
+        ``(actor, critic)``.
+    """
+    act = _activation(activation)
+    action_dim = action_spec.shape[-1]
+    actor_net = MLP(
+        in_features=observation_dim,
+        out_features=action_dim,
+        num_cells=list(hidden_sizes),
+        activation_class=act,
+    )
+    return _tanh_actor(actor_net, action_spec), _mlp_critic(
+        observation_dim + action_dim, hidden_sizes, act
+    )
+
+
+def _mlp_critic(
+    in_features: int, hidden_sizes: Sequence[int], act: type[nn.Module]
+) -> ValueOperator:
+    net = MLP(
+        in_features=in_features, out_features=1, num_cells=list(hidden_sizes), activation_class=act
+    )
+    return ValueOperator(net, in_keys=["observation", "action"])
+
+
+def tanh_normal_mlp(
+    observation_dim: int,
+    action_spec: TensorSpec,
+    *,
+    hidden_sizes: Sequence[int] = (256, 256),
+    activation: str = "relu",
+    default_policy_scale: float = 1.0,
+    scale_lb: float = 0.1,
+) -> tuple[ProbabilisticActor, ValueOperator]:
+    """TorchRL's sota SAC networks: a tanh-Normal actor and the :func:`sota_mlp` critic.
+
+    The actor MLP writes ``loc`` and ``scale`` (``biased_softplus`` with value
+    ``default_policy_scale`` at zero, floored at ``scale_lb``); :class:`TanhNormal` squashes
+    the Gaussian into the action box. It samples under ``ExplorationType.RANDOM`` (the
+    collector) and returns its deterministic action under ``ExplorationType.DETERMINISTIC``.
+
+    Args:
+        observation_dim: size of the flat observation.
+        action_spec: the unbatched, bounded action spec.
+        hidden_sizes: hidden layer widths of both MLPs. Defaults to ``(256, 256)``.
+        activation: hidden activation, a key of :data:`ACTIVATIONS`. Defaults to ``"relu"``.
+        default_policy_scale: the scale at a zero network output. Defaults to ``1.0``.
+        scale_lb: lower bound of the scale. Defaults to ``0.1``.
+
+    Returns:
+        ``(actor, critic)``.
+    """
+    act = _activation(activation)
+    action_dim = action_spec.shape[-1]
+    actor_net = nn.Sequential(
+        MLP(
+            in_features=observation_dim,
+            out_features=2 * action_dim,
+            num_cells=list(hidden_sizes),
+            activation_class=act,
+        ),
+        NormalParamExtractor(
+            scale_mapping=f"biased_softplus_{default_policy_scale}", scale_lb=scale_lb
+        ),
+    )
+    actor = ProbabilisticActor(
+        TensorDictModule(actor_net, in_keys=["observation"], out_keys=["loc", "scale"]),
+        in_keys=["loc", "scale"],
+        spec=action_spec,
+        distribution_class=TanhNormal,
+        distribution_kwargs={
+            "low": action_spec.space.low,
+            "high": action_spec.space.high,
+            "tanh_loc": False,
+        },
+        default_interaction_type=ExplorationType.RANDOM,
+    )
+    return actor, _mlp_critic(observation_dim + action_dim, hidden_sizes, act)
+
+
+class PaperCritic(nn.Module):
+    """DDPG-paper critic: the state through one layer, the action joining at the second.
+
+    ``Q(s, a) = W3 · relu(W2 · [relu(W1 · s), a])``.
+    """
+
+    def __init__(self, observation_dim: int, action_dim: int, state_hidden: int, hidden: int):
+        super().__init__()
+        self.state_layer = nn.Linear(observation_dim, state_hidden)
+        self.joint_layer = nn.Linear(state_hidden + action_dim, hidden)
+        self.out = nn.Linear(hidden, 1)
+
+    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        h = torch.relu(self.state_layer(observation))
+        h = torch.relu(self.joint_layer(torch.cat([h, action], dim=-1)))
+        return self.out(h)
+
+
+def ddpg_paper(
+    observation_dim: int,
+    action_spec: TensorSpec,
+    *,
+    actor_hidden_sizes: Sequence[int] = (400, 300),
+    critic_state_hidden: int = 400,
+    critic_hidden: int = 300,
+    final_layer_init: float = 3e-3,
+) -> tuple[TensorDictSequential, ValueOperator]:
+    """Networks of Lillicrap et al. (2016), the report's reference [7] (no batch norm).
+
+    Actor: ``observation → 400 → 300 → tanh(action)``; critic: :class:`PaperCritic`.
+    Output layers start uniform in ``±final_layer_init`` as in the paper.
+
+    Args:
+        observation_dim: size of the flat observation.
+        action_spec: the unbatched action spec (size and bounds of the action).
+        actor_hidden_sizes: actor hidden widths. Defaults to ``(400, 300)``.
+        critic_state_hidden: width of the critic's state-only layer. Defaults to ``400``.
+        critic_hidden: width of the critic's joint layer. Defaults to ``300``.
+        final_layer_init: bound of the uniform init of both output layers. Defaults to ``3e-3``.
+
+    Returns:
+        ``(actor, critic)``.
+    """
+    action_dim = action_spec.shape[-1]
+    actor_net = MLP(
+        in_features=observation_dim,
+        out_features=action_dim,
+        num_cells=list(actor_hidden_sizes),
+        activation_class=nn.ReLU,
+    )
+    critic_net = PaperCritic(observation_dim, action_dim, critic_state_hidden, critic_hidden)
+    with torch.no_grad():
+        for layer in (actor_net[-1], critic_net.out):
+            layer.weight.uniform_(-final_layer_init, final_layer_init)
+            layer.bias.uniform_(-final_layer_init, final_layer_init)
+    return _tanh_actor(actor_net, action_spec), ValueOperator(
+        critic_net, in_keys=["observation", "action"]
+    )
+
+
+# --------------------------------------------------------------------------- exploration
+
+
+class NoExploration(TensorDictModuleBase):
+    """Returns its input unchanged; :meth:`step` does nothing.
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> module = NoExploration()
+        >>> td = TensorDict({"action": torch.ones(2)})
+        >>> (module(td)["action"] == 1).all().item()
+        True
+    """
+
+    in_keys: list = []
+    out_keys: list = []
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Returns ``tensordict`` as it is."""
+        return tensordict
+
+    def step(self, frames: int = 1) -> None:
+        """Nothing to anneal."""
+
+
+def no_exploration(
+    spec: TensorSpec | None = None, device: torch.device | None = None
+) -> NoExploration:
+    """Builder of the ``exploration`` group; ``spec`` and ``device`` are accepted and unused."""
+    return NoExploration()
+
+
+def exploration_parts(
+    builder: functools.partial,
+    actor: TensorDictModuleBase,
+    action_spec: TensorSpec,
+    device: torch.device | None = None,
+) -> tuple[TensorDictModuleBase, TensorDictSequential]:
+    """Builds the exploration module and the collector's policy: ``actor``, then the noise.
+
+    TorchRL's OrnsteinUhlenbeckProcessModule keeps its noisy action inside the action box with
+    a forward hook (``safe=True``, its default): ``spec.is_in``, then ``spec.project``, which
+    is ``torch.clamp`` into the box. Where the config leaves ``safe`` unset, the module is
+    built with ``safe=False`` and the policy ends with that clamp instead: the same values (a
+    clamp leaves an action inside the box as it is) for 0.02 ms per frame, where the hook took
+    0.13 (HalfCheetah, 1 thread, thread CPU time). The clamp holds no state, so the policy's
+    ``state_dict`` does not change. A ``safe`` set in the config is obeyed as it is.
+
+    Args:
+        builder: the instantiated ``exploration`` group (a partial taking ``spec``, ``device``).
+        actor: the deterministic actor (writes ``action``).
+        action_spec: the environment's unbatched action spec.
+        device: device of the policy.
+
+    Returns:
+        The exploration module (``noise.step(frames)`` anneals it) and the policy.
+    """
+    clamp_here = (
+        getattr(builder, "func", None) is OrnsteinUhlenbeckProcessModule
+        and "safe" not in builder.keywords
+        and isinstance(action_spec, Bounded)
+    )
+    if not clamp_here:
+        noise = builder(spec=action_spec, device=device)
+        return noise, TensorDictSequential(actor, noise)
+    noise = builder(spec=action_spec, device=device, safe=False)
+    low, high = (bound.to(device) for bound in (action_spec.space.low, action_spec.space.high))
+    key = noise.in_keys[0]
+    clamp = functools.partial(torch.clamp, min=low, max=high)
+    return noise, TensorDictSequential(
+        actor, noise, TensorDictModule(clamp, in_keys=[key], out_keys=[key])
+    )
+
+
+# --------------------------------------------------------------------------- learner
+
+
+ACTOR_LOSS = "loss_actor"
+
+
+class Learner:
+    """One gradient step on a sampled batch, then a soft target update.
+
+    Actor and critic are stepped together, on the sum of their losses: a simultaneous update,
+    as in TorchRL's sota DDPG and SAC scripts (the actor loss reads the critic through a
+    detached copy of its parameters, so it sends no gradient into the critic). TorchRL's sota
+    TD3 script steps the critic first and then the actor on the updated critic; ours does not.
+
+    Args:
+        loss_module: a TorchRL loss whose output keys ``loss_*`` are summed and minimised.
+        optimizer: optimizer over the loss module's trainable parameters.
+        target_updater: TorchRL target-network updater (e.g. :class:`SoftUpdate`).
+
+    Keyword Args:
+        policy_update_delay (int, optional): the actor and the targets move on every this
+            many-th update (the ``d``-th, ``2d``-th, ...), the critic on every update.
+            Defaults to ``1`` (every update).
+        compile (bool, optional): wrap the step in :func:`torch.compile`. Defaults to ``False``.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.modules import MLP, Actor, ValueOperator
+        >>> from torchrl.objectives import DDPGLoss, SoftUpdate
+        >>> actor = Actor(MLP(in_features=3, out_features=1, num_cells=[8]))
+        >>> critic = ValueOperator(
+        ...     MLP(in_features=4, out_features=1, num_cells=[8]), in_keys=["observation", "action"]
+        ... )
+        >>> loss = DDPGLoss(actor, critic, delay_actor=True, delay_value=True)
+        >>> learner = Learner(
+        ...     loss, torch.optim.Adam(loss.parameters()), SoftUpdate(loss, eps=0.99),
+        ...     policy_update_delay=2,
+        ... )
+        >>> batch = TensorDict(
+        ...     observation=torch.randn(8, 3), action=torch.randn(8, 1),
+        ...     next=TensorDict(observation=torch.randn(8, 3), reward=torch.randn(8, 1),
+        ...                     done=torch.zeros(8, 1, dtype=torch.bool),
+        ...                     terminated=torch.zeros(8, 1, dtype=torch.bool), batch_size=[8]),
+        ...     batch_size=[8],
+        ... )
+        >>> _ = learner.update(batch), learner.update(batch)
+        >>> learner.state_dict()
+        {'updates': 2, 'policy_update_delay': 2}
+    """
+
+    def __init__(
+        self,
+        loss_module: LossModule,
+        optimizer: torch.optim.Optimizer,
+        target_updater: TargetNetUpdater,
+        *,
+        policy_update_delay: int = 1,
+        compile: bool = False,
+    ) -> None:
+        if isinstance(policy_update_delay, bool) or not isinstance(policy_update_delay, int):
+            raise TypeError(
+                "policy_update_delay must be an int >= 1, got "
+                f"{policy_update_delay!r} of type {type(policy_update_delay).__name__}."
+            )
+        if policy_update_delay < 1:
+            raise ValueError(f"policy_update_delay must be an int >= 1, got {policy_update_delay}.")
+        self.loss_module = loss_module
+        self.optimizer = optimizer
+        self.target_updater = target_updater
+        self.policy_update_delay = policy_update_delay
+        self.updates = 0  #: calls of :meth:`update` so far (checkpointed)
+        self._step: Callable[[TensorDictBase, bool], TensorDictBase] = (
+            torch.compile(self._update) if compile else self._update
+        )
+
+    def _update(self, batch: TensorDictBase, update_actor: bool) -> TensorDictBase:
+        self.optimizer.zero_grad(set_to_none=True)
+        losses = self.loss_module(batch)
+        total = sum(
+            v
+            for k, v in losses.items()
+            if k.startswith("loss_") and (update_actor or k != ACTOR_LOSS)
+        )
+        total.backward()
+        self.optimizer.step()
+        if update_actor:
+            self.target_updater.step()
+        return losses.detach()
+
+    def update(self, batch: TensorDictBase) -> TensorDictBase:
+        """Runs one optimisation step on ``batch`` and returns the detached loss values.
+
+        The critic (and SAC's temperature) is stepped every time; the actor and the target
+        networks when this is a ``policy_update_delay``-th update.
+
+        Args:
+            batch: the sampled transitions.
+        """
+        self.updates += 1
+        return self._step(batch, self.updates % self.policy_update_delay == 0)
+
+    def state_dict(self) -> dict[str, int]:
+        """The schedule's position: ``updates`` done and the ``policy_update_delay``.
+
+        The networks and the optimizer are checkpointed as modules of their own.
+        """
+        return {"updates": self.updates, "policy_update_delay": self.policy_update_delay}
+
+    def load_state_dict(self, state: dict[str, int]) -> None:
+        """Restores the update count; refuses a state saved with another delay."""
+        if state["policy_update_delay"] != self.policy_update_delay:
+            raise ValueError(
+                f"The learner state was saved with policy_update_delay="
+                f"{state['policy_update_delay']}, this learner has {self.policy_update_delay}."
+            )
+        self.updates = int(state["updates"])
+
+
+def _adam(
+    loss_module: LossModule,
+    critic_params: TensorDictBase,
+    optim: DictConfig,
+    extra_groups: tuple[dict, ...] = (),
+) -> torch.optim.Adam:
+    """Adam with the actor at ``optim.actor_lr`` and the critic at ``optim.critic_lr``."""
+    critic_wd = optim.critic_weight_decay
+    groups = [
+        {
+            "params": list(loss_module.actor_network_params.values(True, True)),
+            "lr": optim.actor_lr,
+            "weight_decay": optim.weight_decay,
+        },
+        {
+            "params": list(critic_params.values(True, True)),
+            "lr": optim.critic_lr,
+            "weight_decay": optim.weight_decay if critic_wd is None else critic_wd,
+        },
+        *extra_groups,
+    ]
+    return torch.optim.Adam(groups, eps=optim.adam_eps, fused=optim.fused or None)
+
+
+def _learner(
+    loss_module: LossModule,
+    critic_params: TensorDictBase,
+    optim: DictConfig,
+    extra_groups: tuple[dict, ...] = (),
+    *,
+    compile: bool,
+) -> Learner:
+    """What every algorithm shares: the value estimator, SoftUpdate, the Adam groups and the
+    policy-update delay (``optim.policy_update_delay``)."""
+    loss_module.make_value_estimator(gamma=optim.gamma)
+    target_updater = SoftUpdate(loss_module, eps=optim.target_update_polyak)
+    optimizer = _adam(loss_module, critic_params, optim, extra_groups)
+    delay = optim.policy_update_delay
+    return Learner(
+        loss_module, optimizer, target_updater, policy_update_delay=delay, compile=compile
+    )
+
+
+def ddpg(
+    actor: TensorDictModuleBase,
+    critic: TensorDictModuleBase,
+    optim: DictConfig,
+    *,
+    action_spec: TensorSpec | None = None,
+    delay_actor: bool = True,
+    delay_value: bool = True,
+    compile: bool = False,
+) -> Learner:
+    """DDPG from TorchRL's :class:`DDPGLoss` with target actor and critic and :class:`SoftUpdate`.
+
+    Args:
+        actor: deterministic policy writing ``action``.
+        critic: Q network writing ``state_action_value``.
+        optim: the ``optim`` config node (``gamma``, ``loss_function``, learning rates,
+            weight decays, ``target_update_polyak``, ``fused``).
+        action_spec: unused (DDPG needs no action bounds); part of the builder signature.
+        delay_actor: keep a target actor. Defaults to ``True``.
+        delay_value: keep a target critic. Defaults to ``True``.
+        compile: compile the update step. Defaults to ``False``.
+
+    Returns:
+        The :class:`Learner`.
+    """
+    loss_module = DDPGLoss(
+        actor_network=actor,
+        value_network=critic,
+        loss_function=optim.loss_function,
+        delay_actor=delay_actor,
+        delay_value=delay_value,
+    )
+    return _learner(loss_module, loss_module.value_network_params, optim, compile=compile)
+
+
+def td3(
+    actor: TensorDictModuleBase,
+    critic: TensorDictModuleBase,
+    optim: DictConfig,
+    *,
+    action_spec: TensorSpec,
+    num_qvalue_nets: int = 2,
+    policy_noise: float = 0.2,
+    noise_clip: float = 0.5,
+    compile: bool = False,
+) -> Learner:
+    """TD3 from TorchRL's :class:`TD3Loss`: twin critics, target policy smoothing, targets.
+
+    The actor and the targets move every ``optim.policy_update_delay`` updates (the
+    :class:`Learner`'s schedule; ``conf/algo/td3.yaml`` sets 2).
+
+    Args:
+        actor: deterministic policy writing ``action``.
+        critic: Q network writing ``state_action_value``; TD3Loss keeps
+            ``num_qvalue_nets`` independently initialised copies of it.
+        optim: the ``optim`` config node.
+        action_spec: the bounded action spec; the smoothed target action is clamped to it.
+        num_qvalue_nets: number of critics (the minimum is the target). Defaults to ``2``.
+        policy_noise: std of the Gaussian added to the target action. Defaults to ``0.2``.
+        noise_clip: that noise is clipped to ``±noise_clip``. Defaults to ``0.5``.
+        compile: compile the update step. Defaults to ``False``.
+
+    Returns:
+        The :class:`Learner`.
+    """
+    loss_module = TD3Loss(
+        actor_network=actor,
+        qvalue_network=critic,
+        action_spec=action_spec,
+        num_qvalue_nets=num_qvalue_nets,
+        policy_noise=policy_noise,
+        noise_clip=noise_clip,
+        loss_function=optim.loss_function,
+        delay_actor=True,
+        delay_qvalue=True,
+    )
+    return _learner(loss_module, loss_module.qvalue_network_params, optim, compile=compile)
+
+
+def sac(
+    actor: TensorDictModuleBase,
+    critic: TensorDictModuleBase,
+    optim: DictConfig,
+    *,
+    action_spec: TensorSpec,
+    num_qvalue_nets: int = 2,
+    alpha_init: float = 1.0,
+    alpha_lr: float = 3e-4,
+    fixed_alpha: bool = False,
+    target_entropy: str | float = "auto",
+    compile: bool = False,
+) -> Learner:
+    """SAC from TorchRL's :class:`SACLoss` (v2: twin critics, no value net), learned temperature.
+
+    Args:
+        actor: a :class:`~torchrl.modules.ProbabilisticActor` (e.g. a tanh-Normal one,
+            ``network=tanh_normal_mlp``).
+        critic: Q network writing ``state_action_value``.
+        optim: the ``optim`` config node.
+        action_spec: the action spec (``target_entropy="auto"`` is ``-action_dim``).
+        num_qvalue_nets: number of critics. Defaults to ``2``.
+        alpha_init: initial temperature. Defaults to ``1.0``.
+        alpha_lr: Adam learning rate of ``log_alpha``. Defaults to ``3e-4``.
+        fixed_alpha: keep the temperature at ``alpha_init``. Defaults to ``False``.
+        target_entropy: entropy target of the temperature loss. Defaults to ``"auto"``.
+        compile: compile the update step. Defaults to ``False``.
+
+    Returns:
+        The :class:`Learner`.
+
+    Raises:
+        ValueError: when ``actor`` is not stochastic.
+    """
+    if not isinstance(actor, ProbabilisticActor):
+        raise ValueError(
+            f"SAC needs a stochastic actor (a ProbabilisticActor, e.g. network=tanh_normal_mlp), "
+            f"got {type(actor).__name__}."
+        )
+    loss_module = SACLoss(
+        actor_network=actor,
+        qvalue_network=critic,
+        num_qvalue_nets=num_qvalue_nets,
+        loss_function=optim.loss_function,
+        alpha_init=alpha_init,
+        fixed_alpha=fixed_alpha,
+        target_entropy=target_entropy,
+        action_spec=action_spec,
+        delay_actor=False,
+        delay_qvalue=True,
+    )
+    alpha_group = (
+        ()
+        if fixed_alpha
+        else ({"params": [loss_module.log_alpha], "lr": alpha_lr, "weight_decay": 0.0},)
+    )
+    critic_params = loss_module.qvalue_network_params
+    return _learner(loss_module, critic_params, optim, alpha_group, compile=compile)
+
+
+# --------------------------------------------------------------------------- data
+
+
+def make_collector(
+    env: EnvBase,
+    policy: TensorDictModuleBase,
+    collector_cfg: DictConfig,
+    *,
+    device: torch.device,
+) -> Collector:
+    """Synchronous collector; the first ``init_random_frames`` frames use random actions.
+
+    Args:
+        env: the training environment.
+        policy: the exploration policy (actor followed by the noise module).
+        collector_cfg: the ``collector`` config node.
+        device: device of the policy and of the collected batches.
+
+    Returns:
+        The collector; iterating it yields ``frames_per_batch`` frames per batch.
+
+    The collector tracks no trajectory ids (``("collector", "traj_ids")``): the loop stores only
+    the keys the loss and the sampler read, so the ids were never kept, and tracking them cost
+    about 10 % of the collection time (benchmarks/bench_collection.py). A checkpoint saved
+    with them (``traj_pool``) still loads: the collector reads that entry only when it tracks.
+    """
+    return Collector(
+        env,
+        policy,
+        frames_per_batch=collector_cfg.frames_per_batch,
+        total_frames=collector_cfg.total_frames,
+        init_random_frames=collector_cfg.init_random_frames,
+        device=device,
+        track_traj_ids=False,
+    )
+
+
+def make_storage(rb_cfg: DictConfig) -> LazyTensorStorage:
+    """Storage named by ``replay_buffer.storage``: ``lazy_tensor`` (RAM) or ``lazy_memmap``.
+
+    Args:
+        rb_cfg: the ``replay_buffer`` config node.
+
+    Returns:
+        The storage with capacity ``replay_buffer.size``.
+    """
+    if rb_cfg.storage == "lazy_memmap":
+        return LazyMemmapStorage(rb_cfg.size, scratch_dir=rb_cfg.scratch_dir)
+    return LazyTensorStorage(rb_cfg.size)
+
+
+def make_replay_buffer(
+    rb_cfg: DictConfig, sampler: Sampler, batch_size: int, seed: int
+) -> TensorDictReplayBuffer:
+    """Replay buffer over :func:`make_storage` with the configured sampler.
+
+    Args:
+        rb_cfg: the ``replay_buffer`` config node (``size``, ``storage``, ``prefetch``).
+        sampler: the sampler instantiated from the ``sampler`` config group.
+        batch_size: rows per sampled batch (``optim.batch_size``).
+        seed: seed of the buffer's own random generator.
+
+    Returns:
+        The replay buffer.
+    """
+    return TensorDictReplayBuffer(
+        storage=make_storage(rb_cfg),
+        sampler=sampler,
+        batch_size=batch_size,
+        prefetch=rb_cfg.prefetch or None,
+        generator=torch.Generator().manual_seed(seed),
+    )
+
+
+# --------------------------------------------------------------------------- build
+
+
+def available_devices() -> list[str]:
+    """The ``device`` values this machine can run: ``auto``, ``cpu``, and CUDA / MPS if present."""
+    names = ["auto", "cpu"]
+    if torch.cuda.is_available():
+        names += ["cuda", *(f"cuda:{i}" for i in range(torch.cuda.device_count()))]
+    if torch.backends.mps.is_available():
+        names.append("mps")
+    return names
+
+
+def resolve_device(name: str) -> torch.device:
+    """``auto`` picks CUDA, then MPS, then CPU; another value must name a device that exists.
+
+    Raises:
+        ConfigError: the device does not exist here (the message lists those that do).
+    """
+    if name == "auto":
+        if torch.cuda.is_available():
+            return torch.device("cuda")
+        return torch.device("mps" if torch.backends.mps.is_available() else "cpu")
+    try:
+        device = torch.device(name)
+    except RuntimeError as err:
+        raise ConfigError(f"Config key 'device={name}': {err}") from err
+    allowed = available_devices()
+    if str(device) not in allowed:
+        raise ConfigError(
+            f"Config key 'device={name}': no such device on this machine; allowed here: "
+            f"{', '.join(allowed)}."
+        )
+    return device
+
+
+def instantiate_group(cfg: DictConfig, group: str, **kwargs: Any) -> Any:
+    """``hydra.utils.instantiate(cfg[group])``, re-raising errors with the group's name."""
+    try:
+        return instantiate(cfg[group], **kwargs)
+    except Exception as err:  # Hydra wraps constructor errors; keep the message, add the key
+        cause = err.__cause__ if err.__cause__ is not None else err
+        raise ConfigError(f"Config group '{group}' ({cfg[group]._target_}): {cause}") from err
+
+
+def call_builder(group: str, builder: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """Calls a partially instantiated builder, naming the config group when it rejects a key."""
+    try:
+        return builder(*args, **kwargs)
+    except TypeError as err:
+        raise ConfigError(f"Config group '{group}': {err}") from err
+
+
+@dataclass
+class Parts:
+    """Everything a run holds; the unit a checkpoint would save."""
+
+    env: EnvBase
+    eval_env: EnvBase
+    actor: TensorDictModuleBase
+    critic: TensorDictModuleBase
+    noise: TensorDictModuleBase
+    policy: TensorDictSequential
+    learner: Learner
+    replay_buffer: TensorDictReplayBuffer
+    collector: Collector
+
+
+@dataclass
+class Builders:
+    """The config groups, instantiated (samplers fully, the rest as partial builders)."""
+
+    sampler: Sampler
+    exploration: functools.partial
+    network: functools.partial
+    algo: functools.partial
+
+
+def instantiate_groups(cfg: DictConfig) -> Builders:
+    """Instantiates the ``sampler``, ``exploration``, ``network`` and ``algo`` groups (no env)."""
+    return Builders(
+        sampler=instantiate_group(cfg, "sampler"),
+        exploration=instantiate_group(cfg, "exploration"),
+        network=instantiate_group(cfg, "network"),
+        algo=instantiate_group(cfg, "algo"),
+    )
+
+
+def build(cfg: DictConfig, builders: Builders, device: torch.device) -> Parts:
+    """Builds envs, networks, learner, buffer and collector; no environment step is taken.
+
+    Args:
+        cfg: the validated config.
+        builders: the output of :func:`instantiate_groups`.
+        device: device of the networks and of the sampled batches.
+
+    Returns:
+        The :class:`Parts` of the run.
+    """
+    env = make_env(cfg.env, cfg.seed, resumable=True)  # its ResetSnapshot: exact resume
+    eval_env = make_env(cfg.env, cfg.seed + EVAL_SEED_OFFSET)
+    action_spec = env.action_spec_unbatched
+    obs_dim = env.observation_spec["observation"].shape[-1]
+    actor, critic = call_builder("network", builders.network, obs_dim, action_spec)
+    actor, critic = actor.to(device), critic.to(device)
+    noise, policy = call_builder(
+        "exploration", exploration_parts, builders.exploration, actor, action_spec, device
+    )
+    learner = call_builder(
+        "algo",
+        builders.algo,
+        actor,
+        critic,
+        cfg.optim,
+        action_spec=action_spec,
+        compile=cfg.compile,
+    )
+    replay_buffer = make_replay_buffer(
+        cfg.replay_buffer, builders.sampler, cfg.optim.batch_size, cfg.seed
+    )
+    collector = make_collector(env, policy, cfg.collector, device=device)
+    return Parts(env, eval_env, actor, critic, noise, policy, learner, replay_buffer, collector)
