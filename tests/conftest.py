@@ -1,13 +1,36 @@
-"""Session-wide test hooks."""
+"""Session-wide test hooks and the fixtures several test folders share."""
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
+import pytest
+from _tiny import SMALL, compose
+
 
 def pytest_terminal_summary(terminalreporter) -> None:
-    """The Slurm test cluster's ``sinfo`` line and its jobs' states (tests/test_slurm.py)."""
+    """The Slurm test cluster's ``sinfo`` line and its jobs' states (tests/slow/test_slurm.py)."""
     from _slurm import REPORT
 
     if REPORT:
         terminalreporter.section("Slurm test cluster")
         for line in REPORT:
             terminalreporter.write_line(line)
+
+
+@pytest.fixture(scope="session")
+def checkpointed_run(tmp_path_factory) -> Path:
+    """A finished 400-frame Pendulum run (``SMALL``) with checkpoints at 200 and 400 frames;
+    its ``run.json`` records ``SMALL`` as the run's overrides. Read it; copy it to change it."""
+    import torchrl_select.training as training
+
+    run_dir = tmp_path_factory.mktemp("checkpointed")
+    training.train(compose(SMALL), run_dir, overrides=SMALL)
+    return run_dir
+
+
+@pytest.fixture
+def run_copy(checkpointed_run, tmp_path) -> Path:
+    """A copy of :func:`checkpointed_run` for one test to change."""
+    return Path(shutil.copytree(checkpointed_run, tmp_path / "run"))

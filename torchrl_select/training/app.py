@@ -39,10 +39,14 @@ from torchrl_select.training.config import CONF_DIR, PRIMARY_CONFIGS, ConfigErro
 from torchrl_select.training.slurm import end_stopped_job, under_submitit
 from torchrl_select.training.train import train
 
-# --------------------------------------------------------------------------- app
-
-
-__all__ = ["check_command_line", "config_error", "entry_point", "main", "stop_message"]
+__all__ = [
+    "check_command_line",
+    "config_error",
+    "entry_point",
+    "main",
+    "resume_in_place",
+    "stop_message",
+]
 
 CONSOLE_SCRIPT = "torchrl-select-train"
 
@@ -77,6 +81,28 @@ def _train_job(cfg: DictConfig) -> None:
         raise SystemExit(128 + signal.Signals[progress.stopped_by].value)
 
 
+def resume_in_place(args: Sequence[str]) -> list[str]:
+    """``args`` with Hydra's run directory set to the run that ``resume=<run dir>`` names,
+    and Hydra's ``.hydra/`` output off there.
+
+    So a resume leaves no stray ``outputs/<date>/<time>`` directory, its log goes to the run's
+    own log file, and the run's ``.hydra/`` (what it was launched with) stays as it was.
+    ``resume=auto``, sweeps and a ``hydra.run.dir`` of the user's are left as they are.
+
+    Examples:
+        >>> resume_in_place(["resume=runs/a", "collector.total_frames=2000"])[-2:]
+        ['hydra.run.dir=runs/a', 'hydra.output_subdir=null']
+        >>> resume_in_place(["resume=auto"])
+        ['resume=auto']
+    """
+    args = list(args)
+    values = [a.partition("=")[2] for a in args if a.startswith("resume=")]
+    own = any(a.startswith(("hydra.run.dir=", "hydra.output_subdir=")) for a in args)
+    if not values or values[-1] in ("", "auto", "null") or own or set(args) & {"-m", "--multirun"}:
+        return args
+    return [*args, f"hydra.run.dir={values[-1]}", "hydra.output_subdir=null"]
+
+
 def entry_point(config_name: str = "config") -> Callable[[], None]:
     """The training command with ``config_name`` as its default primary config.
 
@@ -105,6 +131,7 @@ def entry_point(config_name: str = "config") -> Callable[[], None]:
 
     def run() -> None:
         check_command_line(str(CONF_DIR), config_name=config_name)
+        sys.argv[1:] = resume_in_place(sys.argv[1:])
         hydra_main()
 
     run.__doc__ = f"Trains with the primary config {config_name!r} (a Hydra app; see the module)."

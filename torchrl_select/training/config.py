@@ -22,9 +22,6 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
-# --------------------------------------------------------------------------- schema
-
-
 SCHEMA_NAME = "torchrl_select_train_schema"
 # Not mlflow or trackio: TorchRL's get_logger cannot rebuild them from a checkpoint's state,
 # so a resumed run could not continue them (records.make_logger).

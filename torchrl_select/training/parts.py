@@ -66,9 +66,6 @@ from torchrl.objectives.utils import TargetNetUpdater
 
 from torchrl_select.training.config import EVAL_SEED_OFFSET, ConfigError
 
-# --------------------------------------------------------------------------- env
-
-
 log = logging.getLogger(__name__)
 # Gymnasium's own HalfCheetah asset uses this deprecated MuJoCo attribute; not ours to fix.
 _KNOWN_MUJOCO_WARNINGS = ("compiler attribute 'settotalmass' is deprecated",)

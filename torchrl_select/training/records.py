@@ -28,9 +28,6 @@ from torchrl_select import rundir
 from torchrl_select._keys import normalize_key
 from torchrl_select.rundir import code_commit
 
-# --------------------------------------------------------------------------- records
-
-
 FINISHED_FILE = rundir.FINISHED
 
 
@@ -188,19 +185,36 @@ def plot_curve(
     return path
 
 
-def write_run_record(run_dir: str | Path, cfg: DictConfig) -> Path:
+def write_run_record(
+    run_dir: str | Path,
+    cfg: DictConfig,
+    choices: tuple[str, Sequence[str]] | None = None,
+    run_id: str | None = None,
+) -> Path:
     """Writes ``run.json`` from the composed config; touches no random stream.
+
+    Args:
+        run_dir: the run directory.
+        cfg: the run's config.
+        choices: the primary config and the command-line overrides it was composed from
+            (``choices`` in the record: what a resume rebuilds the config from), or ``None``
+            for a config built in code.
+        run_id: the run's id (``id``), which each of its checkpoints carries too; runs
+            recorded before ids existed have none, and nothing but a resume reads it.
 
     Examples:
         >>> import tempfile
         >>> cfg = OmegaConf.create({"seed": 3, "sampler": {"_target_": "x.TopKRewardSampler"}})
         >>> record = json.loads(write_run_record(tempfile.mkdtemp(), cfg).read_text())
         >>> record["run"]["arm"], record["run"]["seed"], sorted(record)
-        ('topk2', 3, ['machine', 'run', 'software', 'source'])
+        ('topk2', 3, ['choices', 'id', 'machine', 'run', 'software', 'source'])
     """
     config = OmegaConf.to_container(cfg, resolve=True)
     record = {"run": rundir.describe(config), **rundir.this_machine(code_commit())}
-    return rundir.write_record(run_dir, {**record, "source": "training"})
+    if choices is not None:
+        choices = {"config_name": choices[0], "overrides": list(choices[1])}
+    record.update(id=run_id, choices=choices, source="training")
+    return rundir.write_record(run_dir, record)
 
 
 def write_finished(run_dir: str | Path, frames: int, updates: int, wall_time_s: float) -> Path:

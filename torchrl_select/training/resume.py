@@ -1,51 +1,63 @@
 """Checkpoints and the exact resume: save, rotate, and find-and-verify *once*.
 
-TODO
+**A run directory is data, never code.** A resume finds the newest checkpoint that verifies
+once (:class:`ResumePoint`, handed down to everything that reads it), rebuilds the config from
+this install's ``conf/`` and the run's recorded choices (:func:`resume_config`: the override
+list in ``run.json``, parsed as data), and compares it with the config saved in the checkpoint,
+value by value. Nothing the directory alone names is resolved, instantiated or imported.
+Checkpoints are TorchRL's :class:`~torchrl.checkpoint.Checkpoint` with data-only adapters
+(tensors in memmaps read with ``allow_pickle=False``, JSON): no pickle is written or read.
+
+Saving: a :class:`~torchrl.checkpoint.RunCheckpointer` writes ``<run dir>/checkpoints/
+checkpoint-<frame>`` every ``checkpoint_every`` frames, at the end, and on SIGTERM, Ctrl-C or
+SIGUSR2 (:class:`~torchrl.checkpoint.StopOnSignal`). TorchRL stages and renames each one into
+place; :func:`seal` then writes ``integrity.json`` (each file's size and SHA-256, and the run's
+id), which catches what the rule above cannot: truncation, and a checkpoint of another run.
+One process writes a run at a time (:class:`RunLock`).
+
+Exact resume: a checkpoint taken where an episode has just ended (a batch boundary that is an
+episode boundary) is restored step for step (:class:`EnvStates` replays the reset); one taken
+mid-episode resumes with a fresh episode, and a warning says so.
 """
 
 from __future__ import annotations
 
 import errno
-import functools
+import fcntl
 import hashlib
 import json
 import logging
 import os
+import re
 import shutil
 import sys
-from collections.abc import Collection, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from itertools import takewhile
 from pathlib import Path
 from typing import Any
 
 import torch
-from omegaconf import DictConfig, ListConfig, OmegaConf
+import yaml
+from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDict, TensorDictBase
 from torch import nn
 from torch.optim import Optimizer
 from torchrl.checkpoint import (
     Checkpoint,
     CheckpointError,
-    CheckpointOptions,
     CheckpointRotation,
     GlobalRNGState,
     JSONCheckpointAdapter,
     RunCheckpointer,
     StateDictCheckpointAdapter,
-    resume_config,
 )
 from torchrl.checkpoint._checkpoint import _decode_state_dict_value
 from torchrl.data.replay_buffers import ReplayBuffer
 
 from torchrl_select import rundir
-from torchrl_select.training.config import CONF_DIR
+from torchrl_select.training.config import CONF_DIR, PRIMARY_CONFIGS, ConfigError
 from torchrl_select.training.parts import gym_generator, reset_snapshot
 from torchrl_select.training.records import Progress, log_attempt
-
-# --------------------------------------------------------------------------- checkpoint
-
 
 log = logging.getLogger(__name__)
 
@@ -58,48 +70,7 @@ def checkpoint_dir(run_dir: str | Path) -> Path:
     return Path(run_dir) / CHECKPOINT_DIR
 
 
-def _rotation_dir(run_dir: str | Path) -> Path:
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise ValueError(f"Config key 'resume': run directory {str(run_dir)!r} does not exist.")
-    return run_dir if run_dir.name == CHECKPOINT_DIR else checkpoint_dir(run_dir)
-
-
-def find_checkpoint(
-    run_dir: str | Path,
-) -> tuple[Path | None, list[UnverifiedCheckpoint]]:
-    """The newest complete checkpoint of ``run_dir`` that verifies, and the newer ones that fail.
-
-    Complete means TorchRL published it (its manifest is whole); it verifies when its files
-    match its integrity record (:func:`~torchrl_select.training.resume.verify`).
-
-    Args:
-        run_dir: a run directory (the value of ``resume``) or its ``checkpoints`` folder.
-
-    Returns:
-        ``(checkpoint, failures)``: the checkpoint, or ``None`` when none verifies, and one
-        :class:`~torchrl_select.training.resume.UnverifiedCheckpoint` for each newer
-        checkpoint (for all of them when none verifies), newest first.
-    """
-    directory = _rotation_dir(run_dir)
-    failures = []
-    for path in reversed(CheckpointRotation(directory, keep_last=KEEP_LAST).checkpoints()):
-        try:
-            verify(path)
-        except UnverifiedCheckpoint as failure:
-            failures.append(failure)
-            continue
-        return path, failures
-    return None, failures
-
-
-def latest_checkpoint(run_dir: str | Path) -> Path:
-    """The newest complete checkpoint of ``run_dir`` that verifies; ``ValueError`` if none.
-
-    Args:
-        run_dir: a run directory (the value of ``resume``) or its ``checkpoints`` folder.
-    """
-    return find_resume(run_dir).checkpoint
+AUTO_RESUME = "auto"  #: ``resume=auto``: continue this run directory if it holds a checkpoint
 
 
 @dataclass(frozen=True)
@@ -110,48 +81,123 @@ class ResumePoint:
         run_dir: the run directory being continued.
         checkpoint: its newest checkpoint that verifies.
         frame: the collected frame the checkpoint was taken at.
+        run_id: the run's id (``run.json``, and each checkpoint's seal); ``None`` for a run
+            recorded before runs had ids.
         failures: the newer checkpoints that failed verification, newest first.
     """
 
     run_dir: Path
     checkpoint: Path
     frame: int
+    run_id: str | None = None
     failures: tuple[UnverifiedCheckpoint, ...] = ()
 
     def component(self, name: str) -> Any:
-        """One component of the checkpoint, read as data (``None`` if it has none)."""
-        return read_component(self.checkpoint, name)
+        """One component of the checkpoint, read as data (``None`` if it has none).
+
+        Raises:
+            ResumeError: the component cannot be read.
+        """
+        try:
+            if (
+                Checkpoint.manifest(self.checkpoint)["components"].get(name, {}).get("adapter")
+                == JSONCheckpointAdapter.adapter_id
+            ):  # the config: TorchRL reads JSON as data
+                return Checkpoint.read_component(self.checkpoint, name)
+            return read_component(self.checkpoint, name)
+        except (CheckpointError, KeyError, OSError, ValueError) as err:
+            raise ResumeError(_unreadable(self.checkpoint, err)) from None
+
+
+def find_checkpoint(
+    run_dir: str | Path,
+) -> tuple[Path | None, str | None, list[UnverifiedCheckpoint]]:
+    """The newest complete checkpoint of ``run_dir`` that verifies, the run it was sealed
+    for, and the newer ones that fail.
+
+    Complete means TorchRL published it (its manifest is whole); it verifies when its files
+    match its integrity record (:func:`verify`). What a cut-off save left is cleared first:
+    the ``.backup-*`` of a replaced checkpoint may be the checkpoint to resume.
+
+    Args:
+        run_dir: a run directory.
+
+    Returns:
+        ``(checkpoint, run_id, failures)``: the checkpoint (``None`` when none verifies), its
+        sealed run id, and one :class:`UnverifiedCheckpoint` for each newer checkpoint (for
+        all of them when none verifies), newest first.
+    """
+    directory = checkpoint_dir(run_dir)
+    clear_stale(directory)
+    failures = []
+    for path in reversed(CheckpointRotation(directory, keep_last=KEEP_LAST).checkpoints()):
+        try:
+            run_id = verify(path)
+        except UnverifiedCheckpoint as failure:
+            failures.append(failure)
+            continue
+        return path, run_id, failures
+    return None, None, failures
+
+
+def run_id_of(run_dir: str | Path) -> str | None:
+    """The run's id in its ``run.json`` (``None``: no record, or one from before run ids).
+
+    Raises:
+        ResumeError: ``run.json`` is unreadable.
+    """
+    try:
+        record = rundir.read_record(run_dir) or {}
+    except ValueError as err:
+        raise ResumeError(_unreadable(Path(run_dir) / rundir.RUN_RECORD, err)) from None
+    return record.get("id")
+
+
+def _point(run_dir: Path, path: Path, sealed: str | None, failures: list) -> ResumePoint:
+    """The resume point, once the checkpoint is shown to be the run's own."""
+    run_id = run_id_of(run_dir)
+    if sealed != run_id:
+        raise ResumeError(
+            f"Config key 'resume': checkpoint {str(path)!r} belongs to run {sealed or '<no id>'}, "
+            f"not to run {run_id or '<no id>'} of {str(run_dir)!r} (run.json): it was copied "
+            "from another run. Nothing was loaded; move it out of the run's checkpoints/, "
+            "or resume the run it came from."
+        )
+    frame = int(Checkpoint.manifest(path)["metadata"]["step"])
+    return ResumePoint(run_dir, path, frame, run_id, tuple(failures))
 
 
 def find_resume(run_dir: str | Path) -> ResumePoint:
-    """The :class:`ResumePoint` of ``run_dir``; ``ValueError`` if no checkpoint verifies.
+    """The :class:`ResumePoint` of ``run_dir`` (``resume=<run dir>``).
 
-    What a cut-off save left is cleared first: a ``.backup-*`` of a replaced checkpoint may be
-    the checkpoint to resume.
-
-    Args:
-        run_dir: a run directory (the value of ``resume``) or its ``checkpoints`` folder.
+    Raises:
+        ResumeError: the directory does not exist, no checkpoint verifies, or the one that
+            does belongs to another run.
     """
-    clear_stale(_rotation_dir(run_dir))
-    path, failures = find_checkpoint(run_dir)
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise ResumeError(f"Config key 'resume': run directory {str(run_dir)!r} does not exist.")
+    path, sealed, failures = find_checkpoint(run_dir)
     if path is not None:
-        frame = int(Checkpoint.manifest(path)["metadata"]["step"])
-        run = Path(run_dir)
-        run = run.parent if run.name == CHECKPOINT_DIR else run
-        return ResumePoint(run, path, frame, tuple(failures))
-    directory = _rotation_dir(run_dir)
+        return _point(run_dir, path, sealed, failures)
+    directory = checkpoint_dir(run_dir)
     if not failures:
         found = sorted(p.name for p in directory.glob("*")) if directory.is_dir() else []
-        raise ValueError(
+        raise ResumeError(
             f"Config key 'resume': no complete checkpoint in {str(directory)!r} "
             f"(found {found or 'nothing'}); a run writes one every 'checkpoint_every' "
             "frames and on SIGTERM/Ctrl-C."
         )
-    raise ValueError(_none_verifies(directory, failures))
+    raise ResumeError(_none_verifies(directory, failures))
+
+
+def latest_checkpoint(run_dir: str | Path) -> Path:
+    """The newest complete checkpoint of ``run_dir`` that verifies (:func:`find_resume`)."""
+    return find_resume(run_dir).checkpoint
 
 
 def _none_verifies(directory: Path, failures: list[UnverifiedCheckpoint]) -> str:
-    listed = "\n  ".join(str(failure) for failure in failures)
+    listed = "; ".join(str(failure) for failure in failures)
     if any(failure.legacy for failure in failures):
         advice = (
             "Finish this run with the code that wrote it (attempts.jsonl names its commit: "
@@ -163,11 +209,25 @@ def _none_verifies(directory: Path, failures: list[UnverifiedCheckpoint]) -> str
             "Nothing was loaded. Restore the files from a copy of the run, or move "
             f"{str(directory)!r} aside to start afresh (resume=auto does that itself)."
         )
-    head = f"Config key 'resume': no checkpoint in {str(directory)!r} verifies:"
-    return f"{head}\n  {listed}\n{advice}"
+    return f"Config key 'resume': no checkpoint in {str(directory)!r} verifies ({listed}). {advice}"
 
 
-AUTO_RESUME = "auto"  #: ``resume=auto``: continue this run directory if it holds a checkpoint
+def finished_frames(run_dir: str | Path) -> int | None:
+    """The frames ``finished.json`` says the run completed, or ``None`` if it has none.
+
+    Raises:
+        ResumeError: ``finished.json`` is unreadable (one line, naming it and the fix).
+    """
+    path = Path(run_dir) / rundir.FINISHED
+    if not path.is_file():
+        return None
+    try:
+        return int(json.loads(path.read_text())["frames"])
+    except (ValueError, KeyError, TypeError) as err:
+        raise ResumeError(
+            f"Config key 'resume': {str(path)!r} is unreadable ({err!r}); it is written last, "
+            "so the run's end was cut off: delete it and resume the run again."
+        ) from None
 
 
 def auto_resume_decision(
@@ -187,33 +247,90 @@ def auto_resume_decision(
         total_frames: the ``collector.total_frames`` asked for.
 
     Raises:
-        ValueError: ``finished.json`` is unreadable, or the checkpoints were written by older
-            code (TorchRL's pickle-based buffer format): resume=auto neither loads nor
-            discards them.
+        ResumeError: a record is unreadable, the checkpoint is another run's, or the
+            checkpoints were written by older code (TorchRL's pickle-based buffer format):
+            resume=auto neither loads nor discards them.
 
     Examples:
         >>> import tempfile
         >>> auto_resume_decision(tempfile.mkdtemp(), 1000)
         ('fresh', None, [])
     """
-    finished = Path(run_dir) / rundir.FINISHED
-    if finished.is_file():
-        try:
-            frames = json.loads(finished.read_text())["frames"]
-        except (ValueError, KeyError, TypeError) as err:
-            raise ValueError(f"resume=auto: unreadable {str(finished)!r} ({err}).") from err
-        if frames >= total_frames:
-            return "finished", None, []
-    if not Path(run_dir).is_dir():
+    run_dir = Path(run_dir)
+    frames = finished_frames(run_dir)
+    if frames is not None and frames >= total_frames:
+        return "finished", None, []
+    if not run_dir.is_dir():
         return "fresh", None, []
-    clear_stale(checkpoint_dir(run_dir))
-    path, failures = find_checkpoint(run_dir)
+    path, sealed, failures = find_checkpoint(run_dir)
     if path is not None:
-        frame = int(Checkpoint.manifest(path)["metadata"]["step"])
-        return "resume", ResumePoint(Path(run_dir), path, frame, tuple(failures)), failures
+        return "resume", _point(run_dir, path, sealed, failures), failures
     if any(failure.legacy for failure in failures):
-        raise ValueError(_none_verifies(checkpoint_dir(run_dir), failures))
+        raise ResumeError(_none_verifies(checkpoint_dir(run_dir), failures))
     return "fresh", None, failures
+
+
+class RunLock:
+    """One writer per run directory: an OS lock (``fcntl.flock``) on the directory itself.
+
+    The kernel releases it when the process ends, ``kill -9`` included, so none is left
+    stale, and no lock file is written into the run.
+
+    Args:
+        run_dir: the run directory.
+
+    Raises:
+        ResumeError: on entering, when another process holds the lock (naming its PID), or
+            the directory does not exist.
+
+    Examples:
+        >>> import tempfile
+        >>> with RunLock(tempfile.mkdtemp()) as lock:
+        ...     lock.run_dir.is_dir()
+        True
+    """
+
+    def __init__(self, run_dir: str | Path) -> None:
+        self.run_dir = Path(run_dir)
+        self._fd: int | None = None
+
+    def __enter__(self) -> RunLock:
+        try:
+            fd = os.open(self.run_dir, os.O_RDONLY)
+        except FileNotFoundError:
+            raise ResumeError(
+                f"Config key 'resume': run directory {str(self.run_dir)!r} does not exist."
+            ) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise ResumeError(
+                f"Run directory {str(self.run_dir)!r} is in use by process "
+                f"{_holder(self.run_dir)}: one process writes a run at a time; wait for it to "
+                "end, or stop it."
+            ) from None
+        self._fd = fd
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # closing the last descriptor releases the lock
+            self._fd = None
+
+
+def _holder(path: Path) -> str:
+    """The PID holding a ``flock`` on ``path``, from ``/proc/locks`` (Linux), or ``?``."""
+    stat = os.stat(path)
+    inode = f"{os.major(stat.st_dev):02x}:{os.minor(stat.st_dev):02x}:{stat.st_ino}"
+    try:
+        lines = Path("/proc/locks").read_text().splitlines()
+    except OSError:
+        return "?"
+    for fields in (line.split() for line in lines):
+        if "FLOCK" in fields and "->" not in fields and inode in fields:
+            return fields[fields.index(inode) - 1]
+    return "?"
 
 
 def set_aside_unverified(
@@ -367,6 +484,7 @@ class RunCheckpoints:
         logger: the TorchRL logger, or ``None``.
         run_dir: the run directory; checkpoints go to ``<run_dir>/checkpoints``.
         point: where a resume continues (:func:`find_resume`), or ``None`` for a fresh run.
+        run_id: the run's id, sealed into each checkpoint. Defaults to ``None``.
     """
 
     def __init__(
@@ -376,6 +494,7 @@ class RunCheckpoints:
         logger: Any,
         run_dir: str | Path,
         point: ResumePoint | None = None,
+        run_id: str | None = None,
     ) -> None:
         self.run_dir = Path(run_dir)
         self.learner = parts.learner
@@ -412,7 +531,7 @@ class RunCheckpoints:
         )
         if self.runner.rotation is not None:  # seal each save; never prune the last good one
             directory = self.runner.rotation.directory
-            self.runner.rotation = SealedRotation(directory, keep_last=KEEP_LAST)
+            self.runner.rotation = SealedRotation(directory, keep_last=KEEP_LAST, run_id=run_id)
 
     def restore(self) -> Progress | None:
         """Restores every component from the newest verified checkpoint when resuming.
@@ -427,7 +546,7 @@ class RunCheckpoints:
             a fresh run.
 
         Raises:
-            ValueError: the checkpoint cannot be restored into this run's parts.
+            ResumeError: the checkpoint cannot be restored into this run's parts.
         """
         if self.point is None:
             return None
@@ -436,9 +555,10 @@ class RunCheckpoints:
         try:
             self.runner.restore()
         except (CheckpointError, KeyError, RuntimeError, OSError, ValueError) as err:
-            raise ValueError(
-                f"Checkpoint {str(path)!r} cannot be restored (corrupt, or written by "
-                f"other code or config): {err}"
+            why = str(err).splitlines()[0] if str(err) else type(err).__name__
+            raise ResumeError(
+                f"Config key 'resume': checkpoint {str(path)!r} cannot be restored (corrupt, "
+                f"or written by other code or config): {why}"
             ) from err
         manifest = Checkpoint.manifest(path)
         progress = self.progress.progress
@@ -487,7 +607,6 @@ SET_ASIDE_DIR = "set_aside"  #: ``checkpoints/set_aside/``: checkpoints that fai
 KNOWN_ADAPTERS = ("torchrl.json", "torchrl.state_dict", "torchrl_select.replay_buffer")
 LEGACY_ADAPTER = "torchrl.dump_load"  # what TorchRL's default used for the buffer: pickles
 _CHUNK = 1 << 20
-_STAGED_RECORD = f".{INTEGRITY_FILE}.tmp"  # a seal cut off before its rename
 
 
 class UnverifiedCheckpoint(ValueError):
@@ -516,26 +635,20 @@ def _digest(path: Path) -> str:
 
 def _files(checkpoint: Path) -> dict[str, Path]:
     """Every file of ``checkpoint`` but its record, by POSIX path relative to it."""
-    files = {}
-    for path in sorted(checkpoint.rglob("*")):
-        if path.is_symlink():
-            raise UnverifiedCheckpoint(
-                checkpoint,
-                f"holds a symbolic link, {path.relative_to(checkpoint).as_posix()!r}: a "
-                "checkpoint holds regular files only.",
-            )
-        if path.is_file() and path.name not in (INTEGRITY_FILE, _STAGED_RECORD):
-            files[path.relative_to(checkpoint).as_posix()] = path
-    return files
+    return {
+        path.relative_to(checkpoint).as_posix(): path
+        for path in sorted(checkpoint.rglob("*"))
+        if path.is_file() and not path.name.lstrip(".").startswith(INTEGRITY_FILE)
+    }
 
 
-def seal(checkpoint: str | Path) -> Path:
-    """Writes ``integrity.json`` into a published checkpoint: each file's size and SHA-256.
-
-    The record is written to a temporary file and renamed, so a torn record never verifies.
+def seal(checkpoint: str | Path, run_id: str | None = None) -> Path:
+    """Writes ``integrity.json`` into a published checkpoint: each file's size and SHA-256,
+    and the id of the run it belongs to. Written atomically: a torn record never verifies.
 
     Args:
         checkpoint: the checkpoint directory.
+        run_id: the run's id (``run.json``), or ``None`` for a run recorded without one.
 
     Returns:
         The path of the record.
@@ -544,68 +657,77 @@ def seal(checkpoint: str | Path) -> Path:
         >>> import tempfile
         >>> from torchrl.checkpoint import Checkpoint
         >>> path = Checkpoint(progress={"frames": 5}).save(f"{tempfile.mkdtemp()}/c")
-        >>> record = json.loads(seal(path).read_text())
-        >>> sorted(record["files"])
-        ['components/0000-progress/value.json', 'manifest.json']
-        >>> verify(path)  # passes silently
+        >>> record = json.loads(seal(path, "r1").read_text())
+        >>> sorted(record["files"]), verify(path)
+        (['components/0000-progress/value.json', 'manifest.json'], 'r1')
     """
     checkpoint = Path(checkpoint)
+    files = {n: {"size": p.stat().st_size, HASH: _digest(p)} for n, p in _files(checkpoint).items()}
     record = {
         "format": INTEGRITY_FORMAT,
         "version": INTEGRITY_VERSION,
         "hash": HASH,
-        "files": {
-            name: {"size": path.stat().st_size, HASH: _digest(path)}
-            for name, path in _files(checkpoint).items()
-        },
+        "run": run_id,
+        "files": files,
     }
-    target = checkpoint / INTEGRITY_FILE
-    staged = checkpoint / _STAGED_RECORD
-    staged.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n", encoding="utf-8")
-    os.replace(staged, target)
-    return target
+    text = json.dumps(record, indent=1, sort_keys=True) + "\n"
+    return rundir.write_atomic(checkpoint / INTEGRITY_FILE, text)
 
 
-def verify(checkpoint: str | Path) -> None:
-    """Raises :class:`UnverifiedCheckpoint` unless ``checkpoint`` matches its integrity record.
+def verify(checkpoint: str | Path) -> str | None:
+    """Raises :class:`UnverifiedCheckpoint` unless ``checkpoint`` holds what its record lists;
+    returns the id of the run it was sealed for (``None`` before runs had ids).
 
-    Checks, in this order, before reading any payload: the components use adapters this
-    package reads (else: written by older code, or by other code), the record exists and is
-    readable, no file is a link, the files are exactly those recorded, each is JSON or a
-    memmap, each has its recorded size, and each its recorded SHA-256.
+    Before any payload is read: the components use adapters this package reads (else older
+    or other code wrote it), the record is readable, and the files are exactly those recorded,
+    each with its size (any truncation) and its SHA-256 (a zero-filled file). The record
+    guards against damage and against mixing runs, not against someone who rewrites it as
+    well: what keeps a crafted checkpoint from running code is that nothing in it is read as
+    code (the adapters below read tensors and JSON only).
 
     Args:
         checkpoint: a checkpoint directory with a readable manifest.
     """
     checkpoint = Path(checkpoint)
     _check_adapters(checkpoint)
-    record = _read_record(checkpoint)
+    path = checkpoint / INTEGRITY_FILE
+    if not path.is_file():
+        raise UnverifiedCheckpoint(
+            checkpoint,
+            f"has no integrity record ({INTEGRITY_FILE}): its save was cut off after TorchRL "
+            "published it and before it was sealed, so it is unverified.",
+        )
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+        recorded = {name: (e["size"], e[HASH]) for name, e in record["files"].items()}
+        if (record["format"], record["hash"]) != (INTEGRITY_FORMAT, HASH):
+            raise ValueError(f"format {record['format']!r} with {record['hash']!r}")
+    except (ValueError, KeyError, TypeError, AttributeError) as err:
+        raise UnverifiedCheckpoint(
+            checkpoint, f"has an unreadable integrity record ({INTEGRITY_FILE}: {err!r})."
+        ) from err
     files = _files(checkpoint)
-    recorded = record["files"]
-    for name in sorted(set(files) - set(recorded)):
-        raise UnverifiedCheckpoint(checkpoint, f"holds {name!r}, which its record does not list.")
-    for name in sorted(set(recorded) - set(files)):
-        raise UnverifiedCheckpoint(checkpoint, f"lacks {name!r}, which its record lists.")
-    for name in files:
-        if not name.endswith(DATA_SUFFIXES):
-            raise UnverifiedCheckpoint(
-                checkpoint,
-                f"holds {name!r}, which is neither JSON nor a memmap: this code writes and "
-                f"reads only {list(DATA_SUFFIXES)} files.",
-            )
-    for name, path in files.items():  # sizes first: cheap, and they catch any truncation
-        size, expected = path.stat().st_size, recorded[name]["size"]
-        if size != expected:
+    for name in sorted(files.keys() ^ recorded.keys()):
+        what = (
+            "holds {!r}, which its record does not list"
+            if name in files
+            else "lacks {!r}, which its record lists"
+        )
+        raise UnverifiedCheckpoint(checkpoint, what.format(name) + ".")
+    for name, file in files.items():  # sizes first: cheap, and they catch any truncation
+        if file.stat().st_size != recorded[name][0]:
+            size, expected = file.stat().st_size, recorded[name][0]
             raise UnverifiedCheckpoint(
                 checkpoint, f"is damaged: {name!r} has {size} bytes, its record says {expected}."
             )
-    for name, path in files.items():
-        if _digest(path) != recorded[name][HASH]:
+    for name, file in files.items():
+        if _digest(file) != recorded[name][1]:
             raise UnverifiedCheckpoint(
                 checkpoint,
                 f"is damaged: the content of {name!r} differs from its record ({HASH}; same "
                 "size, so overwritten, e.g. zero-filled).",
             )
+    return record.get("run")
 
 
 def is_verified(checkpoint: str | Path) -> bool:
@@ -639,38 +761,6 @@ def _check_adapters(checkpoint: Path) -> None:
             )
 
 
-def _read_record(checkpoint: Path) -> dict[str, Any]:
-    path = checkpoint / INTEGRITY_FILE
-    if not path.is_file():
-        raise UnverifiedCheckpoint(
-            checkpoint,
-            f"has no integrity record ({INTEGRITY_FILE}): its save was cut off after TorchRL "
-            "published it and before it was sealed, so it is unverified.",
-        )
-    try:
-        record = json.loads(path.read_text(encoding="utf-8"))
-        ok = (
-            record["format"] == INTEGRITY_FORMAT
-            and record["version"] == INTEGRITY_VERSION
-            and record["hash"] == HASH
-            and all(
-                isinstance(entry["size"], int) and isinstance(entry[HASH], str)
-                for entry in record["files"].values()
-            )
-        )
-    except (ValueError, KeyError, TypeError, AttributeError) as err:
-        raise UnverifiedCheckpoint(
-            checkpoint, f"has an unreadable integrity record ({INTEGRITY_FILE}: {err!r})."
-        ) from err
-    if not ok:
-        raise UnverifiedCheckpoint(
-            checkpoint,
-            f"has an integrity record ({INTEGRITY_FILE}) of another format; this code reads "
-            f"format {INTEGRITY_FORMAT!r} version {INTEGRITY_VERSION} with {HASH}.",
-        )
-    return record
-
-
 def set_aside(checkpoint: str | Path) -> Path:
     """Moves ``checkpoint`` into the rotation's ``set_aside/`` folder, out of its reach.
 
@@ -691,15 +781,18 @@ def set_aside(checkpoint: str | Path) -> Path:
 
 
 class SealedRotation(CheckpointRotation):
-    """TorchRL's checkpoint rotation, sealing each checkpoint and keeping a verified one.
+    """TorchRL's checkpoint rotation, sealing each checkpoint (:func:`seal`) before pruning.
 
-    :meth:`save` publishes through TorchRL, then :func:`seal` s the checkpoint, then prunes.
-    :meth:`prune` keeps the ``keep_last`` newest checkpoints, as TorchRL does, and also the
-    newest one that verifies, however old: the last good checkpoint is never pruned away.
+    TorchRL prunes right after publishing, before the seal exists, so :meth:`prune` counts
+    sealed checkpoints: it keeps the ``keep_last`` newest sealed ones and every one newer
+    (just published, not yet sealed). A save cut off before its seal never costs the last
+    sealed checkpoint. Before a save, the disk must have room for a checkpoint the size of
+    the newest one (:func:`check_space`).
 
     Args:
         directory: the rotation directory.
-        keep_last: how many of the newest checkpoints to keep.
+        keep_last: how many sealed checkpoints to keep.
+        run_id: the run's id, written into each seal. Defaults to ``None``.
 
     Examples:
         >>> import tempfile
@@ -710,105 +803,54 @@ class SealedRotation(CheckpointRotation):
         (['checkpoint-000000000003'], True)
     """
 
-    def __init__(self, directory: str | Path, *, keep_last: int) -> None:
+    def __init__(self, directory: str | Path, *, keep_last: int, run_id: str | None = None) -> None:
         super().__init__(directory, keep_last=keep_last)
-        self._publishing = False
+        self.run_id = run_id
 
-    def save(
-        self,
-        checkpoint: Checkpoint,
-        *,
-        step: int,
-        metadata: Mapping[str, Any] | None = None,
-        components: Collection[str] | None = None,
-        component_options: Mapping[str, CheckpointOptions] | None = None,
-    ) -> Path:
-        """Saves a checkpoint at ``step``, seals it, then applies the retention policy.
+    def save(self, checkpoint: Checkpoint, *, step: int, **kwargs: Any) -> Path:
+        """Saves a checkpoint at ``step`` (TorchRL's save), seals it, then prunes.
 
         Raises:
             CheckpointSpaceError: the disk lacks room for it (checked before writing, or hit
                 while writing); what the attempt staged is removed, older checkpoints stay.
         """
         clear_stale(self.directory)
-        check_space(self.directory, estimated_bytes(checkpoint.components))
-        self._publishing = True  # TorchRL prunes right after publishing: not before the seal
+        check_space(self.directory, _size(self.latest()))
         try:
-            path = super().save(
-                checkpoint,
-                step=step,
-                metadata=metadata,
-                components=components,
-                component_options=component_options,
-            )
+            path = super().save(checkpoint, step=step, **kwargs)
         except OSError as err:
             clear_stale(self.directory)
             if err.errno == errno.ENOSPC and not isinstance(err, CheckpointSpaceError):
                 raise CheckpointSpaceError(errno.ENOSPC, f"Disk full while saving: {err}") from err
             raise
-        finally:
-            self._publishing = False
-        seal(path)
-        self.prune(sealed=path)
+        seal(path, self.run_id)
+        self.prune()
         return path
 
-    def prune(self, sealed: Path | None = None) -> tuple[Path, ...]:
-        """Removes checkpoints beyond the ``keep_last`` newest, but never the newest verified.
-
-        Args:
-            sealed: a checkpoint just sealed by this process (verified without rehashing).
+    def prune(self) -> tuple[Path, ...]:
+        """Removes the checkpoints older than the ``keep_last`` newest sealed ones.
 
         Returns:
             The removed paths.
         """
-        if self._publishing:
-            return ()
         paths = list(self.checkpoints())
-        keep = set(paths[-self.keep_last :])
-        for path in reversed(paths):
-            if path == sealed or is_verified(path):
-                keep.add(path)
-                break
-        removed = tuple(path for path in paths if path not in keep)
-        for path in removed:
-            self._remove_atomically(path)
+        sealed = [i for i, path in enumerate(paths) if (path / INTEGRITY_FILE).is_file()]
+        removed = tuple(paths[: sealed[-self.keep_last]] if len(sealed) >= self.keep_last else ())
+        for path in removed:  # renamed first: a cut-off removal is never taken for a checkpoint
+            trash = path.with_name(f".{path.name}.archive-pruned")
+            os.replace(path, trash)
+            shutil.rmtree(trash)
         return removed
+
+
+def _size(path: Path | None) -> int:
+    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file()) if path else 0
 
 
 # --------------------------------------------------------------------------- safe_state
 
 
 DATA_SUFFIXES = (".json", ".memmap")  #: the only files a checkpoint of this package holds
-
-
-def check_data_files(directory: Path) -> None:
-    """Raises :class:`~torchrl.checkpoint.CheckpointError` unless ``directory`` holds only
-    regular ``.json`` and ``.memmap`` files (and folders of them).
-
-    Examples:
-        >>> import tempfile
-        >>> from pathlib import Path
-        >>> folder = Path(tempfile.mkdtemp())
-        >>> _ = (folder / "state.json").write_text("{}")
-        >>> check_data_files(folder)
-        >>> _ = (folder / "prefetch.pkl").write_bytes(b"")
-        >>> try:
-        ...     check_data_files(folder)
-        ... except CheckpointError as err:
-        ...     print("prefetch.pkl' is neither JSON nor a memmap" in str(err))
-        True
-    """
-    for path in sorted(directory.rglob("*")):
-        if path.is_symlink():
-            raise CheckpointError(
-                f"Checkpoint file {str(path)!r} is a symbolic link: a checkpoint holds regular "
-                "files only, and resume does not follow links."
-            )
-        if path.is_file() and not path.name.endswith(DATA_SUFFIXES):
-            raise CheckpointError(
-                f"Checkpoint file {str(path)!r} is neither JSON nor a memmap: this code writes "
-                f"and reads only {list(DATA_SUFFIXES)} files, so it is not loaded (a pickle "
-                "or torch file in a checkpoint could run code)."
-            )
 
 
 def read_state(path: Path, map_location: Any = None) -> Any:
@@ -821,7 +863,6 @@ def read_state(path: Path, map_location: Any = None) -> Any:
     Returns:
         The decoded state dict; its tensors are copies, not views of the checkpoint's files.
     """
-    check_data_files(path)
     directory = path / StateDictCheckpointAdapter.state_directory
     schema_file = path / StateDictCheckpointAdapter.schema_filename
     if not directory.is_dir() or not schema_file.is_file():
@@ -1069,9 +1110,10 @@ def data_checkpoint(**components: Any) -> Checkpoint:
     return checkpoint
 
 
-# --------------------------------------------------------------------------- resume_config
+# --------------------------------------------------------------------------- the config
 
 
+#: Keys a resume may change; any other difference from the checkpoint's config is an error.
 RESUME_MAY_CHANGE = (
     "resume",
     "checkpoint_every",
@@ -1081,185 +1123,177 @@ RESUME_MAY_CHANGE = (
     "logger.plot",
     "logger.video",
 )
+_HYDRA_KEY = re.compile(r"(^|[./@])_")  # Hydra's _target_, _args_, _partial_, ... at any depth
 
 
-def resume_run_config(
-    cfg: DictConfig, point: ResumePoint, overrides: Sequence[str] | None = None
+class ResumeError(ConfigError):
+    """A run that cannot be resumed as asked; the message (one line) says why and what to do."""
+
+
+def recorded_choices(run_dir: str | Path) -> tuple[str, list[str]] | None:
+    """The primary config and the command-line overrides the run was launched with, as data.
+
+    ``run.json`` holds them (``choices``). A run recorded before that has Hydra's record,
+    ``.hydra/overrides.yaml`` and the ``job.config_name`` in ``.hydra/hydra.yaml``, read with
+    ``yaml.safe_load`` (plain data; nothing is resolved). ``None``: the run was configured in
+    code (``train(cfg, run_dir)`` outside Hydra), and its resume compares that code's config.
+
+    Raises:
+        ResumeError: a record is unreadable.
+    """
+    run_dir = Path(run_dir)
+    try:
+        record = rundir.read_record(run_dir) or {}
+    except ValueError as err:
+        raise ResumeError(_unreadable(run_dir / rundir.RUN_RECORD, err)) from None
+    if record.get("choices") is not None:
+        choices = record["choices"]
+        return choices.get("config_name"), choices.get("overrides")
+    hydra_dir = run_dir / rundir.HYDRA
+    if not (hydra_dir / "overrides.yaml").is_file():
+        return None
+    try:
+        overrides = yaml.safe_load((hydra_dir / "overrides.yaml").read_text())
+        name = yaml.safe_load((hydra_dir / "hydra.yaml").read_text())["hydra"]["job"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as err:
+        raise ResumeError(_unreadable(hydra_dir, err)) from None
+    return name.get("config_name") if isinstance(name, dict) else None, overrides
+
+
+def _unreadable(path: Path, err: Exception) -> str:
+    why = str(err).splitlines()[0] if str(err) else type(err).__name__
+    return (
+        f"Config key 'resume': {str(path)!r} is unreadable ({why}); restore it from a copy of "
+        "the run, or start the run afresh in another directory."
+    )
+
+
+def _plain(value: Any) -> bool:
+    """Whether an override's value is data: no interpolation, no resolver, no Hydra key."""
+    if isinstance(value, str):
+        return "${" not in value
+    if isinstance(value, list):
+        return all(_plain(v) for v in value)
+    if isinstance(value, dict):
+        return all(not str(k).startswith("_") and _plain(v) for k, v in value.items())
+    return value is None or isinstance(value, bool | int | float)
+
+
+def _rebuilt_overrides(
+    config_name: Any, recorded: Any, typed: list[str], source: Path
+) -> list[str]:
+    """The recorded overrides, each checked to be data, with the ``typed`` ones on top.
+
+    A typed override (trusted: the user typed it) replaces the recorded one of the same key.
+    Of the others, group choices must name an option file of this install's ``conf/``, and
+    ``key=value`` overrides must not set a ``_``-key (``_target_``) nor hold an interpolation
+    (``${...}``, resolvers included). Hydra's own overrides and ``resume`` are left out.
+
+    Raises:
+        ResumeError: naming the first recorded override that is not data.
+    """
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    def refuse(what: str) -> ResumeError:
+        return ResumeError(
+            f"Config key 'resume': {str(source)!r} records {what}, which a resume does not "
+            "apply (a run directory is data, never code); restate it on the command line if "
+            "you mean it, or start the run afresh."
+        )
+
+    if config_name not in PRIMARY_CONFIGS:
+        raise refuse(f"the primary config {config_name!r} (this install has {PRIMARY_CONFIGS})")
+    if not isinstance(recorded, list) or not all(isinstance(o, str) for o in recorded):
+        raise refuse(f"overrides {recorded!r} that are not a list of strings")
+    parser = OverridesParser.create()
+    try:
+        parsed = parser.parse_overrides(recorded)
+    except HydraException as err:
+        raise refuse(f"overrides Hydra cannot parse ({str(err).splitlines()[0]})") from None
+    restated = {(o.key_or_group, o.package) for o in parser.parse_overrides(typed)}
+    groups = {p.name for p in CONF_DIR.iterdir() if p.is_dir()}
+    kept = []
+    for line, override in zip(recorded, parsed, strict=True):
+        key = override.key_or_group
+        if override.is_hydra_override() or key == "resume" or (key, override.package) in restated:
+            continue
+        value = None if override.is_delete() else override.value()
+        if _HYDRA_KEY.search(key) or override.is_sweep_override() or not _plain(value):
+            raise refuse(f"the override {line!r}")
+        if key in groups and value is not None:
+            option = CONF_DIR / key / f"{value}.yaml"
+            if not isinstance(value, str) or "/" in value or not option.is_file():
+                raise refuse(f"the override {line!r}, not an option of this install's conf/")
+        kept.append(line)
+    return [*kept, *typed]
+
+
+def _compose(config_name: str, overrides: list[str]) -> DictConfig:
+    """``conf/<config_name>.yaml`` of this install with ``overrides`` (Hydra's composition)."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    if GlobalHydra.instance().is_initialized():  # inside the Hydra app: its config path
+        return compose(config_name, overrides)
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name, overrides)
+
+
+def resume_config(
+    cfg: DictConfig,
+    point: ResumePoint,
+    overrides: Sequence[str] | None = None,
+    config_name: str = "config",
 ) -> DictConfig:
-    """The config of the run ``cfg.resume`` names: its saved config plus allowed overrides.
+    """The config a resume runs, built from this install's ``conf/``, and the check that it
+    is the run's.
 
-    Under Hydra, ``resume=<run dir>`` alone continues the run as it was configured, and a
-    command line that repeats the original overrides is accepted too. Every override typed,
-    other than the keys in :data:`RESUME_MAY_CHANGE`, must agree with the saved config, even
-    one equal to the default: ``key=value`` is compared at ``key``, ``group=option`` at every
-    key the option sets. Outside Hydra (no ``overrides``), ``cfg`` itself is the request, all
-    of it. A disagreement raises ``ValueError`` naming each key with its saved and requested
-    value. Before that, every ``_target_`` of the saved config is checked against the
-    allow-list (:func:`~torchrl_select.training.resume.check_targets`).
+    Under Hydra (or with ``overrides``), the config is composed from the run's recorded
+    choices (:func:`recorded_choices`, each checked to be data) with this command line's
+    overrides on top: those are trusted, the user typed them. A config built in code (no
+    ``overrides``, no Hydra) is ``cfg`` itself. Either is then compared with the config saved
+    in the checkpoint, value by value; only :data:`RESUME_MAY_CHANGE` may differ. The saved
+    config is only compared: nothing in it is resolved, instantiated or imported.
 
     Args:
         cfg: the config composed for this invocation (``resume`` set).
-        point: the checkpoint the resume continues from
-            (:func:`~torchrl_select.training.resume.find_resume`).
+        point: the checkpoint the resume continues from (:func:`find_resume`).
         overrides: this invocation's command-line overrides. Defaults to Hydra's task
-            overrides; outside a Hydra app, ``None`` means "all of ``cfg``".
+            overrides; outside a Hydra app, ``None`` means "``cfg`` is the request".
+        config_name: the primary config of ``overrides``. Defaults to Hydra's, else
+            ``"config"``.
 
     Returns:
-        The config to run, with ``resume`` set.
+        The config to run, with ``resume`` set to the run directory.
+
+    Raises:
+        ResumeError: a record is unreadable or not data, or the configs differ (naming each
+            key with both values).
     """
-    path = point.checkpoint
-    try:
-        saved = Checkpoint.read_component(path, "config")
-    except (KeyError, CheckpointError, OSError, ValueError) as err:
-        raise ValueError(f"Checkpoint {str(path)!r} has no readable config: {err}") from err
-    check_targets(saved, str(path))  # before anything could instantiate it
-    if overrides is None:
-        from hydra.core.hydra_config import HydraConfig
-
-        if HydraConfig.initialized():
-            overrides = list(HydraConfig.get().overrides.task)
-    if overrides is None:  # a config built in code: all of it is the request
-        _check_same_config(saved, OmegaConf.to_container(cfg, resolve=False), path)
-        resumed = OmegaConf.create(saved)
-        for key in RESUME_MAY_CHANGE:
-            OmegaConf.update(resumed, key, OmegaConf.select(cfg, key), merge=False)
-        return resumed
-    allowed = [o for o in overrides if _override_key(o) in RESUME_MAY_CHANGE]
-    typed = [o for o in overrides if _override_key(o) not in RESUME_MAY_CHANGE]
-    if typed:  # the command line restates (part of) a config: it must agree
-        keys = _typed_keys(typed, allowed)
-        asked = _flat(OmegaConf.to_container(cfg, resolve=False))
-        _check_same_config(_within(_flat(saved), keys), _within(asked, keys), path)
-    resumed = resume_config(cfg, path, overrides=allowed)
-    resumed.resume = str(cfg.resume)
-    return resumed
-
-
-def _within(flat: dict[str, Any], keys: set[str]) -> dict[str, Any]:
-    """The entries of ``flat`` at or below any of ``keys``."""
-    return {
-        k: v for k, v in flat.items() if any(k == key or k.startswith(f"{key}.") for key in keys)
-    }
-
-
-@contextmanager
-def _composer() -> Iterator[Any]:
-    """Yields ``compose(overrides)`` on this run's primary config (Hydra's, or ``conf/``)."""
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
     from hydra.core.hydra_config import HydraConfig
 
-    name = HydraConfig.get().job.config_name if HydraConfig.initialized() else "config"
-    if GlobalHydra.instance().is_initialized():
-        yield lambda overrides: compose(name, overrides)
-        return
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        yield lambda overrides: compose(name, overrides)
+    if overrides is None and HydraConfig.initialized():
+        overrides = list(HydraConfig.get().overrides.task)
+        config_name = HydraConfig.get().job.config_name
+    if overrides is None:
+        request = cfg.copy()
+    else:
+        typed = [o for o in overrides if not o.lstrip("+~").startswith(("resume=", "hydra"))]
+        choices = recorded_choices(point.run_dir)
+        if choices is not None:
+            config_name, recorded = choices
+            typed = _rebuilt_overrides(config_name, recorded, typed, point.run_dir)
+        request = _compose(config_name, typed)
+    request.resume = str(point.run_dir)
+    saved = point.component("config")
+    _check_same_config(saved, OmegaConf.to_container(request, resolve=False), point.checkpoint)
+    return request
 
 
-def _typed_keys(typed: list[str], allowed: list[str]) -> set[str]:
-    """The config keys the ``typed`` overrides set, whatever their values.
-
-    ``key=value`` (and ``+key``, ``~key``) sets ``key``. ``group=option`` sets the group's
-    node (``env``, or its ``@package``) whole, every key written in the option's file (a
-    ``_global_`` preset's keys at the root) or in a config its defaults list pulls in, and
-    every key whose value the option changes (composing with the option and without the group).
-    """
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.errors import HydraException
-    from omegaconf.errors import OmegaConfBaseException
-
-    parsed = OverridesParser.create().parse_overrides(typed)
-    keys: set[str] = set()
-    with _composer() as compose:
-
-        def flat(overrides: list[str]) -> dict[str, Any]:
-            return _flat(OmegaConf.to_container(compose(overrides), resolve=False))
-
-        groups = set(GlobalHydra.instance().config_loader().list_groups(""))
-        for line, override in zip(typed, parsed, strict=True):
-            name = override.key_or_group
-            if override.is_hydra_override():
-                continue
-            if name not in groups and "/" not in name:
-                keys.add(name)
-                continue
-            option = override.value() if isinstance(override.value(), str) else None
-            keys.update(_option_keys(name, option, override.package))
-            try:
-                with_option = flat([*allowed, line])
-            except (HydraException, OmegaConfBaseException):  # it needs the other overrides:
-                keys.update(flat([*allowed, *typed]))  # compare the whole config then
-                continue
-            try:
-                without_option = flat([*allowed, f"~{name}"])
-            except (HydraException, OmegaConfBaseException):  # a group that cannot be left out
-                without_option = flat(allowed)
-            keys.update(
-                k
-                for k in with_option.keys() | without_option.keys()
-                if with_option.get(k, _ABSENT) != without_option.get(k, _ABSENT)
-            )
-    return keys
-
-
-def _option_keys(
-    group: str, option: str | None, package: str | None, _seen: frozenset[str] = frozenset()
-) -> set[str]:
-    """The group's package node, the keys written in ``<group>/<option>.yaml``, and those of
-    every config its own ``defaults`` list pulls in (``- seed_study``, ``override /network:
-    ddpg_paper``), so that a preset's key counts even where it equals the root default."""
-    header = None
-    written: set[str] = set()
-    included: set[str] = set()
-    for conf_dir in config_dirs():
-        path = conf_dir / group / f"{option}.yaml"
-        if option is None or not path.is_file() or str(path) in _seen:
-            continue
-        lines = path.read_text(encoding="utf-8").splitlines()
-        comments = takewhile(lambda x: not x.strip() or x.lstrip().startswith("#"), lines)
-        marks = (line.split("@package", 1)[1].strip() for line in comments if "@package" in line)
-        header = next(marks, None)  # Hydra's '# @package' header, in the leading comments
-        content = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
-        if isinstance(content, dict):
-            written = set(_flat({k: v for k, v in content.items() if k != "defaults"}))
-            for entry in content.get("defaults") or []:
-                included |= _default_entry_keys(entry, group, _seen | {str(path)})
-        break
-    node = package or header or group.replace("/", ".")
-    node = "" if node == "_global_" else node.removeprefix("_global_.")
-    own = {f"{node}.{key}" if node else key for key in written} | ({node} if node else set())
-    return own | included
-
-
-def _default_entry_keys(entry: Any, group: str, seen: frozenset[str]) -> set[str]:
-    """The keys one entry of a defaults list sets, read as Hydra does: a bare name is an
-    option of the including config's own group, ``[override|optional] [/]group[@package]:
-    option`` an option of another group (``/``: from the config root)."""
-    if isinstance(entry, str):
-        return set() if entry == "_self_" else _option_keys(group, entry, None, seen)
-    if not isinstance(entry, dict) or len(entry) != 1:
-        return set()
-    ((key, option),) = entry.items()
-    words = str(key).split()
-    name, _, package_text = words[-1].partition("@")
-    package = package_text or None
-    if name.startswith("/"):
-        name = name[1:]
-    elif group:  # relative to the including config's group, as Hydra resolves it
-        name = f"{group}/{name}"
-    options = option if isinstance(option, list) else [option]
-    keys: set[str] = set()
-    for choice in options:
-        keys |= _option_keys(name, choice if isinstance(choice, str) else None, package, seen)
-    return keys
-
-
-_ABSENT = object()
-
-
-def _check_same_config(saved: dict, requested: dict, path: Path) -> None:
+def _check_same_config(saved: Any, requested: dict, path: Path) -> None:
+    if not isinstance(saved, dict):
+        raise ResumeError(_unreadable(path, ValueError("its 'config' component is not a dict")))
     a, b = _flat(saved), _flat(requested)
     diffs = [
         f"{key}: {a.get(key, '<absent>')!r} in the checkpoint, {b.get(key, '<absent>')!r} asked"
@@ -1267,16 +1301,11 @@ def _check_same_config(saved: dict, requested: dict, path: Path) -> None:
         if key not in RESUME_MAY_CHANGE and a.get(key) != b.get(key)
     ]
     if diffs:
-        raise ValueError(
+        raise ResumeError(
             f"Config key 'resume': the checkpoint {str(path)!r} was written by a different "
-            "config:\n  " + "\n  ".join(diffs) + "\nResume with 'resume=<run dir>' alone (the "
-            f"saved config) or with the original overrides; only {list(RESUME_MAY_CHANGE)} "
-            "may change."
+            f"config ({'; '.join(diffs)}). Resume with 'resume=<run dir>' alone or with the "
+            f"run's own overrides; only {list(RESUME_MAY_CHANGE)} may change."
         )
-
-
-def _override_key(override: str) -> str:
-    return override.partition("=")[0].lstrip("+~")
 
 
 def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
@@ -1288,185 +1317,17 @@ def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
     return {prefix[:-1]: node}
 
 
-# --------------------------------------------------------------------------- targets
-
-
-TRUST_ENV = "TORCHRL_SELECT_TRUSTED_TARGETS"
-
-
-def iter_targets(node: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
-    """Yields ``(key, value)`` for every ``_target_`` entry below ``node`` (dicts and lists).
-
-    Examples:
-        >>> list(iter_targets({"a": {"_target_": "m.f", "x": [{"_target_": "m.g"}]}}))
-        [('a._target_', 'm.f'), ('a.x.0._target_', 'm.g')]
-    """
-    if isinstance(node, DictConfig | ListConfig):
-        node = OmegaConf.to_container(node, resolve=False)
-    if isinstance(node, dict):
-        for key, value in node.items():
-            if key == "_target_":
-                yield f"{prefix}{key}", value
-            else:
-                yield from iter_targets(value, f"{prefix}{key}.")
-    elif isinstance(node, list):
-        for index, value in enumerate(node):
-            yield from iter_targets(value, f"{prefix}{index}.")
-
-
-def _conf_targets(conf_dir: Path) -> set[str]:
-    targets = set()
-    for path in sorted(conf_dir.rglob("*.yaml")):
-        content = OmegaConf.load(path)
-        targets.update(v for _, v in iter_targets(content) if isinstance(v, str))
-    return targets
-
-
-def _store_targets() -> set[str]:
-    from hydra.core.config_store import ConfigStore
-
-    import torchrl_select.configs  # noqa: F401  registers TorchRL's trainer configs and ours
-
-    def nodes(repo: dict) -> Iterator[Any]:
-        for value in repo.values():
-            yield from nodes(value) if isinstance(value, dict) else (value.node,)
-
-    return {
-        v
-        for node in nodes(ConfigStore.instance().repo)
-        for _, v in iter_targets(node)
-        if isinstance(v, str)
-    }
-
-
-@functools.cache
-def _allowed(conf_dirs: tuple[Path, ...]) -> frozenset[str]:
-    targets = _store_targets()
-    for conf_dir in conf_dirs:
-        targets |= _conf_targets(conf_dir)
-    return frozenset(targets)
-
-
-def config_dirs() -> tuple[Path, ...]:
-    """``conf/`` of this install, plus the file-based config sources of a running Hydra app."""
-    dirs = [CONF_DIR]
-    from hydra.core.hydra_config import HydraConfig
-
-    if HydraConfig.initialized():
-        for source in HydraConfig.get().runtime.config_sources:
-            if source.provider != "hydra" and source.schema == "file":
-                dirs.append(Path(source.path))
-    return tuple(dict.fromkeys(d.resolve() for d in dirs if d.is_dir()))
-
-
-def allowed_targets() -> frozenset[str]:
-    """The ``_target_`` strings resume instantiates without an opt-in.
-
-    Examples:
-        >>> allowed = allowed_targets()
-        >>> "torchrl_select.TopKRewardSampler" in allowed, "torch.load" in allowed
-        (True, False)
-    """
-    return _allowed(config_dirs())
-
-
-def trusted_prefixes() -> tuple[str, ...]:
-    """The module prefixes named in ``TORCHRL_SELECT_TRUSTED_TARGETS`` (none when unset).
-
-    Raises:
-        ValueError: an entry is not a dotted Python name.
-    """
-    prefixes = tuple(p.strip() for p in os.environ.get(TRUST_ENV, "").split(",") if p.strip())
-    for prefix in prefixes:
-        if not all(part.isidentifier() for part in prefix.split(".")):
-            raise ValueError(
-                f"Environment variable {TRUST_ENV}: {prefix!r} is not a module prefix; give "
-                "comma-separated dotted names, e.g. 'mypkg.samplers,otherpkg'."
-            )
-    return prefixes
-
-
-def check_targets(config: Any, source: str) -> None:
-    """Raises ``ValueError`` naming every ``_target_`` of ``config`` that resume may not import.
-
-    Args:
-        config: the saved config (a dict or an OmegaConf node).
-        source: where it came from, for the message (the checkpoint's path).
-    """
-    found = list(iter_targets(config))
-    if not found:
-        return
-    allowed, prefixes = allowed_targets(), trusted_prefixes()
-
-    def trusted(target: Any) -> bool:
-        if not isinstance(target, str):
-            return False
-        return target in allowed or any(target == p or target.startswith(f"{p}.") for p in prefixes)
-
-    refused = [(key, value) for key, value in found if not trusted(value)]
-    if refused:
-        listed = "\n  ".join(f"{key}: {value!r}" for key, value in refused)
-        raise ValueError(
-            f"Config key 'resume': the config saved in {source!r} names code that resume does "
-            f"not import:\n  {listed}\nResume instantiates only the _target_s of this "
-            f"install's conf/ and of TorchRL's ConfigStore nodes ({len(allowed)} names, e.g. "
-            "'torchrl_select.TopKRewardSampler'). To resume a run that uses your own class, "
-            f"name its module prefix in the environment variable {TRUST_ENV} (comma-separated, "
-            f"e.g. {TRUST_ENV}=mypkg.samplers)."
-        )
-
-
 # --------------------------------------------------------------------------- diskspace
 
 
 log = logging.getLogger(__name__)
 
-MARGIN_BYTES = 16 << 20  # JSON, metadata and the integrity record, with room to spare
 _INCOMPLETE = (".stage-", ".archive-")
 _BACKUP = ".backup-"
 
 
 class CheckpointSpaceError(OSError):
     """The disk has too little free space for the next checkpoint (``errno.ENOSPC``)."""
-
-
-def _tensor_bytes(values: Any) -> int:
-    if isinstance(values, torch.Tensor):
-        return values.numel() * values.element_size()
-    if isinstance(values, Mapping):
-        return sum(_tensor_bytes(v) for v in values.values())
-    if isinstance(values, list | tuple):
-        return sum(_tensor_bytes(v) for v in values)
-    return 0
-
-
-def _buffer_bytes(buffer: ReplayBuffer) -> int:
-    storage = buffer.storage
-    rows = getattr(storage, "_storage", None)
-    if rows is None or not getattr(storage, "initialized", False):
-        return 0
-    filled = len(storage)
-    per_row = sum(t[:1].numel() * t.element_size() for t in rows.values(True, True))
-    return filled * per_row
-
-
-def estimated_bytes(components: Mapping[str, Any]) -> int:
-    """What a checkpoint of ``components`` writes, roughly: stored rows, weights, optimizer
-    state, plus :data:`MARGIN_BYTES`.
-
-    Examples:
-        >>> estimated_bytes({"net": nn.Linear(1000, 1000)}) - MARGIN_BYTES
-        4004000
-    """
-    total = MARGIN_BYTES
-    for value in components.values():
-        if isinstance(value, ReplayBuffer):
-            total += _buffer_bytes(value)
-        elif isinstance(value, nn.Module):
-            total += _tensor_bytes(value.state_dict())
-        elif isinstance(value, Optimizer):
-            total += _tensor_bytes(value.state_dict()["state"])
-    return total
 
 
 def check_space(directory: str | Path, needed: int) -> None:
@@ -1478,8 +1339,8 @@ def check_space(directory: str | Path, needed: int) -> None:
     if free < needed:
         raise CheckpointSpaceError(
             errno.ENOSPC,
-            f"No room for a checkpoint in {str(directory)!r}: it needs about "
-            f"{needed / 2**20:,.0f} MiB, the disk has {free / 2**20:,.0f} MiB free. The "
+            f"No room for a checkpoint in {str(directory)!r}: the last one took "
+            f"{needed / 2**20:,.1f} MiB, the disk has {free / 2**20:,.1f} MiB free. The "
             "previous checkpoints are kept; free some space (or point the run elsewhere) and "
             "the next save will be written",
         )

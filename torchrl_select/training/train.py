@@ -13,13 +13,16 @@ from __future__ import annotations
 
 import json
 import logging
+import sys
 import time
+import uuid
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
 import torch
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from tensordict import NestedKey, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -49,17 +52,16 @@ from torchrl_select.training.resume import (
     AUTO_RESUME,
     ResumePoint,
     RunCheckpoints,
+    RunLock,
     auto_resume_decision,
     find_resume,
-    resume_run_config,
+    finished_frames,
+    resume_config,
     set_aside_unverified,
     truncate_metrics,
 )
 from torchrl_select.training.slurm import stop_signals
 from torchrl_select.training.video import write_policy_video
-
-# --------------------------------------------------------------------------- loop
-
 
 REWARD_KEY = ("next", "reward")
 log = logging.getLogger(__name__)
@@ -183,62 +185,117 @@ def _report(
     bar.update(frames)
 
 
-def _start(cfg: DictConfig, checkpoints: RunCheckpoints, run_dir: Path) -> tuple[Progress, bool]:
+def _start(
+    cfg: DictConfig, checkpoints: RunCheckpoints, run_dir: Path, record: dict
+) -> tuple[Progress, bool]:
     """The progress to continue from (restored, or a fresh one), and whether it was restored;
     records the attempt, and a fresh run's ``run.json``."""
     restored = checkpoints.restore()  # None unless cfg.resume
     progress = restored or Progress()
     log_attempt(run_dir, "start" if restored is None else "resume", progress.frames)
-    if restored is None:
-        write_run_record(run_dir, cfg)  # a resume keeps the record of the run's start
+    if restored is None:  # a resume keeps the record of the run's start
+        write_run_record(run_dir, cfg, record["choices"], record["id"])
     return progress, restored is not None
 
 
-def train(cfg: DictConfig, run_dir: str | Path) -> Progress:
+def train(
+    cfg: DictConfig,
+    run_dir: str | Path,
+    *,
+    overrides: Sequence[str] | None = None,
+    config_name: str = "config",
+) -> Progress:
     """Trains per ``cfg`` and writes the run directory's files (see ``records``).
+
+    ``resume=<run dir>`` continues that run in place; ``resume=auto`` continues ``run_dir``
+    if it holds a checkpoint. Either finds and verifies the checkpoint once
+    (:class:`~torchrl_select.training.resume.ResumePoint`), rebuilds the config from this
+    install's ``conf/`` (:func:`~torchrl_select.training.resume.resume_config`) and holds
+    the run directory's lock (:class:`~torchrl_select.training.resume.RunLock`) while it runs.
+    A finished run with nothing to extend is left as it is.
 
     Args:
         cfg: the composed config (``conf/config.yaml``).
-        run_dir: the Hydra run directory.
+        run_dir: the run directory (Hydra's, under the app).
+        overrides: the command-line overrides ``cfg`` was composed from; ``run.json`` records
+            them with ``config_name``, and a resume rebuilds the run's config from them.
+            Defaults to Hydra's task overrides under the app; ``None`` outside it (a config
+            built in code, which a resume compares instead).
+        config_name: the primary config of ``overrides``. Defaults to Hydra's under the app,
+            else ``"config"``.
 
     Returns:
         The final :class:`Progress`.
+
+    Raises:
+        ResumeError: the run cannot be resumed as asked, or another process writes it.
     """
     start = time.perf_counter()
-    point = None  # where a resume continues: found and verified once, here
+    if overrides is None and HydraConfig.initialized():
+        overrides = list(HydraConfig.get().overrides.task)
+        config_name = HydraConfig.get().job.config_name
+    if cfg.resume and cfg.resume != AUTO_RESUME:
+        run_dir = cfg.resume  # continue that run in place
+    else:
+        Path(run_dir).mkdir(parents=True, exist_ok=True)
+    with RunLock(run_dir):
+        cfg, point = _resumed(cfg, Path(run_dir), overrides, config_name)
+        done = finished_frames(run_dir) if cfg.resume else None
+        if done is not None and done >= cfg.collector.total_frames:
+            print(
+                f"{run_dir} is finished at {done:,} frames: nothing to extend (raise "
+                "collector.total_frames to extend it); nothing changed.",
+                file=sys.stderr,
+            )
+            return _finished_progress(run_dir)
+        fresh = {"id": uuid.uuid4().hex, "choices": (config_name, overrides)}
+        record = fresh if point is None else {"id": point.run_id}
+        if overrides is None:
+            fresh["choices"] = None
+        # SIGTERM, Ctrl-C, USR2 (submitit's time-limit signal): finish the batch, checkpoint
+        with StopOnSignal(stop_signals()) as stop:
+            parts, device = setup(cfg)
+            progress = run(cfg, parts, device, run_dir, stop=stop, point=point, record=record)
+            close(parts)
+        if progress.stopped_by is not None:
+            log_attempt(run_dir, "stopped", progress.frames, signal=progress.stopped_by)
+            return progress
+        _finish(cfg, parts, progress, Path(run_dir), time.perf_counter() - start)
+    return progress
+
+
+def _resumed(
+    cfg: DictConfig, run_dir: Path, overrides: Sequence[str] | None, config_name: str
+) -> tuple[DictConfig, ResumePoint | None]:
+    """The config to run and the checkpoint to continue from (``None``: a fresh start)."""
     if cfg.resume == AUTO_RESUME:
         decision, point, failures = auto_resume_decision(run_dir, cfg.collector.total_frames)
-        if decision == "finished":
-            log.info("resume=auto: %s is finished; nothing to do.", run_dir)
-            return _finished_progress(run_dir)
         if decision == "fresh":
             set_aside_unverified(run_dir, failures)  # failing checkpoints: kept, not used
             truncate_metrics(run_dir, 0)  # rows an earlier, uncheckpointed attempt logged
         cfg = cfg.copy()
-        cfg.resume = str(run_dir) if decision == "resume" else None
+        cfg.resume = str(run_dir) if decision != "fresh" else None
+        if decision == "finished":
+            return cfg, None
     elif cfg.resume:
-        point = find_resume(cfg.resume)
-    if point is not None:  # continue that run in place, with its saved config
-        cfg = resume_run_config(cfg, point)
-        run_dir = cfg.resume
-    # SIGTERM, Ctrl-C, USR2 (submitit's time-limit signal): finish the batch, checkpoint, return
-    with StopOnSignal(stop_signals()) as stop:
-        parts, device = setup(cfg)
-        progress = run(cfg, parts, device, run_dir, stop=stop, point=point)
-        close(parts)
-    if progress.stopped_by is not None:
-        log_attempt(run_dir, "stopped", progress.frames, signal=progress.stopped_by)
-        return progress
+        point = find_resume(run_dir)
+    else:
+        return cfg, None
+    if point is None:
+        return cfg, None
+    return resume_config(cfg, point, overrides, config_name), point
+
+
+def _finish(cfg: DictConfig, parts: Parts, progress: Progress, run_dir: Path, wall: float) -> None:
+    """The end of a completed run: its curve, its video, then ``finished.json``, last."""
     if cfg.logger.plot and progress.eval_frames:
         what = rundir.describe(OmegaConf.to_container(cfg, resolve=True))  # as run.json
         title = f"{what['env']} · {what['arm']} · seed {what['seed']}"
         plot_curve(run_dir, progress.eval_frames, progress.eval_returns, title)
     if cfg.logger.video:
         write_policy_video(cfg, parts.actor, run_dir)  # logs, never raises
-    wall_time_s = time.perf_counter() - start
-    log_attempt(run_dir, "finished", progress.frames, wall_time_s=round(wall_time_s, 3))
-    write_finished(run_dir, progress.frames, progress.updates, wall_time_s)
-    return progress
+    log_attempt(run_dir, "finished", progress.frames, wall_time_s=round(wall, 3))
+    write_finished(run_dir, progress.frames, progress.updates, wall)
 
 
 def _finished_progress(run_dir: str | Path) -> Progress:
@@ -261,6 +318,7 @@ def run(
     run_dir: str | Path,
     stop: StopOnSignal | None = None,
     point: ResumePoint | None = None,
+    record: dict | None = None,
 ) -> Progress:
     """The loop proper: collect, store, learn, evaluate, log — until ``collector.total_frames``.
 
@@ -275,14 +333,17 @@ def run(
         run_dir: where metrics, ``batch_rewards.csv`` and ``checkpoints/`` go.
         stop: when it has seen a signal, the loop checkpoints and returns after the batch.
         point: the checkpoint a resume continues from, or ``None`` for a fresh run.
+        record: a fresh run's ``id`` and ``choices`` for ``run.json``; a resumed run's ``id``,
+            sealed into its checkpoints (:func:`train`). Defaults to neither.
 
     Returns:
         The final :class:`Progress` (its ``timings`` cover this process's learning phase).
     """
     run_dir, c = Path(run_dir), cfg.collector
     logger = make_logger(cfg.logger, run_dir, cfg, point)
-    checkpoints = RunCheckpoints(cfg, parts, logger, run_dir, point)
-    progress, resumed = _start(cfg, checkpoints, run_dir)
+    record = record or {"id": None, "choices": None}
+    checkpoints = RunCheckpoints(cfg, parts, logger, run_dir, point, record["id"])
+    progress, resumed = _start(cfg, checkpoints, run_dir, record)
     sampler = parts.replay_buffer.sampler
     batch_log = BatchRewardWriter(
         run_dir, cfg.optim.batch_size, key=record_key(sampler), append=resumed

@@ -17,9 +17,6 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_select import rundir
 
-# --------------------------------------------------------------------------- video
-
-
 log = logging.getLogger(__name__)
 
 VIDEO_FILE = rundir.VIDEO

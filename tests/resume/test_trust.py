@@ -19,11 +19,12 @@ import sys
 from pathlib import Path
 
 import pytest
-import test_checkpoint
 import torch
+from _tiny import ENV, SCRIPT, SMALL
+from _tiny import compose as _compose
+from _tiny import metrics as _metrics
 from tensordict import TensorDict
 from test_analysis import write_run
-from test_checkpoint import ENV, SCRIPT, SMALL, _compose, _metrics
 from torchrl.checkpoint import Checkpoint, CheckpointRotation
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
 
@@ -35,23 +36,16 @@ from torchrl_select.training.resume import (
     DATA_SUFFIXES,
     INTEGRITY_FILE,
     SET_ASIDE_DIR,
-    TRUST_ENV,
     SealedRotation,
-    check_targets,
     checkpoint_dir,
     data_checkpoint,
     find_checkpoint,
     find_resume,
     is_verified,
     latest_checkpoint,
-    resume_run_config,
+    resume_config,
     seal,
 )
-
-# The checkpointed 400-frame Pendulum run of test_checkpoint (checkpoints at 200 and 400), and
-# a fresh copy of it per test.
-checkpointed_run = test_checkpoint.checkpointed_run
-run_copy = test_checkpoint.run_copy
 
 
 class Payload:
@@ -94,6 +88,10 @@ def stored_tensor(checkpoint: Path, name: str, key: str) -> Path:
     return folder / "state" / f"{tensor}.memmap"
 
 
+def run_id(run_dir: Path) -> str | None:
+    return json.loads((run_dir / "run.json").read_text()).get("id")
+
+
 def edit_config(run_dir: Path, edit) -> None:
     """Rewrites the saved config of every checkpoint and re-seals it (a crafted run dir)."""
     for checkpoint in checkpoints(run_dir):
@@ -101,7 +99,7 @@ def edit_config(run_dir: Path, edit) -> None:
         config = json.loads(path.read_text())
         edit(config)
         path.write_text(json.dumps(config))
-        seal(checkpoint)
+        seal(checkpoint, run_id(run_dir))
 
 
 # --------------------------------------------------------------------------- code in data
@@ -114,7 +112,13 @@ def legacy_run(tmp_path_factory) -> Path:
     run_dir = tmp_path_factory.mktemp("legacy")
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(checkpoint_module, "data_checkpoint", lambda **c: Checkpoint(**c))
-        patch.setattr(checkpoint_module, "SealedRotation", CheckpointRotation)
+        patch.setattr(
+            checkpoint_module,
+            "SealedRotation",
+            lambda directory, keep_last, run_id=None: CheckpointRotation(
+                directory, keep_last=keep_last
+            ),
+        )
         training.train(_compose(SMALL), run_dir)
     return run_dir
 
@@ -150,16 +154,17 @@ def test_a_pickle_in_an_old_checkpoints_prefetch_pkl_does_not_run(legacy_run, tm
     assert not (checkpoint_dir(run) / SET_ASIDE_DIR).exists()
 
 
-def test_a_pickle_planted_in_a_checkpoint_is_refused_even_when_resealed(run_copy, tmp_path):
+def test_a_pickle_planted_in_a_checkpoint_is_never_read_even_when_resealed(run_copy, tmp_path):
     marker = tmp_path / "ran"
     for checkpoint in checkpoints(run_copy):
-        planted = component(checkpoint, "replay_buffer") / "prefetch.pkl"
-        planted.write_bytes(pickle.dumps(Payload(marker)))
-        seal(checkpoint)  # the attacker rewrote the integrity record too
-    with pytest.raises(ValueError, match="neither JSON nor a memmap") as err:
-        training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
-    print(err.value)
-    assert "prefetch.pkl" in str(err.value) and not marker.exists()
+        for name in ("replay_buffer", "learner.loss_module"):
+            folder = component(checkpoint, name)
+            (folder / "prefetch.pkl").write_bytes(pickle.dumps(Payload(marker)))
+            torch.save(Payload(marker), folder / "state.pt")
+        seal(checkpoint, run_id(run_copy))  # the attacker rewrote the integrity record too
+    more = [*SMALL, "collector.total_frames=600", f"resume={run_copy}"]
+    assert training.train(_compose(more), run_copy).frames == 600  # the data was loaded
+    assert not marker.exists()
 
 
 def test_a_foreign_target_in_the_saved_config_does_not_run(run_copy, tmp_path):
@@ -169,52 +174,56 @@ def test_a_foreign_target_in_the_saved_config_does_not_run(run_copy, tmp_path):
     torch.load(weights, weights_only=False)  # control: the target would run the payload
     assert control.is_file()
     torch.save(Payload(marker), weights)
-
-    def foreign(config):
-        config["sampler"] = {"_target_": "torch.load", "f": str(weights), "weights_only": False}
-
-    edit_config(run_copy, foreign)
+    # The saved config names the loader outright, and (the issue's case) through a resolver
+    # that makes the _target_ only when the config is resolved.
+    loader = {"_target_": "torch.load", "f": str(weights), "weights_only": False}
+    crafted = [
+        lambda config: config.update(sampler=loader),
+        lambda config: config["sampler"].update(x="${oc.create:" + json.dumps(loader) + "}"),
+    ]
     (run_copy / "finished.json").unlink()
-    with pytest.raises(ValueError, match="names code that resume does not import") as err:
-        training.train(_compose([f"resume={run_copy}"]), run_copy)
+    for craft in crafted:
+        shutil.copytree(run_copy, tmp_path / "crafted", dirs_exist_ok=True)
+        edit_config(tmp_path / "crafted", craft)
+        run = tmp_path / "crafted"
+        with pytest.raises(ValueError, match="different config") as err:  # the Hydra path
+            resume_config(_compose([f"resume={run}"]), find_resume(run), [f"resume={run}"])
+        print(err.value)
+        assert "sampler." in str(err.value) and not marker.exists()
+        with pytest.raises(ValueError, match="different config"):  # a config built in code
+            training.train(_compose([*SMALL, f"resume={run}"]), run)
+        assert not marker.exists()
+        shutil.rmtree(run)
+
+
+@pytest.mark.parametrize(
+    "override",
+    [
+        "sampler._target_=torch.load",
+        "+sampler.x=${oc.create:{_target_:torch.load}}",
+        "seed=${oc.env:HOME}",
+        "sampler=../../../tmp/evil",
+        "sampler={_target_:torch.load}",
+    ],
+)
+def test_a_recorded_override_that_could_name_code_is_refused(run_copy, override):
+    record = json.loads((run_copy / "run.json").read_text())
+    record["choices"]["overrides"].append(override)
+    (run_copy / "run.json").write_text(json.dumps(record))
+    with pytest.raises(ValueError, match="which a resume does not apply") as err:
+        resume_config(_compose([f"resume={run_copy}"]), find_resume(run_copy), [])
     print(err.value)
-    assert "sampler._target_: 'torch.load'" in str(err.value)
-    assert TRUST_ENV in str(err.value) and not marker.exists()
-    with pytest.raises(ValueError, match="sampler._target_: 'torch.load'"):  # the Hydra path
-        resume_run_config(
-            _compose([f"resume={run_copy}"]),
-            find_resume(run_copy),
-            overrides=[f"resume={run_copy}"],
-        )
-    assert not marker.exists()
+    assert override in str(err.value) and "\n" not in str(err.value)
 
 
-def test_trusted_target_prefixes_are_an_explicit_opt_in(monkeypatch):
-    config = {"sampler": {"_target_": "mypkg.samplers.Mine"}, "algo": {"_target_": "os.system"}}
-    monkeypatch.delenv(TRUST_ENV, raising=False)
-    with pytest.raises(ValueError, match="'mypkg.samplers.Mine'"):
-        check_targets(config, "here")
-    monkeypatch.setenv(TRUST_ENV, "mypkg.samplers")
-    with pytest.raises(ValueError) as err:
-        check_targets(config, "here")
-    assert "algo._target_: 'os.system'" in str(err.value) and "Mine" not in str(err.value)
-    monkeypatch.setenv(TRUST_ENV, "mypkg.sam")  # a prefix of modules, not of names
-    with pytest.raises(ValueError, match="Mine"):
-        check_targets({"s": {"_target_": "mypkg.samplers.Mine"}}, "here")
-    monkeypatch.setenv(TRUST_ENV, "my pkg")
-    with pytest.raises(ValueError, match="'my pkg' is not a module prefix"):
-        check_targets(config, "here")
-
-
-def test_a_run_with_your_own_sampler_resumes_once_its_module_is_trusted(tmp_path, monkeypatch):
-    monkeypatch.delenv(TRUST_ENV, raising=False)
+def test_a_run_with_your_own_sampler_resumes_where_its_target_is_restated(tmp_path):
     own = [*SMALL, "sampler._target_=_own_sampler.OwnUniformSampler"]
-    training.train(_compose(own), tmp_path)
-    with pytest.raises(ValueError, match="'_own_sampler.OwnUniformSampler'"):
-        training.train(_compose([*own, f"resume={tmp_path}"]), tmp_path)
-    monkeypatch.setenv(TRUST_ENV, "_own_sampler")
-    progress = training.train(_compose([*own, f"resume={tmp_path}"]), tmp_path)
-    assert progress.frames == 400
+    training.train(_compose(own), tmp_path, overrides=own)
+    resume = [f"resume={tmp_path}", "collector.total_frames=600"]
+    with pytest.raises(ValueError, match="records the override 'sampler._target_="):
+        training.train(_compose(resume), tmp_path, overrides=resume)
+    typed = [*resume, "sampler._target_=_own_sampler.OwnUniformSampler"]  # the user's word
+    assert training.train(_compose(typed), tmp_path, overrides=typed).frames == 600
 
 
 def test_a_checkpoint_holds_only_json_and_memmaps(checkpointed_run):
@@ -294,7 +303,7 @@ def test_a_damaged_file_is_refused_and_the_previous_checkpoint_used(run_copy, ki
     older, newer = checkpoints(run_copy)
     for checkpoint in (newer, older):
         damage(FILES[kind](checkpoint))
-        found, failures = find_checkpoint(run_copy)
+        found, _, failures = find_checkpoint(run_copy)
         name = FILES[kind](checkpoint).relative_to(checkpoint).as_posix()
         assert name in str(failures[-1]) and "is damaged" in str(failures[-1]), failures
         if checkpoint == newer:  # skipped for the previous one, which verifies
@@ -335,7 +344,7 @@ def _tear_record(c: Path) -> None:
 def test_an_unverifiable_newest_checkpoint_is_skipped(run_copy, fault, message):
     older, newer = checkpoints(run_copy)
     fault(newer)
-    found, failures = find_checkpoint(run_copy)
+    found, _, failures = find_checkpoint(run_copy)
     assert found == older and len(failures) == 1 and message in str(failures[0]), failures
 
 
@@ -375,7 +384,7 @@ def test_auto_resume_with_no_verified_checkpoint_sets_them_aside_and_starts_afre
     assert _metrics(run_copy) == _metrics(checkpointed_run)  # the same seed, afresh
 
 
-def test_pruning_keeps_the_newest_verified_checkpoint(tmp_path):
+def test_pruning_keeps_the_newest_sealed_checkpoints(tmp_path):
     rotation = SealedRotation(tmp_path / "r", keep_last=2)
     first = rotation.save(Checkpoint(progress={"n": 1}), step=1)
     unsealed = CheckpointRotation(tmp_path / "r", keep_last=10)  # saves killed before the seal
@@ -386,8 +395,10 @@ def test_pruning_keeps_the_newest_verified_checkpoint(tmp_path):
     assert [p.name for p in dropped] == [first.name]
     assert rotation.prune() == ()  # TorchRL's rule would drop the only good one
     assert [p.name[-1] for p in rotation.checkpoints()] == ["1", "2", "3"]
-    rotation.save(Checkpoint(progress={"n": 4}), step=4)  # a new good one: the rule resumes
-    assert [p.name[-1] for p in rotation.checkpoints()] == ["3", "4"]
+    rotation.save(Checkpoint(progress={"n": 4}), step=4)  # two sealed: 1 and 4
+    assert [p.name[-1] for p in rotation.checkpoints()] == ["1", "2", "3", "4"]
+    rotation.save(Checkpoint(progress={"n": 5}), step=5)
+    assert [p.name[-1] for p in rotation.checkpoints()] == ["4", "5"]
 
 
 # --------------------------------------------------------------------------- overrides
@@ -398,7 +409,7 @@ def test_a_resume_override_equal_to_the_default_is_refused(run_copy):
     edit_config(run_copy, lambda config: config.update(seed=3))
     typed = ["optim.batch_size=256", "seed=0", f"resume={run_copy}"]
     with pytest.raises(ValueError, match="different config") as err:
-        resume_run_config(_compose(typed), find_resume(run_copy), overrides=typed)
+        resume_config(_compose(typed), find_resume(run_copy), overrides=typed)
     print(err.value)
     assert "optim.batch_size: 32 in the checkpoint, 256 asked" in str(err.value)
     assert "seed: 3 in the checkpoint, 0 asked" in str(err.value)
@@ -406,17 +417,15 @@ def test_a_resume_override_equal_to_the_default_is_refused(run_copy):
         typed = [group, "algo=td3" if group == "algo=ddpg" else "seed=3", f"resume={run_copy}"]
         if group == "env=halfcheetah":
             with pytest.raises(ValueError, match="env.name: 'Pendulum-v1' in the checkpoint"):
-                resume_run_config(_compose(typed), find_resume(run_copy), overrides=typed)
+                resume_config(_compose(typed), find_resume(run_copy), overrides=typed)
         elif group == "algo=ddpg":
             with pytest.raises(ValueError, match="algo._target_: "):
-                resume_run_config(_compose(typed), find_resume(run_copy), overrides=typed)
+                resume_config(_compose(typed), find_resume(run_copy), overrides=typed)
         else:  # sampler=uniform agrees with this run, and so does seed=3
-            assert (
-                resume_run_config(_compose(typed), find_resume(run_copy), overrides=typed).seed == 3
-            )
+            assert resume_config(_compose(typed), find_resume(run_copy), overrides=typed).seed == 3
     agreeing = [*SMALL, "seed=3", "env=pendulum", "algo=ddpg", f"resume={run_copy}"]
     assert (
-        resume_run_config(
+        resume_config(
             _compose(agreeing), find_resume(run_copy), overrides=agreeing
         ).optim.batch_size
         == 32
@@ -429,10 +438,10 @@ def test_a_resume_preset_counts_every_key_it_pulls_in_even_the_root_defaults(run
     edit_config(run_copy, lambda config: config["env"].update(library="gym"))
     typed = ["experiment=pendulum_study", *SMALL[1:], f"resume={run_copy}"]  # no env=pendulum
     with pytest.raises(ValueError, match="env.library: 'gym' in the checkpoint, 'gymnasium' asked"):
-        resume_run_config(_compose(typed), find_resume(run_copy), overrides=typed)
+        resume_config(_compose(typed), find_resume(run_copy), overrides=typed)
     edit_config(run_copy, lambda config: config["env"].update(library="gymnasium"))
     assert (
-        resume_run_config(_compose(typed), find_resume(run_copy), overrides=typed).env.library
+        resume_config(_compose(typed), find_resume(run_copy), overrides=typed).env.library
         == "gymnasium"
     )
 
@@ -446,7 +455,7 @@ def test_the_script_refuses_a_default_valued_resume_override(checkpointed_run, t
         env=ENV,
         cwd=tmp_path,
     )
-    assert out.returncode == 1, out.stderr[-2000:]
+    assert out.returncode == 2, out.stderr[-2000:]  # one line, like a config error
     assert "optim.batch_size: 32 in the checkpoint, 256 asked" in out.stderr, out.stderr[-2000:]
     assert "seed:" not in out.stderr  # seed=0 agrees with this run
 

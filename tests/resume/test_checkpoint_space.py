@@ -9,7 +9,9 @@ from pathlib import Path
 
 import pytest
 import torch
-from test_checkpoint import SMALL, _compose, _metrics
+from _tiny import SMALL
+from _tiny import compose as _compose
+from _tiny import metrics as _metrics
 
 import torchrl_select.training as training
 import torchrl_select.training.resume as diskspace
@@ -48,8 +50,7 @@ def test_a_checkpoint_grows_with_the_stored_rows_not_the_capacity(tmp_path):
 def test_a_resume_from_a_partly_filled_buffer_matches_the_uninterrupted_run(tmp_path):
     twin, run = tmp_path / "twin", tmp_path / "run"
     training.train(_compose([*SMALL, "checkpoint_every=200", "replay_buffer.size=5000"]), twin)
-    half = [*SMALL[:1], "collector.total_frames=200", *SMALL[2:], "checkpoint_every=200",
-            "replay_buffer.size=5000"]  # fmt: skip
+    half = [*SMALL, "collector.total_frames=200", "replay_buffer.size=5000"]  # the last wins
     training.train(_compose(half), run)
     # Outside Hydra the composed config is the request: restate the run's overrides.
     training.train(_compose([*half, f"resume={run}", "collector.total_frames=400"]), run)
@@ -78,6 +79,16 @@ def test_a_full_disk_skips_the_save_says_why_and_keeps_the_previous_checkpoint(
     assert "MiB free. The previous checkpoints are kept" in messages[0]
     assert latest_checkpoint(run_dir) == kept and is_verified(kept)
     assert not [p for p in checkpoint_dir(run_dir).glob(".*") if p.is_dir()]  # nothing staged
+
+
+def test_a_small_disk_with_room_for_the_checkpoints_takes_them(tmp_path, monkeypatch):
+    # 5 MiB free, checkpoints of about 0.5 MiB: the check compares the last one's real size
+    # (an estimate with a fixed 16 MiB margin refused every save here).
+    monkeypatch.setattr(diskspace.shutil, "disk_usage", lambda _: Usage(10**9, 10**9, 5 << 20))
+    training.train(_compose([*SMALL, "checkpoint_every=200"]), tmp_path)
+    names = [p.name for p in checkpoint_dir(tmp_path).glob("checkpoint-*")]
+    assert sorted(names) == ["checkpoint-000000000200", "checkpoint-000000000400"]
+    assert _size(latest_checkpoint(tmp_path)) < 5 << 20
 
 
 def test_an_enospc_while_writing_leaves_no_staging_directory(tmp_path, monkeypatch):

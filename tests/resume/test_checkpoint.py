@@ -16,42 +16,21 @@ import time
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
+from _tiny import ENV, SCRIPT, SMALL, TINY, compose, metrics
 
 import torchrl_select.training as training
 from torchrl_select.training.records import write_finished
 from torchrl_select.training.resume import (
+    RunLock,
     checkpoint_dir,
     find_resume,
     latest_checkpoint,
-    resume_run_config,
+    resume_config,
     seal,
     truncate_metrics,
 )
 
-ROOT = Path(__file__).resolve().parent.parent
-CONF = ROOT / "conf"
-SCRIPT = ROOT / "examples" / "ddpg_halfcheetah.py"
-# Pendulum episodes are 200 steps: every batch boundary is an episode boundary.
-TINY = [
-    "env=pendulum",
-    "collector.total_frames=1000",
-    "collector.init_random_frames=200",
-    "collector.frames_per_batch=200",
-    "replay_buffer.size=2000",
-    "optim.batch_size=32",
-    "logger.eval_iter=200",
-    "logger.eval_episodes=1",
-    "logger.progress_bar=false",
-    "logger.plot=false",
-    "checkpoint_every=400",
-]
-ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
-
-
-def _compose(overrides: list[str]):
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        return compose("config", overrides=overrides)
+_compose, _metrics = compose, metrics
 
 
 def _start(args: list[str], hydra_dir: Path) -> subprocess.Popen:
@@ -68,17 +47,6 @@ def _wait_for(predicate, proc: subprocess.Popen, timeout: float = 240.0) -> None
         assert proc.poll() is None, f"run ended (rc {proc.returncode}) before the condition"
         assert time.monotonic() < end, "timed out"
         time.sleep(0.05)
-
-
-def _metrics(run_dir: Path) -> dict[str, list[tuple[int, float]]]:
-    scalars = run_dir / "metrics" / "scalars"
-    out = {}
-    for path in sorted(scalars.rglob("*.csv")):
-        name = path.relative_to(scalars).with_suffix("").as_posix()
-        if not name.startswith("time/"):  # wall-clock timings differ between any two runs
-            rows = [line.split(",") for line in path.read_text().splitlines()]
-            out[name] = [(int(s), float(v)) for s, v in rows]
-    return out
 
 
 def _last_eval_step(run_dir: Path) -> int:
@@ -158,22 +126,6 @@ def _step_of(path: Path) -> int:
 # --------------------------------------------------------------------------- errors
 
 
-SMALL = [*TINY[:1], "collector.total_frames=400", *TINY[2:-1], "checkpoint_every=200"]
-
-
-@pytest.fixture(scope="module")
-def checkpointed_run(tmp_path_factory) -> Path:
-    """A finished 400-frame Pendulum run with checkpoints at 200 and 400 frames."""
-    run_dir = tmp_path_factory.mktemp("checkpointed")
-    training.train(_compose(SMALL), run_dir)
-    return run_dir
-
-
-@pytest.fixture
-def run_copy(checkpointed_run, tmp_path) -> Path:
-    return Path(shutil.copytree(checkpointed_run, tmp_path / "run"))
-
-
 def test_resume_needs_an_existing_run_with_a_checkpoint(tmp_path):
     with pytest.raises(ValueError, match="does not exist"):
         training.train(_compose([*TINY, f"resume={tmp_path / 'nope'}"]), tmp_path)
@@ -184,7 +136,7 @@ def test_resume_needs_an_existing_run_with_a_checkpoint(tmp_path):
 def test_resume_with_another_config_names_the_keys(run_copy):
     cfg = _compose([*SMALL, "optim.batch_size=64", f"resume={run_copy}"])
     with pytest.raises(ValueError, match="different config") as err:
-        resume_run_config(
+        resume_config(
             cfg, find_resume(run_copy), overrides=["optim.batch_size=64", f"resume={run_copy}"]
         )
     print(err.value)
@@ -194,13 +146,13 @@ def test_resume_with_another_config_names_the_keys(run_copy):
 
 
 def test_resume_alone_or_restated_uses_the_saved_config(run_copy):
-    alone = resume_run_config(
+    alone = resume_config(
         _compose([f"resume={run_copy}"]), find_resume(run_copy), overrides=[f"resume={run_copy}"]
     )
     assert alone.env.name == "Pendulum-v1" and alone.optim.batch_size == 32
     assert alone.resume == str(run_copy)
     longer = [*SMALL, "collector.total_frames=600", f"resume={run_copy}"]
-    restated = resume_run_config(_compose(longer), find_resume(run_copy), overrides=longer)
+    restated = resume_config(_compose(longer), find_resume(run_copy), overrides=longer)
     assert restated.collector.total_frames == 600  # extending a run is allowed
 
 
@@ -249,9 +201,10 @@ def test_corrupt_checkpoint_is_an_error_not_a_fresh_start(run_copy):
     latest = latest_checkpoint(run_copy)
     payload = next(p for p in (latest / "components").rglob("*") if "progress" in str(p))
     shutil.rmtree(payload) if payload.is_dir() else payload.unlink()
-    seal(latest)  # consistent with its record, yet it cannot be restored
+    seal(latest, _run_id(run_copy))  # consistent with its record, yet it cannot be restored
     with pytest.raises(ValueError, match="cannot be restored") as err:
-        training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
+        more = [*SMALL, "collector.total_frames=600", f"resume={run_copy}"]
+        training.train(_compose(more), run_copy)
     print(err.value)
     assert str(latest) in str(err.value)
 
@@ -264,6 +217,72 @@ def test_half_written_checkpoint_is_never_resumed(run_copy):
         (path / "manifest.json").unlink()
     with pytest.raises(ValueError, match="no complete checkpoint"):
         training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
+
+
+def _run_id(run_dir: Path) -> str | None:
+    return json.loads((run_dir / "run.json").read_text()).get("id")
+
+
+def test_a_checkpoint_of_another_run_is_refused_naming_both_runs(run_copy, tmp_path):
+    other = tmp_path / "other"
+    training.train(_compose(SMALL), other)  # the same config, another run
+    (run_copy / "finished.json").unlink()
+    foreign = latest_checkpoint(other)
+    shutil.copytree(foreign, checkpoint_dir(run_copy) / "checkpoint-000000000600")
+    with pytest.raises(ValueError, match="belongs to run") as err:
+        training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
+    print(err.value)
+    assert _run_id(other) in str(err.value) and _run_id(run_copy) in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_resuming_a_finished_run_with_nothing_to_extend_changes_nothing(run_copy, capsys):
+    before = {p: p.stat().st_mtime_ns for p in run_copy.rglob("*")}
+    progress = training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
+    assert progress.frames == 400 and "nothing to extend" in capsys.readouterr().err
+    assert {p: p.stat().st_mtime_ns for p in run_copy.rglob("*")} == before
+
+
+def test_an_unreadable_finished_record_is_one_line_naming_it_and_the_fix(run_copy):
+    (run_copy / "finished.json").write_text("")  # a disk that filled up at the very end
+    with pytest.raises(ValueError, match="finished.json' is unreadable") as err:
+        training.train(_compose([*SMALL, "resume=auto"]), run_copy)
+    assert "delete it and resume" in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.fixture(scope="module")
+def script_run(tmp_path_factory) -> Path:
+    """A finished 400-frame run made by the script (so it has Hydra's .hydra/ and log)."""
+    where = tmp_path_factory.mktemp("script")
+    proc = _start(SMALL, where / "run")
+    assert proc.wait(timeout=600) == 0, (where / "run.log").read_text()[-3000:]
+    return where / "run"
+
+
+def test_a_resume_through_the_script_leaves_no_stray_directory(script_run, tmp_path):
+    hydra_files = {p: p.read_bytes() for p in (script_run / ".hydra").iterdir()}
+    before = {p: p.stat().st_mtime_ns for p in script_run.rglob("*")}
+    out = subprocess.run(
+        [sys.executable, str(SCRIPT), f"resume={script_run}"],
+        capture_output=True, text=True, env=ENV, cwd=tmp_path,
+    )  # fmt: skip
+    assert out.returncode == 0 and "nothing to extend" in out.stderr, out.stderr[-2000:]
+    assert list(tmp_path.iterdir()) == []  # no outputs/<date>/<time> of its own
+    assert {p: p.stat().st_mtime_ns for p in script_run.rglob("*")} == before
+    assert {p: p.read_bytes() for p in (script_run / ".hydra").iterdir()} == hydra_files
+
+
+def test_a_second_process_on_a_run_exits_with_one_line_naming_the_holder(script_run, tmp_path):
+    with RunLock(script_run):  # this process writes the run
+        out = subprocess.run(
+            [sys.executable, str(SCRIPT), f"resume={script_run}", "collector.total_frames=600"],
+            capture_output=True, text=True, env=ENV, cwd=tmp_path,
+        )  # fmt: skip
+    print(out.stderr)
+    assert out.returncode == 2, out.stderr[-2000:]
+    (line,) = out.stderr.strip().splitlines()
+    assert line.startswith("error: Run directory") and f"in use by process {os.getpid()}" in line
+    assert json.loads((script_run / "finished.json").read_text())["frames"] == 400
 
 
 def test_truncate_metrics_drops_rows_after_the_frame(tmp_path):
@@ -329,7 +348,7 @@ def _as_written_before_issue_17(checkpoint: Path) -> None:
     for key, value in (("learn_time_s", 9.4), ("learn_frames", 300), ("stopped_by", None)):
         schema["items"].append([{"kind": "value", "value": key}, {"kind": "value", "value": value}])
     state.write_text(json.dumps(schema))
-    seal(checkpoint)
+    seal(checkpoint, _run_id(checkpoint.parent.parent))
 
 
 @pytest.mark.slow
