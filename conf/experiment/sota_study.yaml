@@ -3,7 +3,7 @@
 # TorchRL's sota settings? Uniform against topk2 on HalfCheetah-v5, Hopper-v5 and Walker2d-v5.
 # Each job is `--config-name td3|sac env=<env> sampler=<arm>` exactly (TorchRL's sota numbers:
 # batch 256, [256, 256] networks, rates 3e-4, polyak 0.995, 25,000 random frames), plus this
-# file's budget, eval cadence and checkpoints; tests/test_sweeps.py pins that. The first key
+# file's budget, eval cadence and checkpoints; tests/training/test_sweeps.py pins that. The first key
 # varies slowest and the basic sweeper launches two jobs at a time, so both arms of one
 # (seed, algorithm, environment) run side by side on one host. Job n is seed 200 + n // 12,
 # then algorithm (td3, sac), environment (halfcheetah, hopper, walker2d) and arm (uniform,

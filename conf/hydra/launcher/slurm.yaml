@@ -5,7 +5,7 @@
 # (hydra.launcher.partition=cpu hydra.launcher.timeout_min=600). Check what will be
 # submitted with --cfg hydra. A run uses one core (synchronous collector, `threads: 1`);
 # a 1M-frame HalfCheetah run takes about 5 h on one CPU core, a 200k-frame one under 1 h.
-# tests/test_slurm.py submits this preset to a one-node Slurm (sbatch accepts its script).
+# tests/slow/test_slurm.py submits this preset to a one-node Slurm (sbatch accepts its script).
 #
 # Time limit: Slurm sends USR2 `signal_delay_s` before `timeout_min`; the run finishes its
 # collector batch, checkpoints, and submitit requeues the job (at most `max_num_timeout`

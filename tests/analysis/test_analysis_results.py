@@ -19,7 +19,7 @@ from torchrl_select.analysis.cli import main
 from torchrl_select.analysis.export import export_runs
 from torchrl_select.analysis.results import Claim, evaluate_claims, write_results
 
-TEMPLATE = Path(__file__).resolve().parents[1] / "docs" / "results" / "template.md"
+TEMPLATE = Path(__file__).resolve().parents[2] / "docs" / "results" / "template.md"
 
 
 def results_main(argv):

@@ -21,7 +21,7 @@ import torchrl_select.training as training
 import torchrl_select.training.video as video
 from torchrl_select.training.parts import make_env, sota_mlp
 
-CONF = Path(__file__).resolve().parent.parent / "conf"
+CONF = Path(__file__).resolve().parents[2] / "conf"
 HAS_DISPLAY = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 needs_gl = pytest.mark.skipif(
     ctypes.util.find_library("OSMesa") is None and not HAS_DISPLAY,

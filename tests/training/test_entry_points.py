@@ -1,7 +1,7 @@
 """The entry points: where the configs are found, the TD3/SAC primary configs, ``--config-name``
 on the command-line check, and a TD3 run resumed through the app's ``--config-name``.
 
-The installed wheel and its console scripts are tested in tests/test_wheel.py.
+The installed wheel and its console scripts are tested in tests/slow/test_wheel.py.
 """
 
 from __future__ import annotations

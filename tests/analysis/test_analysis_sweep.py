@@ -12,7 +12,7 @@ import pytest
 from torchrl_select.analysis import analyse
 from torchrl_select.analysis.cli import main
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 TINY = [
     "env=pendulum",
     "collector.total_frames=600",

@@ -1,7 +1,7 @@
 """TD3 and SAC: presets with TorchRL's sota numbers, the delayed actor update, SAC's stochastic
 actor and learned temperature, and a tiny Pendulum run through examples/td3_halfcheetah.py.
 
-(SAC's script runs for real through the submitit_local sweep in tests/test_sweeps.py.)
+(SAC's script runs for real through the submitit_local sweep in tests/training/test_sweeps.py.)
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ from torchrl.data.replay_buffers import Sampler
 import torchrl_select.configs  # noqa: F401  (loads TorchRL's store and registers ours)
 from torchrl_select import IntervalSampler, TopKRewardSampler
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+CONF = Path(__file__).resolve().parents[2] / "conf"
 SAMPLER_OPTIONS = sorted(p.stem for p in (CONF / "sampler").glob("*.yaml"))
 STORE_NODES = {"topk_reward": TopKRewardSampler, "interval_reward": IntervalSampler}
 
