@@ -86,7 +86,7 @@ _ARM_BASES = {
     "TopKSampler": "topk",
     "IntervalSampler": "interval",
 }
-#: Constructor defaults of the samplers above (tests/test_rundir.py checks them): arguments
+#: Constructor defaults of the samplers above (tests/training/test_rundir.py checks them): arguments
 #: at these values are left out of the arm name.
 SAMPLER_DEFAULTS: dict[str, Any] = {
     "T": 2,
