@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The GPU check, as one command on a CUDA host that reaches no package index (about 7 min):
-# the CUDA tests (tests/test_cuda.py), then training throughput on the GPU, ours against
+# the CUDA tests (tests/slow/test_cuda.py), then training throughput on the GPU, ours against
 # TorchRL's sota DDPG. Prepare here, on a machine with a package index:
 #   benchmarks/gpu_wheels.sh                      # .whl/: the non-torch wheels (~27 MB)
 #   mkdir -p .sota && for f in ddpg.py utils.py config.yaml; do   # optional: TorchRL's sota DDPG
@@ -29,7 +29,7 @@ fi
 { nvidia-smi -L; python3 -c "import torch, torchrl; print('torch', torch.__version__, '| torchrl',
   torchrl.__version__, '|', torch.cuda.get_device_name())"; } 2>&1 | tee "$out/gpu.txt"
 echo "== CUDA tests"
-timeout 240 python3 -m pytest -q -p no:cacheprovider -s tests/test_cuda.py 2>&1 | tee "$out/tests.log"
+timeout 240 python3 -m pytest -q -p no:cacheprovider -s tests/slow/test_cuda.py 2>&1 | tee "$out/tests.log"
 echo "== training throughput (HalfCheetah-v5, batch 256, 5,000 random + 5,000 learning frames)"
 sota=()
 [ -f .sota/ddpg.py ] && sota=(--sota .sota/ddpg.py --sota-variants "as shipped" "as shipped + compile")

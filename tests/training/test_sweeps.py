@@ -1,7 +1,8 @@
 """Sweeps: the seed-study preset, the launcher presets, and real tiny Pendulum sweeps through
 hydra-joblib-launcher and submitit_local, each followed by the analysis CLI.
 
-The Slurm preset is composed here (``--cfg hydra``); tests/slow/test_slurm.py runs it on a real Slurm.
+The Slurm preset is composed here (``--cfg hydra``); tests/slow/test_slurm.py runs it on a real
+Slurm.
 """
 
 from __future__ import annotations

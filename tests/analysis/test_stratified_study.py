@@ -2,7 +2,7 @@
 
 Each fabricated run's eval curve is a constant, so its area is that constant and every
 expected p-value can be computed independently (:func:`stratified_rank_test` is itself
-checked against enumeration in tests/test_stratified.py).
+checked against enumeration in tests/analysis/test_stratified.py).
 """
 
 from __future__ import annotations
