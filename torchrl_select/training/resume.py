@@ -116,8 +116,8 @@ def find_checkpoint(
     for, and the newer ones that fail.
 
     Complete means TorchRL published it (its manifest is whole); it verifies when its files
-    match its integrity record (:func:`verify`). What a cut-off save left is cleared first:
-    the ``.backup-*`` of a replaced checkpoint may be the checkpoint to resume.
+    match its integrity record (:func:`verify`). It only reads: what a cut-off save left is
+    cleared by the process that holds the run's lock (:func:`train`, before it looks).
 
     Args:
         run_dir: a run directory.
@@ -128,7 +128,6 @@ def find_checkpoint(
         all of them when none verifies), newest first.
     """
     directory = checkpoint_dir(run_dir)
-    clear_stale(directory)
     failures = []
     for path in reversed(CheckpointRotation(directory, keep_last=KEEP_LAST).checkpoints()):
         try:

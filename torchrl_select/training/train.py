@@ -54,6 +54,8 @@ from torchrl_select.training.resume import (
     RunCheckpoints,
     RunLock,
     auto_resume_decision,
+    checkpoint_dir,
+    clear_stale,
     find_resume,
     finished_frames,
     resume_config,
@@ -267,7 +269,14 @@ def train(
 def _resumed(
     cfg: DictConfig, run_dir: Path, overrides: Sequence[str] | None, config_name: str
 ) -> tuple[DictConfig, ResumePoint | None]:
-    """The config to run and the checkpoint to continue from (``None``: a fresh start)."""
+    """The config to run and the checkpoint to continue from (``None``: a fresh start).
+
+    Called under the run's lock: what a cut-off save left is cleared first (the ``.backup-*``
+    of a replaced checkpoint may be the checkpoint to resume; another process's staging
+    directory would be the save in progress of a writer without the lock).
+    """
+    if cfg.resume:
+        clear_stale(checkpoint_dir(run_dir))
     if cfg.resume == AUTO_RESUME:
         decision, point, failures = auto_resume_decision(run_dir, cfg.collector.total_frames)
         if decision == "fresh":
