@@ -40,7 +40,7 @@ def _moved(a: TensorDict, b: TensorDict) -> float:
 
 def test_td3_preset_has_the_sota_numbers():
     cfg = compose(["algo=td3"])
-    assert cfg.algo._target_.endswith("learner.td3")
+    assert cfg.algo._target_.endswith("parts.td3")
     assert cfg.algo.policy_noise == 0.2 and cfg.algo.noise_clip == 0.5
     assert cfg.algo.num_qvalue_nets == 2
     assert cfg.optim.policy_update_delay == 2
@@ -54,7 +54,7 @@ def test_td3_preset_has_the_sota_numbers():
 
 def test_sac_preset_has_the_sota_numbers_and_no_exploration_module():
     cfg = compose(["algo=sac"])
-    assert cfg.algo._target_.endswith("learner.sac")
+    assert cfg.algo._target_.endswith("parts.sac")
     assert cfg.algo.alpha_init == 1.0 and cfg.algo.alpha_lr == 3e-4 and not cfg.algo.fixed_alpha
     assert cfg.optim.weight_decay == 0.0 and cfg.optim.policy_update_delay == 1
     assert cfg.network._target_.endswith("tanh_normal_mlp")

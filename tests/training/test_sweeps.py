@@ -121,7 +121,7 @@ def test_sota_study_jobs_are_the_primary_td3_and_sac_configs(algo, env, arm):
 @pytest.mark.parametrize("arm", ARMS)
 def test_each_seed_study_arm_is_ddpg_with_the_seed_report_settings(arm):
     cfg = compose(["experiment=seed_study", f"sampler={arm}"])
-    assert cfg.algo._target_.endswith("learner.ddpg")
+    assert cfg.algo._target_.endswith("parts.ddpg")
     assert cfg.network._target_.endswith("ddpg_paper")
     assert cfg.optim.batch_size == 64 and cfg.replay_buffer.size == 500_000
     assert cfg.collector.total_frames == 200_000 and cfg.collector.init_random_frames == 50_000
@@ -238,7 +238,7 @@ def test_algo_study_shares_the_seed_study_budget_and_keeps_each_algorithm(algo):
             k: v for k, v in study[key].items() if k not in ("storage", "scratch_dir")
         }
     assert cfg.optim.batch_size == study.optim.batch_size == 64
-    assert cfg.algo._target_.endswith(f"learner.{algo}") and cfg.sampler.T == 2
+    assert cfg.algo._target_.endswith(f"parts.{algo}") and cfg.sampler.T == 2
     expected = "tanh_normal_mlp" if algo == "sac" else "sota_mlp"  # the algorithm's own network
     assert cfg.network._target_.endswith(expected)
     params = cfg.hydra.sweeper.params
