@@ -103,6 +103,11 @@ def test_a_td3_run_resumes_through_its_primary_config(tmp_path):
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert first.returncode == 0, first.stderr[-3000:]
+    # the run says where it goes, and ends with what it reached and where its files are
+    assert first.stdout.startswith(f"run directory: {run_dir}\n")
+    assert "finished: 400 frames; last eval return " in first.stdout
+    assert f"  metrics: {run_dir / 'metrics'}" in first.stdout
+    assert f"  log: {run_dir / 'td3_halfcheetah.log'}" in first.stdout
     # the restated overrides are compared with the saved config, composed from conf/td3.yaml
     resume = ["--config-name", "td3", f"resume={run_dir}", f"hydra.run.dir={tmp_path / 'r'}"]
     refused = _app([*resume, "optim.policy_update_delay=1"], tmp_path)

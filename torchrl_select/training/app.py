@@ -20,6 +20,7 @@ so relative paths on the command line mean what they say).
 from __future__ import annotations
 
 import difflib
+import json
 import os
 import re
 import signal
@@ -35,6 +36,7 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from torchrl_select import rundir
 from torchrl_select.training.config import CONF_DIR, PRIMARY_CONFIGS, ConfigError
 from torchrl_select.training.slurm import end_stopped_job, under_submitit
 from torchrl_select.training.train import train
@@ -45,6 +47,7 @@ __all__ = [
     "entry_point",
     "main",
     "resume_in_place",
+    "run_summary",
     "stop_message",
 ]
 
@@ -61,9 +64,33 @@ def _launch_command() -> str:
     return launched.name
 
 
+def run_summary(run_dir: str | Path, progress: Any, log_name: str) -> str:
+    """What a finished run prints last: its last eval, its wall time, where its files are.
+
+    Examples:
+        >>> from torchrl_select.training.records import Progress
+        >>> done = Progress(frames=400, eval_frames=[200, 400], eval_returns=[-1500.0, -1234.5])
+        >>> print(run_summary("runs/a", done, "ddpg_halfcheetah.log").splitlines()[0])
+        finished: 400 frames; last eval return -1234.50 at frame 400
+    """
+    run_dir = Path(run_dir)
+    last = (f"; last eval return {progress.eval_returns[-1]:.2f} at frame "
+            f"{progress.eval_frames[-1]:,}") if progress.eval_returns else ""  # fmt: skip
+    try:
+        wall = json.loads((run_dir / rundir.FINISHED).read_text())["wall_time_s"]
+        last += f"; {wall / 60:.1f} min"
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    where = [("metrics", run_dir / "metrics"), ("curve", run_dir / rundir.CURVE),
+             ("checkpoints", run_dir / "checkpoints"), ("log", run_dir / log_name)]  # fmt: skip
+    found = "\n".join(f"  {name}: {path}" for name, path in where if path.exists())
+    return f"finished: {progress.frames:,} frames{last}\n{found}".rstrip()
+
+
 def _train_job(cfg: DictConfig) -> None:
     """One Hydra job: train in Hydra's run directory; a config error ends it with one line."""
     run_dir = HydraConfig.get().runtime.output_dir
+    print(f"run directory: {run_dir}", flush=True)
     try:
         progress = train(cfg, run_dir)
     except ConfigError as err:  # one line, not a traceback (HYDRA_FULL_ERROR=1 shows it)
@@ -79,6 +106,7 @@ def _train_job(cfg: DictConfig) -> None:
             end_stopped_job(progress.stopped_by, cfg.resume)
             return
         raise SystemExit(128 + signal.Signals[progress.stopped_by].value)
+    print(run_summary(run_dir, progress, f"{HydraConfig.get().job.name}.log"), flush=True)
 
 
 def resume_in_place(args: Sequence[str]) -> list[str]:
