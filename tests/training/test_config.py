@@ -4,6 +4,8 @@ instantiates; presets carry the report's numbers; bad values fail before trainin
 
 from __future__ import annotations
 
+import os
+
 import pytest
 import torch
 import torchrl.trainers.algorithms.configs  # noqa: F401  (registers TorchRL's clashing groups)
@@ -13,8 +15,11 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 import torchrl_select.training as training
+from torchrl_select import topk
+from torchrl_select.training import config, resume
+from torchrl_select.training.config import ConfigError, check_buffer_fits
 from torchrl_select.training.parts import Learner, instantiate_groups, make_env
-from torchrl_select.training.train import setup
+from torchrl_select.training.train import setup, stored_keys, transition_bytes
 
 GROUPS = ("env", "sampler", "exploration", "network", "algo", "experiment")
 OPTIONS = [(g, p.stem) for g in GROUPS for p in sorted((CONF / g).glob("*.yaml"))]
@@ -122,6 +127,14 @@ def test_quick_preset_is_halfcheetah():
         ("seed=-1", "seed' must be in \\[0, 4294957295\\]"),
         ("seed=4294957296", "seed' must be in"),
         ("optim.utd_ratio=0.0001", "utd_ratio' \\(0.0001\\) gives 0 updates per collector batch"),
+        ("optim.critic_lr=inf", "optim.critic_lr' must be a finite number > 0, got inf"),
+        ("optim.actor_lr=nan", "optim.actor_lr' must be a finite number > 0, got nan"),
+        ("optim.actor_lr=0", "optim.actor_lr' must be a finite number > 0, got 0"),
+        ("optim.adam_eps=inf", "optim.adam_eps' must be a finite number > 0"),
+        ("optim.weight_decay=inf", "optim.weight_decay' must be a finite number >= 0"),
+        ("optim.utd_ratio=1e9", "optim.utd_ratio' must be a finite number in \\(0, 1000\\]"),
+        ("optim.utd_ratio=inf", "optim.utd_ratio' must be a finite number in \\(0, 1000\\]"),
+        ("threads=1000", "threads' must be at most the \\d+ CPUs of this machine"),
     ],
 )
 def test_bad_value_fails_naming_the_key(override, key):
@@ -210,3 +223,74 @@ def test_optional_logger_backends(tmp_path, backend):
         logger = make_logger(cfg.logger, tmp_path, cfg)
         assert logger is not None
         logger.close()  # else a later wandb.init in this process returns this run
+
+
+def test_as_many_threads_as_cpus_are_allowed():
+    training.validate(compose([f"threads={os.cpu_count()}"]))
+
+
+def test_an_algorithms_own_learning_rate_is_checked():
+    training.validate(compose(["algo=sac"]))
+    with pytest.raises(ConfigError, match=r"'algo\.alpha_lr' must be a finite number > 0, got inf"):
+        training.validate(compose(["algo=sac", "algo.alpha_lr=inf"]))
+
+
+def test_top_k_candidates_over_the_cap_are_refused_when_the_config_is_checked():
+    assert config.MAX_CANDIDATES == topk.MAX_CANDIDATES  # the sampler's own cap, restated
+    assert config.AUTO_RESUME == resume.AUTO_RESUME
+    at_cap = ["sampler=topk", f"sampler.T={2**16}", "optim.batch_size=256"]  # 2**24 exactly
+    training.validate(compose(at_cap))
+    for sampler in ("topk", "interval"):
+        cfg = compose([f"sampler={sampler}", "sampler.T=70000", "optim.batch_size=256"])
+        with pytest.raises(ConfigError) as err:
+            training.validate(cfg)
+        print(err.value)
+        assert str(err.value) == (
+            "Config keys 'sampler.T' (70000) x 'optim.batch_size' (256) = 17,920,000 candidates "
+            "per batch; at most 16,777,216 (2**24) are allowed: lower sampler.T or "
+            "optim.batch_size."
+        )
+
+
+def test_the_transition_estimate_is_the_size_of_a_stored_row():
+    parts, _ = setup(compose(PENDULUM))
+    row = next(iter(parts.collector)).select(*stored_keys(parts), strict=False).reshape(-1)[0]
+    print(row)
+    assert transition_bytes(parts) == row.bytes() == 34  # obs 2 x 3 floats, action, reward, 2 bools
+    training.close(parts)
+
+
+def test_a_replay_buffer_too_large_for_memory_is_refused_before_the_random_phase():
+    cfg = compose([*PENDULUM, "replay_buffer.size=1000000000000"])
+    with pytest.raises(ConfigError) as err:
+        setup(cfg)  # the parts are built, nothing collected
+    print(err.value)
+    assert str(err.value).startswith(
+        "Config key 'replay_buffer.size' (1,000,000,000,000 transitions of 34 bytes: 34,000.0 "
+        "GB) does not fit in the "
+    )
+    assert "of memory available; allowed here: at most " in str(err.value)
+    assert "replay_buffer.storage=lazy_memmap" in str(err.value)
+
+
+def test_memmap_files_are_checked_against_the_free_disk_space(tmp_path):
+    scratch = f"replay_buffer.scratch_dir={tmp_path / 'not' / 'yet'}"
+    rb = compose([*PENDULUM, "replay_buffer.storage=lazy_memmap", scratch]).replay_buffer
+    check_buffer_fits(rb, 34)
+    rb.size = 10**15
+    with pytest.raises(ConfigError, match=f"of free disk space under {tmp_path} ") as err:
+        check_buffer_fits(rb, 34)
+    print(err.value)
+
+
+def test_the_memory_check_uses_what_is_available(monkeypatch):
+    assert config.available_memory() > 0  # known on Linux
+    rb = compose(PENDULUM).replay_buffer
+    monkeypatch.setattr(config, "available_memory", lambda: 33_999)
+    with pytest.raises(ConfigError, match="at most 999 "):
+        check_buffer_fits(rb, 34)  # 1000 rows of 34 bytes
+    monkeypatch.setattr(config, "available_memory", lambda: 34_000)
+    check_buffer_fits(rb, 34)
+    monkeypatch.setattr(config, "available_memory", lambda: None)  # unknown: not refused
+    rb.size = 10**15
+    check_buffer_fits(rb, 34)

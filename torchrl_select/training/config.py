@@ -14,6 +14,9 @@ environment step.
 from __future__ import annotations
 
 import importlib.util
+import math
+import os
+import shutil
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
@@ -28,6 +31,7 @@ SCHEMA_NAME = "torchrl_select_train_schema"
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb", "none", "")
 STORAGES = ("lazy_tensor", "lazy_memmap")
 BACKEND_MODULES = {"tensorboard": "tensorboard", "wandb": "wandb"}
+AUTO_RESUME = "auto"  #: ``resume=auto`` (training/resume.py, which holds the same constant)
 EVAL_SEED_OFFSET = 10_000  # the evaluation env's seed is seed + this
 #: NumPy (Gymnasium's env generators, the global RNG state) takes seeds below 2**32.
 MAX_SEED = 2**32 - 1 - EVAL_SEED_OFFSET
@@ -48,6 +52,19 @@ POSITIVE = _check("> 0", lambda v: v > 0)
 NON_NEGATIVE = _check(">= 0", lambda v: v >= 0)
 UNIT = _check("in [0, 1]", lambda v: 0.0 <= v <= 1.0)
 UNIT_OPEN = _check("in (0, 1)", lambda v: 0.0 < v < 1.0)
+FINITE_POSITIVE = _check("a finite number > 0", lambda v: math.isfinite(v) and v > 0)
+FINITE_NON_NEGATIVE = _check("a finite number >= 0", lambda v: math.isfinite(v) and v >= 0)
+#: ``optim.utd_ratio`` at most: 1000 updates per collected frame. High-UTD methods use about 20
+#: (REDQ) to a few hundred; beyond this a run would not end (``1e9`` is a typo, not a method).
+MAX_UTD_RATIO = 1000
+UTD_RATIO = _check(
+    f"a finite number in (0, {MAX_UTD_RATIO}]",
+    lambda v: math.isfinite(v) and 0 < v <= MAX_UTD_RATIO,
+)
+#: At most this many candidates (``sampler.T * optim.batch_size``) per batch: the cap of
+#: :class:`~torchrl_select.TopKRewardSampler` (``torchrl_select.topk.MAX_CANDIDATES``, equal by a
+#: test), restated here so that the check runs before torch is imported.
+MAX_CANDIDATES = 2**24
 
 
 def _num(default: Any, check: dict[str, Any] | None = None) -> Any:
@@ -98,16 +115,16 @@ class OptimConfig:
     """``optim.*``: key names follow TorchRL's sota DDPG config where one exists."""
 
     batch_size: int = _num(256, POSITIVE)
-    utd_ratio: float = _num(1.0, POSITIVE)
-    actor_lr: float = _num(3e-4, POSITIVE)
-    critic_lr: float = _num(3e-4, POSITIVE)
-    weight_decay: float = _num(1e-4, NON_NEGATIVE)
-    critic_weight_decay: float | None = _num(None, NON_NEGATIVE)
+    utd_ratio: float = _num(1.0, UTD_RATIO)
+    actor_lr: float = _num(3e-4, FINITE_POSITIVE)
+    critic_lr: float = _num(3e-4, FINITE_POSITIVE)
+    weight_decay: float = _num(1e-4, FINITE_NON_NEGATIVE)
+    critic_weight_decay: float | None = _num(None, FINITE_NON_NEGATIVE)
     gamma: float = _num(0.99, UNIT)
     loss_function: str = _one_of("l2", ("l1", "l2", "smooth_l1"))
     target_update_polyak: float = _num(0.995, UNIT_OPEN)
     policy_update_delay: int = _num(1, POSITIVE)  # TD3: actor and targets every this many updates
-    adam_eps: float = _num(1e-8, POSITIVE)
+    adam_eps: float = _num(1e-8, FINITE_POSITIVE)
     fused: bool = True
 
 
@@ -168,6 +185,37 @@ def _walk(schema: type, node: Any, prefix: str) -> None:
             raise ConfigError(f"Config key '{key}' must be {check['rule']}, got {value!r}.")
 
 
+def _check_threads(threads: int) -> None:
+    cpus = os.cpu_count() or 1
+    if threads > cpus:
+        raise ConfigError(
+            f"Config key 'threads' must be at most the {cpus} CPUs of this machine "
+            f"(os.cpu_count()), got {threads}."
+        )
+
+
+def _check_group_rates(node: DictConfig, group: str) -> None:
+    """A group's learning rates (its ``*_lr`` keys, e.g. SAC's ``algo.alpha_lr``)."""
+    rule, ok = FINITE_POSITIVE["rule"], FINITE_POSITIVE["predicate"]
+    for key, value in node.items():
+        if str(key).endswith("_lr") and isinstance(value, (int, float)) and not ok(value):
+            raise ConfigError(f"Config key '{group}.{key}' must be {rule}, got {value!r}.")
+
+
+def _check_candidates(sampler: DictConfig, batch_size: int) -> None:
+    """This package's top-k samplers draw ``T * batch_size`` candidates per batch: at most
+    :data:`MAX_CANDIDATES`, refused here rather than at the first sample."""
+    T = sampler.get("T")
+    if not str(sampler._target_).startswith("torchrl_select.") or not isinstance(T, int):
+        return
+    if T * batch_size > MAX_CANDIDATES:
+        raise ConfigError(
+            f"Config keys 'sampler.T' ({T}) x 'optim.batch_size' ({batch_size}) = "
+            f"{T * batch_size:,} candidates per batch; at most {MAX_CANDIDATES:,} (2**24) are "
+            f"allowed: lower sampler.T or optim.batch_size."
+        )
+
+
 def validate(cfg: DictConfig) -> None:
     """Checks value ranges and cross-field rules; raises :class:`ConfigError` naming the key.
 
@@ -197,6 +245,9 @@ def validate(cfg: DictConfig) -> None:
             f"Config key 'seed' must be in [0, {MAX_SEED}] (NumPy seeds are below 2**32 and the "
             f"evaluation env uses seed + {EVAL_SEED_OFFSET}), got {cfg.seed}."
         )
+    _check_threads(cfg.threads)
+    _check_group_rates(cfg.algo, "algo")
+    _check_candidates(cfg.sampler, cfg.optim.batch_size)
     updates = int(c.frames_per_batch * cfg.optim.utd_ratio)
     if updates < 1:
         raise ConfigError(
@@ -243,3 +294,74 @@ def find_conf_dir(package: Path = _PACKAGE) -> Path:
 
 
 CONF_DIR: Path = find_conf_dir()  #: this install's config directory
+
+
+# --------------------------------------------------------------------------- memory
+
+
+def available_memory() -> int | None:
+    """Bytes this process may still allocate, or ``None`` where that is unknown.
+
+    Linux's ``MemAvailable`` (``/proc/meminfo``), lowered to the room left under a cgroup v2
+    memory limit (a container's, a Slurm job's); elsewhere the free pages ``os.sysconf`` knows.
+    """
+    room = None
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                room = int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        try:
+            room = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        except (ValueError, OSError, AttributeError):
+            return None
+    cgroup = Path("/sys/fs/cgroup")
+    try:
+        limit = (cgroup / "memory.max").read_text().strip()
+        if limit != "max":
+            left = int(limit) - int((cgroup / "memory.current").read_text())
+            room = left if room is None else min(room, left)
+    except (OSError, ValueError):
+        pass
+    return room
+
+
+def _nearest_existing(path: Path) -> Path:
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _gb(n_bytes: float) -> str:
+    return f"{n_bytes / 1e9:,.1f} GB"
+
+
+def check_buffer_fits(rb_cfg: DictConfig, transition_bytes: int) -> None:
+    """Refuses a replay buffer that cannot fit where its storage puts it.
+
+    ``lazy_tensor`` storage (and ``lazy_memmap`` without ``scratch_dir``: anonymous memory)
+    is compared with :func:`available_memory`, ``lazy_memmap`` files with the free disk space
+    under ``scratch_dir``. Both storages allocate the whole capacity at the first ``extend``.
+
+    Args:
+        rb_cfg: the ``replay_buffer`` config node.
+        transition_bytes: bytes of one stored transition (from the env's specs).
+
+    Raises:
+        ConfigError: ``replay_buffer.size`` transitions of ``transition_bytes`` exceed the room.
+    """
+    need = rb_cfg.size * transition_bytes
+    disk = " (or on disk: replay_buffer.storage=lazy_memmap replay_buffer.scratch_dir=<dir>)"
+    if rb_cfg.storage == "lazy_memmap" and rb_cfg.scratch_dir:
+        where = _nearest_existing(Path(rb_cfg.scratch_dir).expanduser().absolute())
+        room: int | None = shutil.disk_usage(where).free
+        what, disk = f"free disk space under {where} (replay_buffer.scratch_dir)", ""
+    else:
+        room, what = available_memory(), "memory available"
+    if room is None or need <= room:
+        return
+    raise ConfigError(
+        f"Config key 'replay_buffer.size' ({rb_cfg.size:,} transitions of {transition_bytes} "
+        f"bytes: {_gb(need)}) does not fit in the {_gb(room)} of {what}; allowed here: at most "
+        f"{room // transition_bytes:,}{disk}."
+    )

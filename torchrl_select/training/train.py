@@ -35,7 +35,7 @@ from torchrl.record.loggers import Logger
 from tqdm import tqdm
 
 from torchrl_select import rundir
-from torchrl_select.training.config import validate
+from torchrl_select.training.config import check_buffer_fits, validate
 from torchrl_select.training.parts import Parts, build, instantiate_groups, resolve_device
 from torchrl_select.training.records import (
     FINISHED_FILE,
@@ -78,7 +78,14 @@ def setup(cfg: DictConfig) -> tuple[Parts, torch.device]:
     np.random.seed(cfg.seed)
     device = resolve_device(cfg.device)
     builders = instantiate_groups(cfg)  # fails fast: before any env exists
-    return build(cfg, builders, device), device
+    parts = build(cfg, builders, device)
+    check_buffer_fits(cfg.replay_buffer, transition_bytes(parts))  # before the random phase
+    return parts, device
+
+
+def transition_bytes(parts: Parts) -> int:
+    """Bytes of one stored transition: the :func:`stored_keys` of the env's fake transition."""
+    return parts.env.fake_tensordict().select(*stored_keys(parts), strict=False).bytes()
 
 
 def record_key(sampler: Sampler) -> NestedKey:
@@ -160,6 +167,7 @@ def _evaluate(cfg: DictConfig, parts: Parts, progress: Progress) -> float:
     progress.evals = progress.frames // cfg.logger.eval_iter
     progress.eval_frames.append(progress.frames)
     progress.eval_returns.append(eval_return)
+    log.info("frame %s: eval return %.2f", f"{progress.frames:,}", eval_return)
     return eval_return
 
 
