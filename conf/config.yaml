@@ -11,6 +11,7 @@ defaults:
   - _self_
   - algo: ddpg          # after _self_: td3/sac set their optim defaults (conf/algo/*.yaml)
   - experiment: null
+  - override hydra/job_logging: run_log  # conf/hydra/job_logging/run_log.yaml
 
 seed: 0               # seeds torch, NumPy and the training env; the eval env gets seed + 10000
 device: auto          # device of the networks: cpu, cuda[:i], mps; auto: CUDA, else MPS, else CPU
@@ -64,7 +65,11 @@ logger:
 
 hydra:                           # the run's log name, and where run and sweep directories go
   job:
-    name: ddpg_halfcheetah       # the run's log file: <run dir>/ddpg_halfcheetah.log
+    # the run's log file: <run dir>/<algo>_<env>.log, e.g. ddpg_halfcheetah.log, td3_hopper.log
+    name: ${hydra.runtime.choices.algo}_${hydra.runtime.choices.env}
+  callbacks:
+    sweep_end:                   # a sweep ends by printing its directory and the analysis command
+      _target_: torchrl_select.training.app.SweepEnd
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:

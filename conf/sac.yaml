@@ -5,7 +5,3 @@ defaults:
   - config
   - override algo: sac
   - _self_
-
-hydra:
-  job:
-    name: sac_halfcheetah   # the run's log file: <run dir>/sac_halfcheetah.log

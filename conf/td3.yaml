@@ -5,7 +5,3 @@ defaults:
   - config
   - override algo: td3
   - _self_
-
-hydra:
-  job:
-    name: td3_halfcheetah   # the run's log file: <run dir>/td3_halfcheetah.log

@@ -116,7 +116,7 @@ def test_installed_console_scripts_train_and_analyse_from_an_empty_directory(ins
     (finished,) = (work / "outputs").glob("*/*/finished.json")
     run_dir = finished.parent
     assert json.loads(finished.read_text())["frames"] == 400
-    assert (run_dir / "ddpg_halfcheetah.log").is_file()
+    assert (run_dir / "ddpg_pendulum.log").stat().st_size > 0  # <algo>_<env>.log, not empty
     hydra_yaml = (run_dir / ".hydra" / "hydra.yaml").read_text()
     assert f"path: {conf_dir}\n" in hydra_yaml  # Hydra read the installed configs
     software = json.loads((run_dir / "run.json").read_text())["software"]

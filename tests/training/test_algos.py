@@ -189,7 +189,7 @@ def test_tiny_td3_pendulum_run_through_the_script(tmp_path):
         "_target_: torchrl_select.training.parts.td3"
         in (run_dir / ".hydra" / "config.yaml").read_text()
     )
-    assert (run_dir / "td3_halfcheetah.log").is_file()  # the job name of conf/td3.yaml
+    assert (run_dir / "td3_pendulum.log").stat().st_size > 0  # <algo>_<env>.log, not empty
     scalars = run_dir / "metrics" / "scalars"
     for name in ("eval/reward", "train/loss_actor", "train/loss_qvalue"):
         assert (scalars / f"{name}.csv").is_file(), name

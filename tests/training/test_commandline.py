@@ -14,6 +14,8 @@ from _tiny import CONF, ROOT
 from torchrl_select.training.app import config_error
 
 SCRIPT = ROOT / "examples" / "ddpg_halfcheetah.py"
+#: Seconds a subprocess may take: generous, since a loaded machine is slow, not wrong.
+TIMEOUT = 1800
 PENDULUM = ["env=pendulum", "collector.total_frames=1000", "collector.init_random_frames=200",
             "collector.frames_per_batch=200", "replay_buffer.size=2000", "optim.batch_size=32",
             "logger.eval_iter=200", "logger.eval_episodes=1", "logger.progress_bar=false",
@@ -51,6 +53,23 @@ PENDULUM = ["env=pendulum", "collector.total_frames=1000", "collector.init_rando
         (["seed=-1"], "Config key 'seed' must be in [0, 4294957295]"),
         # (TorchRL's ConfigStore, once imported, adds its own sampler options to the list.)
         (["sampler=nope"], "Could not find 'sampler/nope'. Available options in 'sampler': "),
+        (
+            ["optim.critic_lr=inf"],
+            "Config key 'optim.critic_lr' must be a finite number > 0, got inf.",
+        ),  # fmt: skip
+        (
+            ["optim.utd_ratio=1e9"],
+            "Config key 'optim.utd_ratio' must be a finite number in (0, 1000], got 1000000000.0.",
+        ),  # fmt: skip
+        (
+            ["threads=1000"],
+            f"Config key 'threads' must be at most the {os.cpu_count()} CPUs of "
+            "this machine (os.cpu_count()), got 1000.",
+        ),  # fmt: skip
+        (
+            ["sampler=topk", "sampler.T=70000", "optim.batch_size=256"],
+            "Config keys 'sampler.T' (70000) x 'optim.batch_size' (256) = 17,920,000 candidates",
+        ),
     ],
     ids=[
         "typo",
@@ -61,6 +80,10 @@ PENDULUM = ["env=pendulum", "collector.total_frames=1000", "collector.init_rando
         "device",
         "seed",
         "option",
+        "lr",
+        "utd_ratio",
+        "threads",
+        "candidates",
     ],  # fmt: skip
 )
 def test_a_bad_command_line_gets_one_message_naming_the_key(overrides, message):
@@ -84,6 +107,20 @@ def test_a_good_command_line_has_no_error():
     assert config_error(["sampler=topk", "sampler.T=2", "seed=3"], str(CONF)) is None
 
 
+def test_the_check_of_a_bad_value_imports_no_torch():
+    # A config error shows in seconds: validation runs before torch, TorchRL and MuJoCo load.
+    probe = (
+        "import sys; from torchrl_select.training.app import config_error, CONF_DIR; "
+        "print(config_error(['optim.batch_size=0'], str(CONF_DIR))); "
+        "print(sorted({'torch', 'torchrl', 'tensordict', 'mujoco', 'gymnasium'} "
+        "& set(sys.modules)))"
+    )
+    cmd = [sys.executable, "-c", probe]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.splitlines() == ["Config key 'optim.batch_size' must be > 0, got 0.", "[]"]
+
+
 def _script(args, **kwargs):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     env.pop("HYDRA_FULL_ERROR", None)
@@ -99,11 +136,12 @@ def _script(args, **kwargs):
             ["env.name=NoSuchEnv-v0"],
             "error: Config key 'env.name=NoSuchEnv-v0': Gymnasium has no such environment.",
         ),
+        (["sampler=topk", "sampler.T=70000"], "error: Config keys 'sampler.T' (70000) x 'optim."),
     ],
 )
 def test_the_script_prints_one_line_and_exits_2(tmp_path, args, message):
     proc = _script([*args, f"hydra.run.dir={tmp_path}"], cwd=tmp_path)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=TIMEOUT)
     lines = [line for line in err.splitlines() if line.strip() and "[torchrl]" not in line]
     print(err)
     assert proc.returncode == 2 and lines == [lines[0]] and lines[0].startswith(message)
@@ -115,7 +153,7 @@ def test_no_mujoco_log_file_or_deprecation_warning_in_the_working_directory(tmp_
                     "logger.eval_episodes=1", "logger.eval_iter=1000", "checkpoint_every=0",
                     "logger.progress_bar=false", f"hydra.run.dir={tmp_path / 'run'}"],
                    cwd=tmp_path)  # fmt: skip
-    out, err = proc.communicate(timeout=180)
+    out, err = proc.communicate(timeout=TIMEOUT)
     assert proc.returncode == 0, err[-2000:]
     assert "settotalmass" not in out + err
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
@@ -125,13 +163,29 @@ def test_no_mujoco_log_file_or_deprecation_warning_in_the_working_directory(tmp_
 def test_a_stopped_run_says_where_it_stopped_and_how_to_resume(tmp_path):
     run_dir = tmp_path / "run"
     proc = _script([*PENDULUM, "checkpoint_every=200", f"hydra.run.dir={run_dir}"], cwd=tmp_path)
-    deadline = time.monotonic() + 180
+    deadline = time.monotonic() + TIMEOUT
     while not list((run_dir / "checkpoints").glob("checkpoint-*")):
         assert proc.poll() is None and time.monotonic() < deadline
         time.sleep(0.05)
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=TIMEOUT)
     print(err[-500:])
     assert proc.returncode == 128 + signal.SIGTERM
     assert "Stopped by SIGTERM at frame " in err and "; checkpoint " in err
     assert f"resume={run_dir}" in err
+
+
+@pytest.mark.slow
+def test_a_buffer_too_large_for_memory_stops_the_run_before_it_collects(tmp_path):
+    run_dir = tmp_path / "run"
+    proc = _script([*PENDULUM, "replay_buffer.size=1000000000000", f"hydra.run.dir={run_dir}"],
+                   cwd=tmp_path)  # fmt: skip
+    out, err = proc.communicate(timeout=TIMEOUT)
+    lines = [line for line in err.splitlines() if line.strip() and "[torchrl]" not in line]
+    print(out, err)
+    assert proc.returncode == 2 and len(lines) == 1
+    assert lines[0].startswith("error: Config key 'replay_buffer.size' (1,000,000,000,000 ")
+    assert out.startswith(f"run directory: {run_dir}\n")
+    assert not (run_dir / "attempts.jsonl").exists()  # no attempt started: nothing collected
+    log = (run_dir / "ddpg_pendulum.log").read_text()
+    assert "[ERROR] - error: Config key 'replay_buffer.size'" in log

@@ -185,6 +185,10 @@ def test_joblib_seed_study_sweep_then_analysis(tmp_path, capsys):
     out = _run("ddpg_halfcheetah.py", args, tmp_path)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "Joblib.Parallel(n_jobs=2" in out.stdout + out.stderr
+    assert out.stdout.splitlines()[-2:] == [  # it ends saying where it is and what to run
+        f"sweep directory: {sweep}",
+        f"analyse it with: python -m torchrl_select.analysis sweep {sweep}",
+    ]
     for job in ("0", "1"):
         assert (sweep / job / "finished.json").is_file(), job
         assert (sweep / job / ".hydra" / "config.yaml").is_file(), job

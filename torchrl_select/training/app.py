@@ -13,19 +13,26 @@ directory (:data:`~torchrl_select.training.config.CONF_DIR`); ``--config-name`` 
 Before Hydra starts, :func:`check_command_line` composes the command line's overrides and
 turns a config that cannot run into one line on stderr and exit status 2 (Hydra reports a
 composition error with advice that does not fit a schema, and a value error as a traceback).
+It validates the values before torch, TorchRL and MuJoCo are imported (this module imports
+them only inside the job), so such an error comes in seconds.
 Hydra then writes the run directory (``outputs/<date>/<time>``; ``hydra.job.chdir`` stays off,
-so relative paths on the command line mean what they say).
+so relative paths on the command line mean what they say) and its log, ``<algo>_<env>.log``
+(``conf/hydra/job_logging/run_log.yaml``): the lines the run prints, TorchRL's, and a
+failure's traceback. A sweep ends with its directory and the analysis command (:class:`SweepEnd`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import json
+import logging
 import os
 import re
+import shlex
 import signal
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -33,15 +40,16 @@ import hydra
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import HydraException
+from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from torchrl_select import rundir
-from torchrl_select.training.config import CONF_DIR, PRIMARY_CONFIGS, ConfigError
+from torchrl_select.training.config import AUTO_RESUME, CONF_DIR, PRIMARY_CONFIGS, ConfigError
 from torchrl_select.training.slurm import end_stopped_job, under_submitit
-from torchrl_select.training.train import train
 
 __all__ = [
+    "SweepEnd",
     "check_command_line",
     "config_error",
     "entry_point",
@@ -52,6 +60,11 @@ __all__ = [
 ]
 
 CONSOLE_SCRIPT = "torchrl-select-train"
+ANALYSIS_COMMAND = "python -m torchrl_select.analysis sweep"
+# Named, not __name__ (``__main__`` under ``python -m``): conf/hydra/job_logging/run_log.yaml
+# sends "torchrl_select" to stdout and the run's log file, "torchrl_select.run_log" to the file.
+log = logging.getLogger("torchrl_select.training.app")
+run_log = logging.getLogger("torchrl_select.run_log")
 
 
 def _launch_command() -> str:
@@ -87,26 +100,75 @@ def run_summary(run_dir: str | Path, progress: Any, log_name: str) -> str:
     return f"finished: {progress.frames:,} frames{last}\n{found}".rstrip()
 
 
+@contextlib.contextmanager
+def _run_logging() -> Iterator[None]:
+    """The run's lines above the progress bar (tqdm's redirect), and TorchRL's own log lines
+    in the run's log file too: TorchRL's logger propagates to no handler Hydra configures."""
+    from tqdm.contrib.logging import logging_redirect_tqdm
+
+    ours, torchrl = logging.getLogger("torchrl_select"), logging.getLogger("torchrl")
+    files = [h for h in ours.handlers if isinstance(h, logging.FileHandler)]
+    for handler in files:
+        torchrl.addHandler(handler)
+    try:
+        with logging_redirect_tqdm(loggers=[ours]):
+            yield
+    finally:
+        for handler in files:  # the next job of a sweep in this process has its own file
+            torchrl.removeHandler(handler)
+
+
 def _train_job(cfg: DictConfig) -> None:
     """One Hydra job: train in Hydra's run directory; a config error ends it with one line."""
     run_dir = HydraConfig.get().runtime.output_dir
-    print(f"run directory: {run_dir}", flush=True)
+    log.info("run directory: %s", run_dir)
+    from torchrl_select.training.train import train  # torch: after the command-line check
+
     try:
-        progress = train(cfg, run_dir)
+        with _run_logging():
+            progress = train(cfg, run_dir)
     except ConfigError as err:  # one line, not a traceback (HYDRA_FULL_ERROR=1 shows it)
+        run_log.error("error: %s", err)
         if os.environ.get("HYDRA_FULL_ERROR") == "1" or under_submitit():
             raise  # submitit records an exception as the job's failure, not a SystemExit
         print(f"error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
+    except Exception:
+        run_log.exception("The run failed:")  # the log of a failed run says why
+        raise
     if progress.stopped_by is not None:  # checkpointed on SIGTERM, Ctrl-C or USR2
         resumed = cfg.resume not in (None, "", "auto")  # continued in the run it resumed
         where = cfg.resume if resumed else run_dir
-        print(stop_message(where, progress, _launch_command()), file=sys.stderr)
+        message = stop_message(where, progress, _launch_command())
+        run_log.warning(message)
+        print(message, file=sys.stderr)
         if under_submitit():  # return (a result for the launcher) or requeue on USR2
             end_stopped_job(progress.stopped_by, cfg.resume)
             return
         raise SystemExit(128 + signal.Signals[progress.stopped_by].value)
-    print(run_summary(run_dir, progress, f"{HydraConfig.get().job.name}.log"), flush=True)
+    log.info(run_summary(run_dir, progress, f"{HydraConfig.get().job.name}.log"))
+
+
+class SweepEnd(Callback):
+    """Hydra callback (``hydra.callbacks`` in conf/config.yaml): a multirun ends by printing
+    its sweep directory and the command that analyses it."""
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        print(sweep_end_message(config.hydra.sweep.dir), flush=True)
+
+
+def sweep_end_message(sweep_dir: str | Path) -> str:
+    """What a finished sweep prints: where it is, and how to analyse it.
+
+    Examples:
+        >>> print(sweep_end_message("multirun/2026-12-21/10-00-00"))
+        sweep directory: multirun/2026-12-21/10-00-00
+        analyse it with: python -m torchrl_select.analysis sweep multirun/2026-12-21/10-00-00
+    """
+    return (
+        f"sweep directory: {sweep_dir}\n"
+        f"analyse it with: {ANALYSIS_COMMAND} {shlex.quote(str(sweep_dir))}"
+    )
 
 
 def resume_in_place(args: Sequence[str]) -> list[str]:
@@ -114,7 +176,9 @@ def resume_in_place(args: Sequence[str]) -> list[str]:
     and Hydra's ``.hydra/`` output off there.
 
     So a resume leaves no stray ``outputs/<date>/<time>`` directory, its log goes to the run's
-    own log file, and the run's ``.hydra/`` (what it was launched with) stays as it was.
+    own log file (``hydra.job.name`` set to the name of the run's one ``*.log``, whatever the
+    resume's command line chose), and the run's ``.hydra/`` (what it was launched with) stays
+    as it was.
     ``resume=auto``, sweeps and a ``hydra.run.dir`` of the user's are left as they are.
 
     Examples:
@@ -128,7 +192,18 @@ def resume_in_place(args: Sequence[str]) -> list[str]:
     own = any(a.startswith(("hydra.run.dir=", "hydra.output_subdir=")) for a in args)
     if not values or values[-1] in ("", "auto", "null") or own or set(args) & {"-m", "--multirun"}:
         return args
-    return [*args, f"hydra.run.dir={values[-1]}", "hydra.output_subdir=null"]
+    named = any(a.startswith("hydra.job.name=") for a in args)
+    log_name = [] if named else _log_name_of(values[-1])
+    return [*args, f"hydra.run.dir={values[-1]}", "hydra.output_subdir=null", *log_name]
+
+
+_LOG_NAME = re.compile(r"[A-Za-z0-9_.-]+")
+
+
+def _log_name_of(run_dir: str) -> list[str]:
+    """``hydra.job.name=<stem>`` of the run directory's one ``*.log`` file, else nothing."""
+    logs = [p.stem for p in Path(run_dir).glob("*.log") if _LOG_NAME.fullmatch(p.stem)]
+    return [f"hydra.job.name={logs[0]}"] if len(logs) == 1 else []
 
 
 def entry_point(config_name: str = "config") -> Callable[[], None]:
@@ -231,8 +306,6 @@ def config_error(
         config_name: the primary config (``--config-name``). Defaults to ``"config"``.
     """
     from torchrl_select.training.config import validate
-    from torchrl_select.training.parts import instantiate_groups, resolve_device
-    from torchrl_select.training.resume import AUTO_RESUME
 
     with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
         try:
@@ -245,7 +318,9 @@ def config_error(
     if cfg.get("resume") not in (None, "", AUTO_RESUME):
         return None  # resume=<run dir>: the saved config governs, checked when it is read
     try:
-        validate(cfg)
+        validate(cfg)  # before torch is imported: most errors show in a second
+        from torchrl_select.training.parts import instantiate_groups, resolve_device
+
         resolve_device(cfg.device)
         instantiate_groups(cfg)  # the samplers' and builders' own argument checks
     except ConfigError as err:
