@@ -7,13 +7,10 @@ actor and learned temperature, and a tiny Pendulum run through examples/td3_half
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import pytest
 import torch
-from _tiny import ROOT, TINY_PENDULUM, compose
+from _tiny import ROOT, TINY_PENDULUM, compose, run_forked
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import ProbabilisticActor
@@ -177,10 +174,8 @@ def test_no_exploration_returns_the_action_unchanged():
 @pytest.mark.slow
 def test_tiny_td3_pendulum_run_through_the_script(tmp_path):
     run_dir = tmp_path / "run"
-    cmd = [sys.executable, str(ROOT / "examples" / "td3_halfcheetah.py"), *TINY_PENDULUM]
-    cmd.append(f"hydra.run.dir={run_dir}")
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
+    script = ROOT / "examples" / "td3_halfcheetah.py"  # a real subprocess: test_entry_points.py
+    out = run_forked(script, [*TINY_PENDULUM, f"hydra.run.dir={run_dir}"], cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-3000:]
     hydra_yaml = (run_dir / ".hydra" / "hydra.yaml").read_text()
     assert "config_name: td3\n" in hydra_yaml  # conf/td3.yaml, not an argv edit

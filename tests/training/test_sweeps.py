@@ -8,7 +8,6 @@ Slurm.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -16,7 +15,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from _tiny import CONF, ROOT, TINY_PENDULUM, compose
+from _tiny import CONF, ENV, ROOT, TINY_PENDULUM, compose, run_forked
 from hydra.errors import ConfigCompositionException
 
 import torchrl_select.training  # noqa: F401  (registers the config schema)
@@ -28,10 +27,14 @@ ARMS = ["uniform", "topk2", "topk3", "interval2", "interval3"]
 LAUNCHERS = sorted(p.stem for p in (CONF / "hydra" / "launcher").glob("*.yaml"))
 
 
-def _run(script: str, args: list[str], cwd: Path, timeout: int = 300):
+def _run(script: str, args: list[str], cwd: Path, timeout: int = 300, *, fork: bool = True):
+    """The example ``script`` with ``args`` in ``cwd``: in a fork of this process (see
+    :func:`run_forked`), or with ``fork=False`` a real subprocess, as for the launcher sweeps
+    (their workers outlive a forked child's exit; and the SAC script runs for real only here)."""
+    if fork:
+        return run_forked(EXAMPLES / script, args, cwd=cwd, timeout=timeout)
     cmd = [sys.executable, str(EXAMPLES / script), *args]
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    return subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(cmd, cwd=cwd, env=ENV, capture_output=True, text=True, timeout=timeout)
 
 
 def _table(sweep: Path) -> list[dict]:
@@ -166,10 +169,8 @@ def test_local_parallel_preset_runs_two_single_thread_jobs():
     assert cfg.threads == 1  # 2 jobs x 1 torch thread on a 2-core machine
 
 
-def test_slurm_preset_composes_with_the_keys_a_user_edits(tmp_path):
-    out = _run("ddpg_halfcheetah.py", ["hydra/launcher=slurm", "--cfg", "hydra"], tmp_path)
-    assert out.returncode == 0, out.stderr[-2000:]
-    launcher = yaml.safe_load(out.stdout)["hydra"]["launcher"]
+def test_slurm_preset_composes_with_the_keys_a_user_edits():
+    launcher = compose(["hydra/launcher=slurm"], hydra=True).hydra.launcher
     assert launcher["_target_"].endswith("SlurmLauncher")
     for key in ("partition", "account", "qos", "timeout_min", "cpus_per_task", "mem_gb", "setup"):
         assert key in launcher, key
@@ -182,7 +183,7 @@ def test_joblib_seed_study_sweep_then_analysis(tmp_path, capsys):
     sweep = tmp_path / "multirun"
     args = ["-m", "experiment=seed_study", "hydra/launcher=local_parallel"]
     args += ["sampler=uniform,topk2", "seed=0", *TINY_PENDULUM, f"hydra.sweep.dir={sweep}"]
-    out = _run("ddpg_halfcheetah.py", args, tmp_path)
+    out = _run("ddpg_halfcheetah.py", args, tmp_path, fork=False)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "Joblib.Parallel(n_jobs=2" in out.stdout + out.stderr
     assert out.stdout.splitlines()[-2:] == [  # it ends saying where it is and what to run
@@ -215,7 +216,7 @@ def test_submitit_local_sac_sweep_then_analysis(tmp_path, capsys):
         *TINY_PENDULUM,
         f"hydra.sweep.dir={sweep}",
     ]
-    out = _run("sac_halfcheetah.py", args, tmp_path)
+    out = _run("sac_halfcheetah.py", args, tmp_path, fork=False)
     assert out.returncode == 0, out.stderr[-3000:]
     assert (sweep / ".submitit").is_dir()
     for job in ("0", "1"):

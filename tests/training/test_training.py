@@ -1,4 +1,4 @@
-"""Training tests: tiny Pendulum runs through the real script (one per sampler and per
+"""Training tests: tiny Pendulum runs through the real script (one per sampler family and per
 exploration option), the run-directory contract, and the learner's TorchRL parts.
 """
 
@@ -6,24 +6,23 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import torch
-from _tiny import CONF, ROOT, TINY_PENDULUM, compose
+from _tiny import CONF, ROOT, TINY_PENDULUM, compose, run_forked
 
 import torchrl_select.training as training
 from torchrl_select.training.parts import PaperCritic
 from torchrl_select.training.records import BatchRewardWriter
 
 SCRIPT = ROOT / "examples" / "ddpg_halfcheetah.py"
-SAMPLERS = sorted(p.stem for p in (CONF / "sampler").glob("*.yaml"))
+# One run per sampler family: the presets that only set T (topk2, interval3, ...) compose and
+# sample in tests/samplers/test_sampler_configs.py and are named in tests/training/test_rundir.py.
+SAMPLERS = sorted({p.stem.rstrip("0123456789") for p in (CONF / "sampler").glob("*.yaml")})
 EXPLORATIONS = sorted(p.stem for p in (CONF / "exploration").glob("*.yaml"))
 NETWORKS = sorted(p.stem for p in (CONF / "network").glob("*.yaml"))
-# Every sampler and every exploration option at least once, in as few runs as that takes.
+# Every sampler family, exploration and network option at least once, in as few runs as that takes.
 RUNS = [
     (SAMPLERS[i % len(SAMPLERS)], EXPLORATIONS[i % len(EXPLORATIONS)], NETWORKS[i % len(NETWORKS)])
     for i in range(max(len(SAMPLERS), len(EXPLORATIONS)))
@@ -47,17 +46,8 @@ def _distance(a, b) -> float:
 @pytest.mark.parametrize(("sampler", "exploration", "network"), RUNS)
 def test_tiny_pendulum_run_through_the_script(tmp_path, sampler, exploration, network):
     run_dir = tmp_path / "run"
-    cmd = [
-        sys.executable,
-        str(SCRIPT),
-        f"sampler={sampler}",
-        f"exploration={exploration}",
-        f"network={network}",
-        *TINY,
-        f"hydra.run.dir={run_dir}",
-    ]
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
+    args = [f"sampler={sampler}", f"exploration={exploration}", f"network={network}", *TINY]
+    out = run_forked(SCRIPT, [*args, f"hydra.run.dir={run_dir}"], cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-3000:]
 
     for name in ("config.yaml", "hydra.yaml", "overrides.yaml"):
@@ -81,27 +71,34 @@ def test_tiny_pendulum_run_through_the_script(tmp_path, sampler, exploration, ne
     assert finished["wall_time_s"] > 0
 
 
+@pytest.fixture(scope="module")
+def interval_run(tmp_path_factory):
+    """An interval run of 2 selected + 1 uniform batches per cycle, with ``logger.backend=none``:
+    its directory and :class:`Progress`."""
+    run_dir = tmp_path_factory.mktemp("interval")
+    cycle = ["sampler.selected_batches=2", "sampler.uniform_batches=1", "sampler.T=8"]
+    cfg = compose([*TINY, "sampler=interval", *cycle, "logger.backend=none", "logger.plot=false"])
+    return run_dir, training.train(cfg, run_dir)
+
+
 @pytest.mark.slow
-def test_backend_none_still_writes_batch_rewards_and_marker(tmp_path):
-    cfg = compose([*TINY, "logger.backend=none", "logger.plot=false"])
-    progress = training.train(cfg, tmp_path)
+def test_backend_none_still_writes_batch_rewards_and_marker(interval_run):
+    run_dir, progress = interval_run
     assert progress.frames == 400 and progress.updates == 300
-    assert not (tmp_path / "metrics").exists()
-    assert (tmp_path / "batch_rewards.csv").is_file()
-    assert (tmp_path / "finished.json").is_file()
+    assert not (run_dir / "metrics").exists()
+    assert (run_dir / "batch_rewards.csv").is_file()
+    assert (run_dir / "finished.json").is_file()
     assert progress.updates_per_s > 0 and progress.timings.split["update"] > 0
 
 
 @pytest.mark.slow
-def test_interval_run_records_a_whole_cycle_of_batches(tmp_path):
-    cycle = ["sampler.selected_batches=2", "sampler.uniform_batches=1", "sampler.T=8"]
-    cfg = compose([*TINY, "sampler=interval", *cycle, "logger.backend=none", "logger.plot=false"])
-    training.train(cfg, tmp_path)
-    with (tmp_path / "batch_rewards.csv").open() as f:
+def test_interval_run_records_a_whole_cycle_of_batches(interval_run):
+    run_dir, _ = interval_run
+    with (run_dir / "batch_rewards.csv").open() as f:
         rows = [[float(v) for v in row] for row in list(csv.reader(f))[1:]]
     assert [int(r[0]) for r in rows] == [200] * 3 + [400] * 3
     # Launched without Hydra, the arm is still named from the sampler config itself.
-    assert json.loads((tmp_path / "run.json").read_text())["run"]["arm"] == (
+    assert json.loads((run_dir / "run.json").read_text())["run"]["arm"] == (
         "interval8,selected_batches=2"
     )
     for at in (0, 3):
