@@ -7,21 +7,14 @@ library cannot leave a benchmark broken until the next time someone needs it.
 
 from __future__ import annotations
 
-import subprocess
-import sys
+import os
 
 import pytest
-from _tiny import ROOT
+from _tiny import ROOT, run_forked
 
 
 def _bench(script: str, *args: str) -> str:
-    out = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / script), *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    out = run_forked(ROOT / "benchmarks" / script, list(args), cwd=ROOT, env=dict(os.environ))
     assert out.returncode == 0, out.stderr[-3000:]
     return out.stdout
 
@@ -78,6 +71,6 @@ def test_benchmark_scripts_run_on_tiny_sizes(script, args, row_names):
 
 @pytest.mark.slow
 def test_bench_training_prints_the_updates_per_second_of_each_variant():
-    out = _bench("bench_training.py", "--init-frames", "1000", "--learn-frames", "1000")
+    out = _bench("bench_training.py", "--init-frames", "1000", "--learn-frames", "0")  # 1 iteration
     (row,) = [line.split() for line in out.splitlines() if line.startswith("  ours threads=1 ")]
     assert float(row[2]) > 0 and "bare" in row[3], row

@@ -104,19 +104,17 @@ def test_installed_console_scripts_train_and_analyse_from_an_empty_directory(ins
     assert Path(conf_dir) == Path(module).parent.parent / "conf"  # inside the installed package
     assert pkg_algo == "torchrl_select.training.parts.td3"
 
-    td3 = _run(
-        [str(installed / "torchrl-select-train"), "--config-name", "td3", "--cfg", "job"], tmp_path
-    )
-    assert "_target_: torchrl_select.training.parts.td3" in td3.stdout
-
     work = tmp_path / "empty"
     work.mkdir()
-    train = _run([str(installed / "torchrl-select-train"), *TINY_PENDULUM, "sampler=topk2"], work)
-    print(train.stdout[-1000:], train.stderr[-1000:])
+    train = [str(installed / "torchrl-select-train"), "--config-name", "td3", "sampler=topk2"]
+    out = _run([*train, *TINY_PENDULUM], work)
+    print(out.stdout[-1000:], out.stderr[-1000:])
     (finished,) = (work / "outputs").glob("*/*/finished.json")
     run_dir = finished.parent
     assert json.loads(finished.read_text())["frames"] == 400
-    assert (run_dir / "ddpg_pendulum.log").stat().st_size > 0  # <algo>_<env>.log, not empty
+    assert (run_dir / "td3_pendulum.log").stat().st_size > 0  # <algo>_<env>.log, not empty
+    config = (run_dir / ".hydra" / "config.yaml").read_text()
+    assert "_target_: torchrl_select.training.parts.td3" in config
     hydra_yaml = (run_dir / ".hydra" / "hydra.yaml").read_text()
     assert f"path: {conf_dir}\n" in hydra_yaml  # Hydra read the installed configs
     software = json.loads((run_dir / "run.json").read_text())["software"]
