@@ -39,8 +39,9 @@ def test_each_statistic_is_scipys_own_call_on_the_same_data():
         return sps.mannwhitneyu(a, b, axis=axis).statistic / (a.shape[axis] * b.shape[axis])
 
     expected = sps.bootstrap((x, y), poi, n_resamples=999, method="percentile", rng=3)
-    assert probability_of_improvement_ci(x, y, reps=999, rng=3)[1:] == pytest.approx(
-        tuple(expected.confidence_interval)
+    # resampled by position and counted, not ranked: the same numbers to the bit
+    assert probability_of_improvement_ci(x, y, reps=999, rng=3)[1:] == tuple(
+        expected.confidence_interval
     )
     test = probability_of_improvement_test(x, y)
     for side, p in (("greater", test.p_greater), ("less", test.p_less)):
@@ -52,6 +53,21 @@ def test_each_statistic_is_scipys_own_call_on_the_same_data():
     expected = sps.mannwhitneyu(tied_x, tied_y, alternative="greater", method=method).pvalue
     assert tied.p_greater == expected
     assert tied.method == "exact, 11,440 splits"
+
+
+@pytest.mark.parametrize(("n", "m", "decimals"), [(2, 3, None), (40, 30, 0), (300, 200, 1)])
+def test_poi_interval_is_the_mann_whitney_bootstrap_bit_for_bit(n, m, decimals):
+    rng = np.random.default_rng(n)
+    x, y = rng.normal(0.2, 1.0, n), rng.normal(0.0, 1.0, m)
+    if decimals is not None:  # ties within and across the arms
+        x, y = np.round(x, decimals), np.round(y, decimals)
+
+    def poi(a, b, axis):
+        return sps.mannwhitneyu(a, b, axis=axis).statistic / (a.shape[axis] * b.shape[axis])
+
+    expected = sps.bootstrap((x, y), poi, n_resamples=999, method="percentile", rng=5)
+    got = probability_of_improvement_ci(x, y, reps=999, rng=5)
+    assert got == (poi(x, y, -1), *expected.confidence_interval)
 
 
 def test_the_rank_test_names_the_monte_carlo_test_when_the_splits_are_too_many():

@@ -1,5 +1,5 @@
-"""The statistics across seeds, on ``scipy.stats`` (rliable's definitions, one task). Two seeds
-a side that separate completely give P(A > B) = 1 in every bootstrap, but rank-test p = 1/6."""
+"""Statistics across seeds on ``scipy.stats`` (rliable's definitions, one task). Two seeds a side
+that separate completely give P(A > B) = 1 in every bootstrap, but rank-test p = 1/6."""
 
 import math
 from collections.abc import Callable, Sequence
@@ -10,16 +10,15 @@ from scipy import stats
 
 Scores = np.ndarray | Sequence[float]
 Rng = np.random.Generator | int | None
-#: Resampled values a bootstrap holds at once; above it, it runs in batches (bounded memory).
-#: Below it, as for every study so far, it runs in one batch, as it always did.
-BATCH_VALUES = 4_000_000
-#: ``n·m`` above which the rank test uses the normal approximation (exact: minutes at 300x300).
-EXACT_MAX = 2_500
+BATCH_VALUES = 4_000_000  # resampled values a bootstrap holds at once, above it in batches
+EXACT_MAX = 2_500  # n·m above which the rank test is the normal approximation
 
 
-def _batch(reps: int, *samples: np.ndarray) -> int | None:
-    per_rep = sum(np.size(x) for x in samples)
-    return None if reps * per_rep <= BATCH_VALUES else max(1, BATCH_VALUES // per_rep)
+def _bootstrap(data: tuple, statistic: Callable, reps: int, confidence: float, rng: Rng):
+    per_rep = sum(np.size(x) for x in data)
+    batch = None if reps * per_rep <= BATCH_VALUES else max(1, BATCH_VALUES // per_rep)
+    options = dict(n_resamples=reps, confidence_level=confidence, method="percentile", batch=batch)
+    return stats.bootstrap(data, statistic, rng=rng, **options).confidence_interval
 
 
 def iqm(scores: Scores, axis: int | None = None) -> np.ndarray | float:
@@ -39,15 +38,13 @@ def bootstrap_ci(
     scores: Scores, statistic: Callable = iqm, *, reps: int = 10_000, confidence: float = 0.95,
     rng: Rng = None,
 ) -> tuple:  # fmt: skip
-    """``(estimate, low, high)``: ``bootstrap(..., axis=0, method="percentile")`` over seeds of
-    ``(n_seeds,)`` scores or ``(n_seeds, n_frames)`` curves; one seed has no interval."""
+    """``(estimate, low, high)``: the percentile bootstrap over seeds of ``(n_seeds,)`` scores or
+    ``(n_seeds, n_frames)`` curves; one seed has no interval."""
     x = np.asarray(scores, dtype=float)
     estimate = statistic(x, axis=0)
     if len(x) < 2:
         return estimate, estimate, estimate
-    ci = stats.bootstrap((x,), statistic, n_resamples=reps, confidence_level=confidence,
-                         method="percentile", axis=0, rng=rng,
-                         batch=_batch(reps, x)).confidence_interval  # fmt: skip
+    ci = _bootstrap((x,), statistic, reps, confidence, rng)
     if np.ndim(estimate):
         return estimate, ci.low, ci.high
     return float(estimate), float(ci.low), float(ci.high)
@@ -61,17 +58,30 @@ def probability_of_improvement(x: Scores, y: Scores, axis: int = -1) -> np.ndarr
     return float(share) if np.ndim(share) == 0 else share
 
 
+def _counted_share(i: np.ndarray, j: np.ndarray, axis: int = -1) -> np.ndarray:
+    """:func:`probability_of_improvement` of resamples given as codes (positions among the
+    sorted pooled scores), U counted per resample: the same numbers, without sorting."""
+    n, m, k = i.shape[-1], j.shape[-1], int(max(i.max(), j.max())) + 1
+    rows, j2 = i.reshape(-1, n), j.reshape(-1, m)
+    counts = np.bincount((j2 + k * np.arange(len(j2))[:, None]).ravel(), minlength=k * len(j2))
+    counts = counts.reshape(-1, k)
+    below = counts.cumsum(axis=1) - 0.5 * counts  # B's scores below each code, ties half
+    u = np.take_along_axis(below, rows, axis=1).sum(axis=1)
+    return (u / (n * m)).reshape(i.shape[:-1])
+
+
 def probability_of_improvement_ci(
     x: Scores, y: Scores, *, reps: int = 10_000, confidence: float = 0.95, rng: Rng = None
 ) -> tuple[float, float, float]:
     """P(X > Y) with the percentile interval of bootstrapping the two arms independently."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     estimate = probability_of_improvement(x, y)
-    if min(len(x), len(y)) < 2:
+    if min(len(x), len(y)) < 2 or np.isnan(np.concatenate([x, y])).any():
         return estimate, estimate, estimate
-    ci = stats.bootstrap((x, y), probability_of_improvement, n_resamples=reps, rng=rng,
-                         confidence_level=confidence, method="percentile",
-                         batch=_batch(reps, np.asarray(x), np.asarray(y)))  # fmt: skip
-    return estimate, float(ci.confidence_interval.low), float(ci.confidence_interval.high)
+    pooled = np.unique(np.concatenate([x, y]))
+    codes = np.searchsorted(pooled, x), np.searchsorted(pooled, y)
+    ci = _bootstrap(codes, _counted_share, reps, confidence, rng)
+    return estimate, float(ci.low), float(ci.high)
 
 
 @dataclass(frozen=True)
@@ -87,8 +97,8 @@ def probability_of_improvement_test(
     x: Scores, y: Scores, *, permutations: int = 100_000, rng: Rng = None
 ) -> RankTest:
     """Mann-Whitney's test of P(X > Y) = 0.5 both ways: exact over all ``C(n + m, n)`` splits or,
-    on tied scores, ``PermutationMethod(permutations, rng)`` (Monte Carlo above that many); the
-    normal approximation with tie correction where ``n·m`` exceeds :data:`EXACT_MAX`.
+    on tied scores, ``PermutationMethod(permutations, rng)``; the normal approximation where
+    ``n·m`` exceeds :data:`EXACT_MAX`.
 
     Examples:
         >>> probability_of_improvement_test([5.0, 6.0, 7.0], [1.0, 2.0, 3.0])  # 1 split in 20
@@ -97,17 +107,17 @@ def probability_of_improvement_test(
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if x.ndim != 1 or y.ndim != 1 or min(x.size, y.size) < 2:
         raise ValueError(f"x and y need 2 or more scores each, got shapes {x.shape}, {y.shape}.")
-    if x.size * y.size > EXACT_MAX:
-        p = [stats.mannwhitneyu(x, y, alternative=side, method="asymptotic").pvalue
-             for side in ("greater", "less")]  # fmt: skip
-        return RankTest(float(p[0]), float(p[1]), f"normal approximation, {x.size}x{y.size}")
     splits = math.comb(x.size + y.size, x.size)
     tied = np.unique(np.concatenate([x, y])).size < x.size + y.size
     method = stats.PermutationMethod(n_resamples=permutations, rng=rng) if tied else "exact"
+    if x.size * y.size > EXACT_MAX:
+        method, label = "asymptotic", f"normal approximation, {x.size}x{y.size}"
+    elif not tied or splits <= permutations:
+        label = f"exact, {splits:,} splits"
+    else:
+        label = f"Monte Carlo, {permutations:,} permutations"
     p = [stats.mannwhitneyu(x, y, alternative=side, method=method).pvalue
          for side in ("greater", "less")]  # fmt: skip
-    exact = not tied or splits <= permutations
-    label = f"exact, {splits:,} splits" if exact else f"Monte Carlo, {permutations:,} permutations"
     return RankTest(float(p[0]), float(p[1]), label)
 
 
