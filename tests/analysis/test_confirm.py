@@ -25,7 +25,6 @@ from torchrl_select.analysis.confirm import (
     Design,
     compare,
     confirmatory_section,
-    rank_test,
     simulate_design,
 )
 from torchrl_select.analysis.results import write_results
@@ -108,6 +107,11 @@ def test_stage_counts_seeds_finished_in_both_arms_in_run_order():
 
 
 # --------------------------------------------------------------------------- the test
+
+
+def rank_test(a, b):
+    """The pre-registered one-sided rank test's p, as :func:`compare` reports it."""
+    return compare(a, b, reps=10).rank_p
 
 
 def test_rank_test_is_scipys_exact_test_and_a_permutation_test_on_ties():

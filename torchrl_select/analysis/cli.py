@@ -1,6 +1,6 @@
 """``python -m torchrl_select.analysis {sweep,export,results,migrate}``; the old spellings
-(``... DIR``, ``python -m torchrl_select.analysis.export`` and ``.results``) still work. The
-commands' modules import :mod:`.command`, never this one: imports run one way."""
+(``... DIR``, ``python -m torchrl_select.analysis.export`` and ``.results``) still work. Command
+modules import :mod:`.command`, never this one: imports run one way."""
 
 import argparse
 import os
@@ -36,10 +36,6 @@ def _sweep(args: argparse.Namespace) -> list[str]:
     return [f"{done}; wrote {summary}", *(f"  skipped {s.path}: {s.reason}" for s in skipped)]
 
 
-def _migrate_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("runs_dir", help="a directory of runs, e.g. docs")
-
-
 def _migrate(args: argparse.Namespace) -> list[str]:
     written = migrate(args.runs_dir)
     return [f"wrote {len(written)} run.json file(s)", *(f"  {path}" for path in written)]
@@ -50,7 +46,11 @@ COMMANDS = {
     "sweep": ("analyse a Hydra sweep, or any tree of runs", _sweep_arguments, _sweep),
     "export": (export.HELP, export.add_arguments, export.command),
     "results": (results.HELP, results.add_arguments, results.command),
-    "migrate": ("write run.json where a run has none", _migrate_arguments, _migrate),
+    "migrate": (
+        "write run.json where a run has none",
+        lambda p: p.add_argument("runs_dir", help="a directory of runs, e.g. docs"),
+        _migrate,
+    ),  # fmt: skip
 }
 
 

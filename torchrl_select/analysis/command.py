@@ -1,6 +1,5 @@
-"""What every command line of the analysis shares (:func:`run`). It imports no command, so a
-command module can be run by itself (``python -m torchrl_select.analysis.export``) without a
-circle through :mod:`.cli`, which only assembles the commands."""
+"""What every command line of the analysis shares. It imports no command, so a command module
+runs by itself (``python -m torchrl_select.analysis.export``) with no circle through :mod:`.cli`."""
 
 import argparse
 import sys

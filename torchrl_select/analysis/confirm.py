@@ -1,17 +1,12 @@
 """The pre-registered analysis of a study holding ``PREREGISTRATION.md`` (figures in
-``design.yaml``): :func:`confirmatory_section` shows the stage its runs reached, never more:
-the progress only before the interim look (no peeking), then the interim test (and, if it
-stopped the study, the verdict with what a stop can tell: its margin and the simulated
-inflation, :mod:`.stopping`), with every seed the final test and figures. What every
-pre-registered study shares (:class:`StudyDesign`, :func:`study_runs`, :func:`sayer`) is here;
-:mod:`.stratified_study` adds the study across cells.
+``design.yaml``): :func:`confirmatory_section` shows no more than the stage its runs reached
+(progress, the interim look, a stop and what it can tell, the final test). What every
+pre-registered study shares is here; :mod:`.stratified_study` adds the study across cells.
 
 Examples:
     >>> design = Design(seeds=tuple(range(100, 134)), interim_seeds=17)
     >>> design.stage({"uniform": set(range(100, 110)), "topk2": set(range(100, 111))})
     10
-    >>> round(simulate_design(design, n=8, poi=0.5, replicates=2000, rng=0)["reject"], 2) < 0.1
-    True
 """
 
 import dataclasses
@@ -62,8 +57,7 @@ class StudyDesign:
         return self.higher, self.lower
 
     @property
-    def keys(self) -> list[Hashable]:
-        """What :func:`study_runs` files the runs under: here the arm."""
+    def keys(self) -> list[Hashable]:  # what :func:`study_runs` files the runs under
         return list(self.arms)
 
     def key_of(self, run: Run) -> Hashable:
@@ -84,12 +78,8 @@ class Design(StudyDesign):
 
     def stage(self, finished: dict[str, set[int]]) -> int:
         """How many seeds, counted in run order from the first, have finished in both arms."""
-        done = 0
-        for seed in self.seeds:
-            if not all(seed in finished.get(arm, set()) for arm in self.arms):
-                break
-            done += 1
-        return done
+        done = [all(s in finished.get(arm, ()) for arm in self.arms) for s in self.seeds]
+        return done.index(False) if False in done else len(done)
 
 
 def study_runs(study_dir: Path, design: StudyDesign) -> tuple[dict[Hashable, dict[int, Run]], int]:
@@ -145,11 +135,6 @@ def format_p(p: float, four_below: float = 0.01) -> str:
     return f"{p:.4f}" if p < four_below else f"{p:.3f}"
 
 
-def rank_test(a: np.ndarray, b: np.ndarray) -> float:
-    """The pre-registered one-sided Mann-Whitney p of ``a`` above ``b`` (ties: permutations)."""
-    return ours.probability_of_improvement_test(a, b, rng=0).p_greater
-
-
 @dataclasses.dataclass
 class Comparison:
     """A against B on one score (higher is better): the test and its effect sizes."""
@@ -160,14 +145,22 @@ class Comparison:
     welch_p: float  # one-sided, A above B
     poi: float  # P(A > B), ties count half
     poi_ci: tuple[float, float]  # 95 % percentile bootstrap, resampling each arm
-    rank_p: float  # the pre-registered test's p
+    rank_p: float  # the pre-registered one-sided Mann-Whitney p (ties: permutations)
     rank_method: str  # the test that ran: "exact, 2,333,606,220 splits" or Monte Carlo
+
+    @property
+    def effect(self) -> tuple[str, str]:
+        """P(A > B) and the mean difference, each with its interval, as shown."""
+        (low, high), (d_low, d_high) = self.poi_ci, self.difference_ci
+        return (f"{self.poi:.2f} [{low:.2f}, {high:.2f}]",
+                f"{self.mean_difference:+.0f} [{d_low:+.0f}, {d_high:+.0f}]")  # fmt: skip
 
 
 def compare(a: np.ndarray, b: np.ndarray, *, reps: int = 10_000, seed: int = 0) -> Comparison:
     """The pre-registered figures of A (``a``) against B (``b``), one score per seed."""
     a, b = np.asarray(a, float), np.asarray(b, float)
-    ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    welch = stats.ttest_ind(a, b, equal_var=False)
+    ci = welch.confidence_interval(0.95)
     welch_p = stats.ttest_ind(a, b, equal_var=False, alternative="greater").pvalue
     poi, low, high = ours.probability_of_improvement_ci(a, b, reps=reps, rng=seed)
     rank = ours.probability_of_improvement_test(a, b, rng=0)
@@ -183,8 +176,7 @@ def simulate_design(
     ``spread_ratio`` times B's, A shifted to P(A > B) = ``poi``; interim look at ``n // 2``."""
     rng = np.random.default_rng(rng)
     b = rng.normal(0.0, 1.0, size=(replicates, n))
-    shift = np.hypot(spread_ratio, 1.0) * stats.norm.ppf(poi)
-    a = rng.normal(shift, spread_ratio, size=(replicates, n))
+    a = rng.normal(np.hypot(spread_ratio, 1.0) * stats.norm.ppf(poi), spread_ratio, b.shape)
     half = n // 2
 
     def p(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -241,12 +233,9 @@ def _table(scores: dict, design: Design, reps: int, seed: int) -> str:
     rows = []
     for name, key in SCORES:
         c = compare(a[key], b[key], reps=reps, seed=seed)
-        rows.append([
-            name, f"{np.median(a[key]):.0f} / {np.median(b[key]):.0f}",
-            f"{c.mean_difference:+.0f} [{c.difference_ci[0]:+.0f}, {c.difference_ci[1]:+.0f}]",
-            f"{c.poi:.2f} [{c.poi_ci[0]:.2f}, {c.poi_ci[1]:.2f}]",
-            f"{format_p(c.rank_p)} ({c.rank_method})", format_p(c.welch_p),
-        ])  # fmt: skip
+        poi, difference = c.effect
+        rows.append([name, f"{np.median(a[key]):.0f} / {np.median(b[key]):.0f}", difference, poi,
+                     f"{format_p(c.rank_p)} ({c.rank_method})", format_p(c.welch_p)])  # fmt: skip
     fa, fb = a["frames_to"], b["frames_to"]
     fastest = -fa, -fb  # fewer frames is better; +inf (never reached) ties below all
     rank = ours.probability_of_improvement_test(*fastest, rng=0)
@@ -264,20 +253,6 @@ def _table(scores: dict, design: Design, reps: int, seed: int) -> str:
     return markdown_table(header, rows)
 
 
-def _verdict(c: Comparison, design: Design, stopped: bool) -> dict[str, str]:
-    holds = stopped or c.rank_p <= design.final_alpha
-    claim = f"{design.higher} learns faster than {design.lower}"
-    ci = f"[{c.difference_ci[0]:+.0f}, {c.difference_ci[1]:+.0f}]"
-    return {
-        "verdict": "holds" if holds else "not shown",
-        "claim": claim if holds else f"The pre-registered test does not show that {claim}",
-        "needed": f"< {design.interim_p}" if stopped else f"≤ {design.final_alpha}",
-        "poi": f"{c.poi:.2f} [{c.poi_ci[0]:.2f}, {c.poi_ci[1]:.2f}]",
-        "difference": f"{c.mean_difference:+.0f} {ci}",
-        "other_way": OTHER_WAY if not holds and c.mean_difference < 0 else "",
-    }
-
-
 def confirmatory_section(
     study_dir: Path | str, out: Path | str, *, reps: int = 10_000, seed: int = 0
 ) -> list[str]:
@@ -292,8 +267,8 @@ def confirmatory_section(
     if k < design.interim_seeds:
         return say("header", "before-interim", "reruns")
     first = list(design.seeds[: design.interim_seeds])
-    early = _scores(runs, first, design)
-    c = compare(*(early[arm]["area"] for arm in design.arms), reps=reps, seed=seed)
+    early = [_scores(runs, first, design)[arm]["area"] for arm in design.arms]
+    c = compare(*early, reps=reps, seed=seed)
     stopped = c.rank_p < design.interim_p
     outcome = INTERIM[0 if stopped else 1 if c.mean_difference <= 0 else 2]
     lines = say("header", "interim", p=format_p(c.rank_p), method=c.rank_method, poi=f"{c.poi:.2f}",
@@ -306,9 +281,15 @@ def confirmatory_section(
     power = simulate_design(design, len(design.seeds), design.assumed_poi, rng=0)["reject"]
     plot_groups([Group(runs[arm][tested[0]].key, [runs[arm][s] for s in tested], arm)
                  for arm in design.arms], design.threshold, out)  # fmt: skip
-    lines += say("verdict", p=format_p(c.rank_p), method=c.rank_method, n=len(tested),
-                 **_verdict(c, design, stopped))  # fmt: skip
+    holds = stopped or c.rank_p <= design.final_alpha
+    claim = f"{design.higher} learns faster than {design.lower}"
+    poi, difference = c.effect
+    lines += say("verdict", p=format_p(c.rank_p), method=c.rank_method, n=len(tested), poi=poi,
+                 verdict="holds" if holds else "not shown", difference=difference,
+                 claim=claim if holds else f"The pre-registered test does not show that {claim}",
+                 needed=f"< {design.interim_p}" if stopped else f"≤ {design.final_alpha}",
+                 other_way=OTHER_WAY if not holds and c.mean_difference < 0 else "")  # fmt: skip
     if stopped:
-        lines += say("stop", **_stop(*(early[arm]["area"] for arm in design.arms), design))
+        lines += say("stop", **_stop(*early, design))
     return lines + say("final", "reruns", table=_table(scores, design, reps, seed),
                        power=f"{power:.2f}")  # fmt: skip

@@ -47,13 +47,11 @@ HELP = "copy the small files of finished runs"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The ``export`` command's arguments."""
     parser.add_argument("source", help="a Hydra sweep directory")
     parser.add_argument("target", help="where the small files go (e.g. docs/runs/<study>)")
 
 
 def command(args: argparse.Namespace) -> list[str]:
-    """Runs ``export``; returns the lines to print."""
     copied, unfinished = export_runs(args.source, args.target)
     left_out = (f"  not finished, left out: {run}" for run in unfinished)
     return [f"copied {len(copied)} finished run(s) to {args.target}", *left_out]

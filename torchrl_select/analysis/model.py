@@ -61,10 +61,8 @@ def count_skipped(skipped: list[SkippedRun]) -> str:
         >>> count_skipped([SkippedRun(Path("a"), "no finished.json", "unfinished")] * 2)
         '2 skipped (2 unfinished)'
     """
-    kinds = Counter(s.kind for s in skipped)
-    return f"{len(skipped)} skipped" + (
-        f" ({', '.join(f'{n} {k}' for k, n in kinds.items())})" if kinds else ""
-    )
+    kinds = ", ".join(f"{n} {k}" for k, n in Counter(s.kind for s in skipped).items())
+    return f"{len(skipped)} skipped" + (f" ({kinds})" if kinds else "")
 
 
 @dataclass

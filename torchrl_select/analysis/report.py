@@ -1,17 +1,15 @@
-"""Writing a sweep's analysis down (:func:`write_sweep`): ``learning_curves.png``, ``table.md``,
-``batch_reward_hist.png`` and ``summary.md`` around them. Figures are drawn on
-``matplotlib.figure.Figure``, not pyplot, so a notebook's backend is left alone.
-"""
+"""A sweep's analysis written down (:func:`write_sweep`): ``learning_curves.png``, ``table.md``,
+``batch_reward_hist.png`` and ``summary.md``. Figures are ``matplotlib.figure.Figure``s, not
+pyplot's, so a notebook's backend is left alone."""
 
 import os
 import re
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from string import Template
 
 import numpy as np
 from matplotlib import colormaps
-from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from .model import Analysis, Comparison, GroupSummary, count_skipped
@@ -68,10 +66,7 @@ def format_poi(c: Comparison | None) -> str:
 
 def markdown_table(header: list[str], rows: list[list[str]]) -> str:
     """A GitHub-markdown table; ``|`` inside cells is escaped."""
-
-    def line(cells: list[str]) -> str:
-        return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
-
+    line = lambda cells: "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"  # noqa: E731
     return "\n".join([line(header), line(["---"] * len(header)), *map(line, rows)])
 
 
@@ -121,54 +116,67 @@ def _warnings(summaries: list[GroupSummary]) -> str:
     """What a reader must know: few seeds, repeated seeds, runs of unequal budgets pooled."""
     lines = []
     for s in summaries:
+        warn, seeds = [], [r.seed for r in s.group.runs]
         if s.n_seeds < FEW_SEEDS:
-            few = f"{s.n_seeds} seed(s), fewer than {FEW_SEEDS}: its intervals are not reliable"
-            lines.append(f"Warning: group **{s.group.label}** has only {few}.")
-        seeds = [r.seed for r in s.group.runs]
+            warn.append(f"has only {s.n_seeds} seed(s), fewer than {FEW_SEEDS}: its intervals are "
+                        "not reliable")  # fmt: skip
         if repeated := sorted({str(x) for x in seeds if seeds.count(x) > 1}):
-            same = f"the same seed ({', '.join(repeated)}); they count as separate seeds above"
-            lines.append(f"Warning: group **{s.group.label}** pools runs with {same}.")
+            warn.append(f"pools runs with the same seed ({', '.join(repeated)}); they count as "
+                        "separate seeds above")  # fmt: skip
         for field in ("total_frames", "eval_episodes"):
             if len(values := sorted({str(r.info.get(field)) for r in s.group.runs})) > 1:
-                what = f"{field} ({', '.join(values)})"
-                lines.append(f"Warning: group **{s.group.label}** pools runs of different {what}.")
-    return "".join(line + "\n\n" for line in lines)
+                warn.append(f"pools runs of different {field} ({', '.join(values)})")
+        lines += [f"Warning: group **{s.group.label}** {w}.\n\n" for w in warn]
+    return "".join(lines)
 
 
 def _summary_md(analysis: Analysis, table: str, batches: list[tuple]) -> str:
-    root, summaries, skipped = analysis.root, analysis.summaries, analysis.skipped
-    opts = analysis.settings
+    root, summaries, opts = analysis.root, analysis.summaries, analysis.settings
+    where = lambda path: f"`{os.path.relpath(path, root)}`"  # noqa: E731
     groups = []
     for s in summaries:
         algorithm, env, arm = s.group.key
         groups.append(f"- **{s.group.label}** (algorithm {algorithm}, env {env}, arm {arm}):")
-        groups += [f"  - `{os.path.relpath(r.path, root)}` (seed {r.seed})" for r in s.group.runs]
+        groups += [f"  - {where(r.path)} (seed {r.seed})" for r in s.group.runs]
     if notes := [(r, n) for s in summaries for r in s.group.runs for n in r.notes]:
-        groups += ["", "Notes on used runs:", ""]
-        groups += [f"- `{os.path.relpath(r.path, root)}`: {n}" for r, n in notes]
+        groups += ["", "Notes on used runs:", "", *(f"- {where(r.path)}: {n}" for r, n in notes)]
+    rows = [[s.group.label, str(n), str(v.size), f"{v.mean():.3f}", f"{np.median(v):.3f}",
+             f"{np.percentile(v, 10):.3f}", f"{(v < SMALL_REWARD).mean():.1%}"]
+            for _, s, v, n in batches]  # fmt: skip
     return SUMMARY.substitute(
         root=root, n_runs=sum(s.n_seeds for s in summaries), n_groups=len(summaries),
-        n_skipped=count_skipped(skipped), pct=f"{opts.confidence:.0%}", seed=opts.seed,
+        n_skipped=count_skipped(analysis.skipped), pct=f"{opts.confidence:.0%}", seed=opts.seed,
         curve_reps=f"{opts.curve_reps:,}", reps=f"{opts.reps:,}", table=table,
-        warnings=_warnings(summaries),
-        batches=BATCHES + markdown_table(BATCH_HEADER, [
-            [s.group.label, str(n), str(v.size), f"{v.mean():.3f}", f"{np.median(v):.3f}",
-             f"{np.percentile(v, 10):.3f}", f"{(v < SMALL_REWARD).mean():.1%}"]
-            for _, s, v, n in batches]) + "\n\n" if batches else "",
-        groups="\n".join(groups) + "\n",
-        skipped="\n".join(f"- `{os.path.relpath(s.path, root)}`: {s.reason}" for s in skipped)
-        or "None.",
+        warnings=_warnings(summaries), groups="\n".join(groups) + "\n",
+        batches=BATCHES + markdown_table(BATCH_HEADER, rows) + "\n\n" if batches else "",
+        skipped="\n".join(f"- {where(s.path)}: {s.reason}" for s in analysis.skipped) or "None.",
     )  # fmt: skip
+
+
+def algorithms(summaries: Iterable[GroupSummary]) -> str:
+    """The algorithms of ``summaries`` for a plot's title: ``DDPG``, ``SAC, TD3``."""
+    return ", ".join(sorted({s.group.key[0].upper() for s in summaries}))
+
+
+def _plot(path: Path, panels: dict[str, list], draw: Callable, xlabel: str, ylabel: str) -> Path:
+    """A figure of one panel per ``title: items``, each drawn by ``draw(ax, items)``."""
+    fig = Figure(figsize=(6.4 * len(panels), 4.4), layout="constrained")
+    for ax, (title, items) in zip(fig.subplots(1, len(panels), squeeze=False)[0], panels.items(),
+                                  strict=True):  # fmt: skip
+        draw(ax, items)
+        ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+    fig.savefig(path, dpi=120)
+    return path
 
 
 def plot_learning_curves(
     summaries: list[GroupSummary], path: Path, confidence: float = 0.95
 ) -> Path:
     """IQM eval return and band against frames, a panel per environment, thresholds dotted."""
-    panels = list(dict.fromkeys(s.group.key[1] for s in summaries))
-    fig = Figure(figsize=(6.4 * len(panels), 4.4), layout="constrained")
-    for ax, panel in zip(fig.subplots(1, len(panels), squeeze=False)[0], panels, strict=True):
-        shown = [(i, s) for i, s in enumerate(summaries) if s.group.key[1] == panel]
+
+    def draw(ax, shown: list[tuple[int, GroupSummary]]) -> None:
         for i, s in shown:
             colour = colormaps["tab10"](i % 10)
             ax.plot(s.frames, s.curve[0], color=colour, marker="o", ms=2.5,
@@ -179,35 +187,27 @@ def plot_learning_curves(
         threshold, margin = shown[0][1].threshold, 0.25 * max(high - low, 1e-9)
         if threshold is not None and low - margin <= threshold <= high + margin:
             ax.axhline(threshold, color="0.4", ls=":", lw=1, label=f"threshold {threshold:g}")
-        title = f"{algorithms(s for _, s in shown)} on {panel}: IQM, {confidence:.0%} bootstrap CI"
-        _finish(ax, "collected frames", "eval return (IQM across seeds)", title)
-    fig.savefig(path, dpi=120)
-    return path
 
-
-def algorithms(summaries: Iterable[GroupSummary]) -> str:
-    """The algorithms of ``summaries`` for a plot's title: ``DDPG``, ``SAC, TD3``."""
-    return ", ".join(sorted({s.group.key[0].upper() for s in summaries}))
-
-
-def _finish(ax: Axes, xlabel: str, ylabel: str, title: str) -> None:
-    ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize="small")
+    panels: dict[str, list] = {}
+    for env in dict.fromkeys(s.group.key[1] for s in summaries):
+        shown = [(i, s) for i, s in enumerate(summaries) if s.group.key[1] == env]
+        title = f"{algorithms(s for _, s in shown)} on {env}: IQM, {confidence:.0%} bootstrap CI"
+        panels[title] = shown
+    return _plot(path, panels, draw, "collected frames", "eval return (IQM across seeds)")
 
 
 def _plot_batches(batches: list[tuple], path: Path, bins: int = 40) -> Path:
     """Densities of each group's batch |reward| over shared bins (the report's Fig. 6)."""
     edges = np.histogram_bin_edges(np.concatenate([v for _, _, v, _ in batches]), bins)
-    fig = Figure(figsize=(6.4, 4.4), layout="constrained")
-    ax = fig.subplots()
-    for i, s, values, n in batches:
-        label, colour = f"{s.group.label} ({n} batches)", colormaps["tab10"](i % 10)
-        ax.hist(values, edges, density=True, histtype="step", lw=1.6, color=colour, label=label)
+
+    def draw(ax, shown: list[tuple]) -> None:
+        for i, s, values, n in shown:
+            label, colour = f"{s.group.label} ({n} batches)", colormaps["tab10"](i % 10)
+            ax.hist(values, edges, density=True, histtype="step", lw=1.6, color=colour, label=label)
+
     title = f"{algorithms(b[1] for b in batches)}: batch |reward|, evaluations and seeds pooled"
-    _finish(ax, "|reward| of a sampled training transition", "density", title)
-    fig.savefig(path, dpi=120)
-    return path
+    xlabel = "|reward| of a sampled training transition"
+    return _plot(path, {title: batches}, draw, xlabel, "density")
 
 
 def write_sweep(analysis: Analysis, out: Path | str) -> dict[str, Path]:

@@ -1,4 +1,4 @@
-"""``docs/RESULTS.md``: a pre-registered study's section (:mod:`.confirm`), then every other
+"""``docs/RESULTS.md``: each pre-registered study's section (:mod:`.confirm`), then every other
 study analysed and the report's :data:`CLAIMS` tested, in the words of ``template.md``."""
 
 import argparse
@@ -9,13 +9,14 @@ import sys
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import yaml
 
 from .command import main_of
 from .confirm import PREREGISTRATION, confirmatory_section
-from .model import Analysis, Comparison, Run
+from .model import Analysis, Comparison
 from .report import format_poi, markdown_table, read_template, write_sweep
 from .runs import group_runs, load_runs
 from .stratified_study import is_stratified, stratified_section
@@ -49,8 +50,7 @@ CLAIMS = (
 )
 
 
-@dataclass(frozen=True)
-class ClaimTest:
+class ClaimTest(NamedTuple):
     """A claim tested in one context (``DDPG, HalfCheetah-v5``), with :func:`verdict`'s output."""
 
     claim: Claim
@@ -112,24 +112,21 @@ def claims_table(tests: list[ClaimTest]) -> str:
     return markdown_table(header, rows)
 
 
-def _hosts(runs: list[Run]) -> str:
-    """The CPU kinds a group ran on, with their run counts: ``AMD EPYC (17)``."""
-    cpus = Counter(r.record["machine"].get("cpu") or "not recorded" for r in runs)
-    return ", ".join(f"{cpu} ({n})" for cpu, n in sorted(cpus.items()))
-
-
 def _what_ran(studies: dict[str, tuple], out: Path) -> list[str]:
     """The runs of every study (``name: (root, groups, skipped runs)``), its host CPUs, its
     command and skipped runs, and the machines."""
     rows, lines, machines = [], [], {}
     for name, (root, groups, skipped) in studies.items():
         for g in groups:
-            walls = [r.finished.get("wall_time_s") for r in g.runs]
-            walls = [w for w in walls if isinstance(w, int | float)]
+            walls = [
+                w for r in g.runs if isinstance(w := r.finished.get("wall_time_s"), int | float)
+            ]
             seeds = ", ".join(sorted((str(r.seed) for r in g.runs), key=str))
             wall = f"{np.median(walls) / 60:.0f} min" if walls else "-"
             frames = min(int(r.frames[-1]) for r in g.runs)  # the range every seed covers
-            rows.append([name, g.label, seeds, f"{frames:,}", wall, _hosts(g.runs)])
+            cpus = Counter(r.record["machine"].get("cpu") or "not recorded" for r in g.runs)
+            hosts = ", ".join(f"{cpu} ({n})" for cpu, n in sorted(cpus.items()))
+            rows.append([name, g.label, seeds, f"{frames:,}", wall, hosts])
             for r in g.runs:  # a machine and its software, whatever code they ran
                 if r.record["machine"].get("cpu") is not None:
                     software = {**r.record["software"], "code": None}
@@ -146,10 +143,9 @@ def _what_ran(studies: dict[str, tuple], out: Path) -> list[str]:
         machine, software = json.loads(text)
         pkgs = ", ".join(f"{k} {v}" for k, v in (software["packages"] or {}).items() if v)
         where = f"{machine['cpu']} ({machine['cpu_count']} cores), {machine['platform']}"
-        n = sum(per_study.values())
-        runs = f"{n} run{'s' * (n != 1)}"
-        of = ", ".join(f"{study} {k}" for study, k in sorted(per_study.items()))
-        lines += [f"Machine of {runs}: {where}, Python {software['python']}; {pkgs} ({of}).", ""]
+        n, of = sum(per_study.values()), ", ".join(f"{k} {n}" for k, n in sorted(per_study.items()))
+        runs = f"{n} run{'s' * (n != 1)}: {where}, Python {software['python']}; {pkgs} ({of})."
+        lines += [f"Machine of {runs}", ""]
     header = ["study", "group", "seeds", "frames", "wall time per run (median)", "host CPU (runs)"]
     note = "A resumed run's wall time is its last leg's (`finished.json`)."
     return [markdown_table(header, rows), "", note, "", *lines]
@@ -166,9 +162,8 @@ def write_results(
     studies = {}
     for study in sorted(p for p in runs.iterdir() if (p / "multirun.yaml").is_file()):
         if (study / PREREGISTRATION).is_file():  # its own pre-registered analysis, only
-            pre_registered = stratified_section if is_stratified(study) else confirmatory_section
-            section = pre_registered(study, results / study.name, reps=reps, seed=seed)
-            blocks["confirmatory"] += section
+            section = stratified_section if is_stratified(study) else confirmatory_section
+            blocks["confirmatory"] += section(study, results / study.name, reps=reps, seed=seed)
             loaded, skipped = load_runs(study)
             studies[study.name] = study, group_runs(loaded), skipped
             continue
@@ -203,7 +198,6 @@ HELP = "docs/runs/<study>/ -> docs/RESULTS.md"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The ``results`` command's arguments."""
     parser.add_argument("--runs", default="docs/runs", help="one directory per study")
     parser.add_argument("--out", default="docs", help="where RESULTS.md and results/ go")
     parser.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
@@ -211,7 +205,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def command(args: argparse.Namespace) -> list[str]:
-    """Runs ``results``; returns the lines to print."""
     return [f"wrote {write_results(args.runs, args.out, reps=args.reps, seed=args.seed)}"]
 
 

@@ -1,7 +1,6 @@
 """Reading run directories (layout: :mod:`torchrl_select.rundir`) and grouping them. A run
 without ``finished.json`` or a whole, finite eval curve is skipped with its reason."""
 
-import functools
 import json
 import math
 import os
@@ -16,8 +15,7 @@ from torchrl_select import rundir
 
 from .model import Group, Run, SkippedRun
 
-#: Return thresholds of environments that Gymnasium registers without one.
-THRESHOLDS: dict[str, float] = {"Pendulum-v1": -200.0}
+THRESHOLDS = {"Pendulum-v1": -200.0}  # return thresholds Gymnasium does not register
 DIGITS = re.compile(r"(\d+)")  # run directories sort as numbers: 2 before 10
 
 
@@ -51,18 +49,17 @@ def read_text(path: Path, name: str) -> str:
 
 
 def read_lines(path: Path, name: str, notes: list[str]) -> list[str]:
-    """The non-blank lines of ``path``; a last line without its newline (a write cut off) is
-    dropped and noted in ``notes``."""
+    """The non-blank lines of ``path``; a last line cut off (no newline) is dropped, noted."""
     lines = read_text(path, name).splitlines(keepends=True)
     if lines and not lines[-1].endswith(("\n", "\r")):
         notes.append(f"last line of {name} cut off (no newline), dropped: {lines.pop()[:40]!r}")
     return [line for line in lines if line.strip()]
 
 
-def _parse(path: Path, name: str, load: Any, text: str | None = None) -> Any:
-    """``load(text of path)``; :class:`RunSkipped` naming ``name`` for any way it can fail."""
+def _parse(run_dir: Path, name: str, load: Any = json.loads, text: str | None = None) -> Any:
+    """``load`` of the run's file ``name``; :class:`RunSkipped` naming it for any failure."""
     try:
-        return load(read_text(path, name) if text is None else text)
+        return load(read_text(run_dir / name, name) if text is None else text)
     except RecursionError:
         raise RunSkipped(f"{name} unreadable: nested too deeply") from None
     except (ValueError, yaml.YAMLError) as err:
@@ -100,10 +97,13 @@ def _shown(path: Path) -> Path:
     return Path(str(path).encode(errors="surrogateescape").decode(errors="backslashreplace"))
 
 
+def _natural(path: Path) -> list:
+    return [int(t) if t.isdigit() else t for t in DIGITS.split(str(path))]
+
+
 def walk_runs(root: Path | str) -> tuple[list[Path], list[SkippedRun]]:
     """``(run directories at or below root, 2 before 10; directories that cannot be used)``: a
-    run holds ``run.json`` or ``.hydra/``; an unreadable directory or a non-UTF-8 name is listed
-    with its reason. Symbolic links are not followed."""
+    run holds ``run.json`` or ``.hydra/``. Symbolic links are not followed."""
     found, skipped = [], []
 
     def unreadable(err: OSError) -> None:
@@ -117,26 +117,24 @@ def walk_runs(root: Path | str) -> tuple[list[Path], list[SkippedRun]]:
                 skipped.append(SkippedRun(shown, "directory name is not UTF-8", "name not UTF-8"))
             else:
                 found.append(Path(top))
-    key = lambda p: [int(t) if t.isdigit() else t for t in DIGITS.split(str(p))]  # noqa: E731
-    return sorted(found, key=key), sorted(skipped, key=lambda s: key(s.path))
+    return sorted(found, key=_natural), sorted(skipped, key=lambda s: _natural(s.path))
 
 
 def record_of(run_dir: Path) -> tuple[dict[str, Any], bool]:
     """``(record, from run.json)``; else built from the run's Hydra config as training would."""
     if (run_dir / rundir.RUN_RECORD).is_file():
-        record = _parse(run_dir / rundir.RUN_RECORD, rundir.RUN_RECORD, json.loads)
+        record = _parse(run_dir, rundir.RUN_RECORD)
         if not isinstance(record, dict) or not isinstance(record.get("run"), dict):
             raise RunSkipped(f"{rundir.RUN_RECORD} has no 'run' object")
         return record, True
-    load = functools.partial(yaml.load, Loader=NoAliasLoader)  # safe tags, aliases refused
-    config = _parse(run_dir / rundir.HYDRA_CONFIG, rundir.HYDRA_CONFIG, load) or {}
-    if not isinstance(config, dict):
+    load = lambda text: yaml.load(text, Loader=NoAliasLoader)  # noqa: E731 (aliases refused)
+    if not isinstance(config := _parse(run_dir, rundir.HYDRA_CONFIG, load) or {}, dict):
         raise RunSkipped(f"{rundir.HYDRA_CONFIG} is not a mapping")
-    env, attempts, code = run_dir / rundir.ENVIRONMENT, run_dir / rundir.ATTEMPTS, None
+    attempts, code = run_dir / rundir.ATTEMPTS, None
     if attempts.is_file() and (first := read_lines(attempts, rundir.ATTEMPTS, [])):
-        start = _parse(attempts, rundir.ATTEMPTS, json.loads, first[0])
+        start = _parse(run_dir, rundir.ATTEMPTS, text=first[0])
         code = start.get("code") if isinstance(start, dict) else None
-    env = _parse(env, rundir.ENVIRONMENT, json.loads) if env.is_file() else None
+    env = _parse(run_dir, rundir.ENVIRONMENT) if (run_dir / rundir.ENVIRONMENT).is_file() else None
     return rundir.record_from_config(config, env if isinstance(env, dict) else None, code), False
 
 
@@ -179,9 +177,9 @@ def _batch_rewards(run: Run) -> None:
     if not path.is_file():
         return run.notes.append(f"no {name}: not in the batch-reward histogram")
     try:  # a header, then rows of equal length: frame, one |value| each
-        rows = [row.strip().split(",") for row in read_lines(path, name, run.notes)]
-        key = rundir.batch_record_key(rows[0])
-        values = np.array(rows[1:], dtype=float)[:, 1:]
+        header, *rows = read_lines(path, name, run.notes)
+        key = rundir.batch_record_key(header.strip().split(","))
+        values = np.array([row.split(",") for row in rows], dtype=float)[:, 1:]
     except RunSkipped as err:
         return run.notes.append(f"{err}: not in the batch-reward histogram")
     except (IndexError, ValueError):
@@ -197,11 +195,10 @@ def load_run(run_dir: Path | str) -> Run:
     run_dir, name = Path(run_dir), rundir.FINISHED
     if not (run_dir / name).is_file():
         raise RunSkipped(f"no {name} (unfinished or crashed)", "unfinished")
-    if not isinstance(finished := _parse(run_dir / name, name, json.loads), dict):
+    if not isinstance(finished := _parse(run_dir, name), dict):
         raise RunSkipped(f"{name} is not an object: {finished!r:.40}")
     record, recorded = record_of(run_dir)
-    notes: list[str] = []
-    curve = read_eval_curve(run_dir / rundir.EVAL_RETURN, notes)
+    curve = read_eval_curve(run_dir / rundir.EVAL_RETURN, notes := [])
     run = Run(run_dir, record, finished, *curve, notes=notes)
     if not recorded:
         run.notes.append(f"no {rundir.RUN_RECORD}: described from {rundir.HYDRA_CONFIG}")
@@ -227,8 +224,7 @@ def group_runs(runs: list[Run]) -> list[Group]:
     for run in runs:
         by_key.setdefault(run.key, []).append(run)
     several_envs = len({env for _, env, _ in by_key}) > 1
-    groups = []
-    for (algorithm, env, arm), members in by_key.items():
-        label = f"{algorithm.upper()} · {arm_label(arm)}" + (f" · {env}" if several_envs else "")
-        groups.append(Group((algorithm, env, arm), members, label))
+    groups = [Group((algorithm, env, arm), members, f"{algorithm.upper()} · {arm_label(arm)}"
+                    + (f" · {env}" if several_envs else ""))
+              for (algorithm, env, arm), members in by_key.items()]  # fmt: skip
     return sorted(groups, key=lambda g: (g.key[1], g.key[0], not g.is_uniform, g.key[2]))

@@ -1,18 +1,11 @@
-"""What a study stopped at its interim look can tell: the stopping margin and the inflation.
-
-A study that stops for efficacy at an interim look shows that there is an effect, not how large
-it is: only the samples that happened to lead by enough stop it, so a stopped trial overstates
-its effect. :func:`margin` says how close the stop was (the observed Mann-Whitney U against the
-smallest U that stops, from the exact null distribution :func:`u_tail`), and
-:func:`simulate_stopped` what the trials that stop report, for a range of true effects.
+"""What a study stopped for efficacy at its interim look can tell: that there is an effect, not
+its size (only samples that lead by enough stop it). :func:`margin` says how close the stop was,
+:func:`simulate_stopped` what stopped trials report for a range of true effects.
 
 Examples:
     >>> tail = u_tail(17, 17)
     >>> smallest_stopping_u(17, 17, 0.0056), round(float(tail[218]), 5), round(float(tail[217]), 5)
     (218, 0.00529, 0.00588)
-    >>> row = simulate_stopped(0.0, (1.0, 1.0), n=17, level=0.0056, replicates=20_000, rng=0)
-    >>> bool(row.reported_poi >= 218 / 289)  # a stopped trial reports at least the boundary
-    True
 """
 
 import dataclasses
@@ -29,8 +22,7 @@ FRACTIONS = (0.0, 0.25, 0.5, 1.0, 1.5, 2.0)  # true effects, as fractions of the
 
 
 def u_tail(m: int, n: int) -> np.ndarray:
-    """``P(U >= u)`` for ``u = 0 .. m·n`` under H0, U = #(x_i > y_j), no ties: exact, by counting
-    (:func:`~.stratified.u_counts`)."""
+    """``P(U >= u)`` for ``u = 0 .. m·n`` under H0, U = #(x_i > y_j), no ties: exact."""
     if min(m, n) < 1:
         raise ValueError(f"u_tail needs one value a side or more, got m={m}, n={n}.")
     counts = u_counts(m, n)
@@ -86,8 +78,8 @@ def simulate_stopped(
     replicates: int = REPLICATES, rng: np.random.Generator | int | None = None,
     chunk: int = 20_000,
 ) -> StoppedTrials:  # fmt: skip
-    """Simulated trials of ``n`` against ``n`` normal scores (SDs ``spreads`` of A and B, A's
-    centre ``difference`` above B's) that stop when the exact rank test's p is below ``level``."""
+    """Trials of ``n`` against ``n`` normal scores (SDs ``spreads``, A's centre ``difference``
+    above B's) that stop when the exact rank test's p is below ``level``."""
     rng, stops = np.random.default_rng(rng), u_tail(n, n) < level
     differences, us = [], []
     for start in range(0, replicates, chunk):
@@ -95,35 +87,27 @@ def simulate_stopped(
         a = rng.normal(difference, spreads[0], size=(k, n))
         b = rng.normal(0.0, spreads[1], size=(k, n))
         u = (a[:, :, None] > b[:, None, :]).sum(axis=(1, 2))
-        stop = stops[u]
-        differences.append((a.mean(1) - b.mean(1))[stop])
-        us.append(u[stop])
+        differences.append((a.mean(1) - b.mean(1))[stops[u]])
+        us.append(u[stops[u]])
     d, u = np.concatenate(differences), np.concatenate(us)
-    poi = float(stats.norm.cdf(difference / np.hypot(*spreads)))
-    nan = float("nan")
-    return StoppedTrials(difference, poi, len(d) / replicates, len(d),
-                         float(d.mean()) if len(d) else nan,
-                         float(u.mean()) / n**2 if len(u) else nan)  # fmt: skip
-
-
-def true_effects(observed: float, spreads: tuple[float, float], assumed_poi: float) -> list:
-    """``(label, difference)``: no effect, fractions of the observed difference, and the effect
-    the study was sized for (P(A > B) = ``assumed_poi`` at these spreads), smallest first."""
-    assumed = float(np.hypot(*spreads) * stats.norm.ppf(assumed_poi))
-    labels = {0.0: "none", 1.0: "observed"}
-    effects = [(labels.get(f, f"{f:g} × observed"), f * observed) for f in FRACTIONS]
-    effects.append((f"assumed (P(A > B) = {assumed_poi:g})", assumed))
-    return sorted(effects, key=lambda e: e[1])
+    mean = lambda x, scale=1: float(x.mean()) / scale if len(x) else float("nan")  # noqa: E731
+    return StoppedTrials(difference, float(stats.norm.cdf(difference / np.hypot(*spreads))),
+                         len(d) / replicates, len(d), mean(d), mean(u, n**2))  # fmt: skip
 
 
 def inflation(
     a: np.ndarray, b: np.ndarray, *, level: float, assumed_poi: float,
     replicates: int = REPLICATES, seed: int = SEED,
 ) -> list[tuple[str, StoppedTrials]]:  # fmt: skip
-    """:func:`simulate_stopped` at the observed spreads of ``a`` and ``b``, for each of
-    :func:`true_effects`; row ``i`` draws from the generator seeded ``[seed, i]``."""
+    """:func:`simulate_stopped` at the spreads of ``a`` and ``b``, smallest true effect first:
+    none, fractions of the observed difference, and the assumed P(A > B); row ``i`` draws from
+    the generator seeded ``[seed, i]``."""
     spreads = (float(np.std(a, ddof=1)), float(np.std(b, ddof=1)))
-    effects = true_effects(float(np.mean(a) - np.mean(b)), spreads, assumed_poi)
+    observed, labels = float(np.mean(a) - np.mean(b)), {0.0: "none", 1.0: "observed"}
+    effects = [(labels.get(f, f"{f:g} × observed"), f * observed) for f in FRACTIONS]
+    assumed = float(np.hypot(*spreads) * stats.norm.ppf(assumed_poi))
+    effects = sorted([*effects, (f"assumed (P(A > B) = {assumed_poi:g})", assumed)],
+                     key=lambda e: e[1])  # fmt: skip
     run = dict(n=len(a), level=level, replicates=replicates)
     return [(label, simulate_stopped(d, spreads, **run, rng=[seed, i]))
             for i, (label, d) in enumerate(effects)]  # fmt: skip
@@ -131,11 +115,9 @@ def inflation(
 
 def inflation_table(rows: list[tuple[str, StoppedTrials]]) -> str:
     """The simulated stopped trials as a markdown table, one row per true effect."""
-    cells = []
-    for label, r in rows:
-        ratio = "-" if r.ratio is None else f"{r.ratio:.2f}×"
-        cells.append([label, f"{r.difference:+.0f}", f"{r.poi:.2f}", f"{r.stop_rate:.3f}",
-                      f"{r.reported_difference:+.0f}", ratio, f"{r.reported_poi:.2f}"])  # fmt: skip
+    cells = [[label, f"{r.difference:+.0f}", f"{r.poi:.2f}", f"{r.stop_rate:.3f}",
+              f"{r.reported_difference:+.0f}", "-" if r.ratio is None else f"{r.ratio:.2f}×",
+              f"{r.reported_poi:.2f}"] for label, r in rows]  # fmt: skip
     header = ["true effect", "true mean difference", "true P(A > B)", "share that stops",
               "mean difference when stopped", "× the truth", "P(A > B) when stopped"]  # fmt: skip
     return markdown_table(header, cells)

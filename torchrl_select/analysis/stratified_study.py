@@ -1,10 +1,7 @@
 """The pre-registered analysis of a study across cells (algorithm × environment), such as
-``docs/runs/sota_study``: :func:`stratified_section` shows the stage its runs reached, never
-more. Before the futility look: progress only. At the look: the pooled test on the first
-seeds, and the stop if it is futile. At the end: the verdict of the stratified rank test
-(:mod:`.stratified`), the pooled P(A > B), a table per cell and the curves.
-
-A study is of this kind when its ``design.yaml`` names ``algorithms`` (:func:`is_stratified`).
+``docs/runs/sota_study``, whose ``design.yaml`` names ``algorithms``: :func:`stratified_section`
+shows no more than the stage its runs reached (progress; the futility look; the verdict of the
+stratified rank test of :mod:`.stratified`, a table per cell and the curves).
 
 Examples:
     >>> design = StratifiedDesign(seeds=(200, 201), algorithms=("td3",), environments=("E",))
@@ -12,17 +9,13 @@ Examples:
     ([('td3', 'E')], 4)
 """
 
-from __future__ import annotations
-
 import dataclasses
 from pathlib import Path
 
 import numpy as np
 import yaml
-from scipy import stats
 
-from . import stats as ours
-from .confirm import DESIGN, StudyDesign, area, format_p, plot_groups, sayer, study_runs
+from .confirm import DESIGN, StudyDesign, area, compare, format_p, plot_groups, sayer, study_runs
 from .model import Group, Run
 from .report import markdown_table
 from .stratified import pooled_poi_ci, stratified_rank_test
@@ -68,10 +61,6 @@ def is_stratified(study_dir: Path | str) -> bool:
     return path.is_file() and "algorithms" in (yaml.safe_load(path.read_text()) or {})
 
 
-def _complete(runs: Runs, seeds: tuple[int, ...]) -> bool:
-    return all(all(s in per_seed for s in seeds) for per_seed in runs.values())
-
-
 def _scores(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...], metric: str) -> list:
     """Per cell, (A's scores, B's scores) in seed order: ``area`` or ``return`` at the budget."""
 
@@ -84,21 +73,15 @@ def _scores(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...], metric
             for cell in design.cells]  # fmt: skip
 
 
-def _difference(a: np.ndarray, b: np.ndarray) -> str:
-    """Mean of ``a`` minus mean of ``b`` with its 95 % Welch interval."""
-    ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
-    return f"{a.mean() - b.mean():+.0f} [{ci.low:+.0f}, {ci.high:+.0f}]"
-
-
 def _cell_table(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...], reps: int,
                 seed: int) -> str:  # fmt: skip
     rows = []
     areas, finals = (_scores(runs, design, seeds, m) for m in ("area", "return"))
     for (algorithm, env), (a, b), (fa, fb) in zip(design.cells, areas, finals, strict=True):
-        poi, low, high = ours.probability_of_improvement_ci(a, b, reps=reps, rng=seed)
         rows.append([f"{algorithm.upper()}, {env}", f"{len(a)}, {len(b)}",
-                     f"{poi:.2f} [{low:.2f}, {high:.2f}]", _difference(a, b),
-                     f"{fa.mean():.0f} / {fb.mean():.0f}", _difference(fa, fb)])  # fmt: skip
+                     *compare(a, b, reps=reps, seed=seed).effect,
+                     f"{fa.mean():.0f} / {fb.mean():.0f}",
+                     compare(fa, fb, reps=reps, seed=seed).effect[1]])  # fmt: skip
     header = ["cell", "seeds (A, B)", "P(A > B) on area [95% CI]",
               "mean difference in area [95% CI, Welch]",
               f"mean return at {design.budget:,}: {design.higher} / {design.lower}",
@@ -139,13 +122,17 @@ def stratified_section(
                 algorithms=" and ".join(a.upper() for a in design.algorithms),
                 environments=", ".join(design.environments), n_cells=len(design.cells),
                 n_done=sum(map(len, runs.values())), n_all=design.n_jobs)  # fmt: skip
-    if not _complete(runs, first):
+
+    def complete(seeds: tuple[int, ...]) -> bool:
+        return all(all(s in per_seed for s in seeds) for per_seed in runs.values())
+
+    if not complete(first):
         return say("header", "before-futility", "reruns")
     look = stratified_rank_test(_scores(runs, design, first, "area"))
     futile = look.p_two_sided > design.futility_p
     lines = say("header", "futility", p=format_p(look.p_two_sided, 0.001), method=look.method,
                 stopped="**stopped for futility**." if futile else "not stopped.")  # fmt: skip
-    if not futile and not _complete(runs, design.seeds):
+    if not futile and not complete(design.seeds):
         return lines + say("before-final", "reruns")
     tested = first if futile else design.seeds
     cells = _scores(runs, design, tested, "area")

@@ -33,11 +33,11 @@ def summarise_group(group: Group, threshold: float | None, settings: Settings) -
     curve = ci(matrix, "curve", settings.curve_reps)
     aucs = np.array([stats.normalised_auc(frames, row) for row in matrix])
     final, auc = ci(matrix[:, -1], "final", settings.reps), ci(aucs, "auc", settings.reps)
-    reached = hits = None
+    reached, hits = None, 0
     if threshold is not None:
         reached = stats.frames_to_threshold(frames, curve[0], threshold)
         hits = sum(stats.frames_to_threshold(frames, r, threshold) is not None for r in matrix)
-    return GroupSummary(group, frames, matrix, curve, final, auc, threshold, reached, hits or 0)
+    return GroupSummary(group, frames, matrix, curve, final, auc, threshold, reached, hits)
 
 
 def _per_seed(s: GroupSummary, metric: str, grid: np.ndarray | None) -> list[tuple]:
