@@ -5,7 +5,8 @@ and a ``batch_rewards.csv`` of today's size (20 batches of 64, about 11 KB). The
 over ``--groups`` configurations (algorithm x arm), so a 10,000-run sweep has 1,000 seeds a
 group with the default 10. The metrics are FABRICATED: only the timings mean anything.
 Each size is analysed in a fresh process (``analyse`` + ``write_sweep``, as ``python -m
-torchrl_select.analysis sweep`` does), which reports its wall time and peak resident memory.
+torchrl_select.analysis sweep`` does), which reports its wall time, CPU time (user + system, the
+figure to compare on a loaded machine) and peak resident memory.
 
     python benchmarks/bench_analysis.py                     # 1,000 and 10,000 runs
     python benchmarks/bench_analysis.py --runs 200 --keep   # a small look; keep the sweep
@@ -78,15 +79,15 @@ def analyse_once(root: Path) -> None:
     """The child process: the sweep command's work, then its figures as one JSON line."""
     from torchrl_select.analysis import analyse, write_sweep
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     analysis = analyse(root)
     write_sweep(analysis, root / "analysis")
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
     n = sum(s.n_seeds for s in analysis.summaries)
-    print(
-        json.dumps({"wall_s": wall, "peak_mib": peak, "runs": n, "skipped": len(analysis.skipped)})
-    )
+    figures = {"wall_s": wall, "cpu_s": cpu, "peak_mib": peak, "runs": n,
+               "skipped": len(analysis.skipped)}  # fmt: skip
+    print(json.dumps(figures))
 
 
 def main() -> None:
@@ -98,7 +99,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.child:
         return analyse_once(Path(args.child))
-    print(f"{'runs':>7} {'groups':>6} {'fabricate s':>11} {'analyse s':>9} {'peak MiB':>8} target")
+    print(f"{'runs':>7} {'groups':>6} {'fabricate s':>11} {'analyse s':>9} {'CPU s':>6} "
+          f"{'peak MiB':>8} target")  # fmt: skip
     for n_runs in args.runs:
         tmp = Path(tempfile.mkdtemp(prefix=f"bench_analysis_{n_runs}_"))
         start = time.perf_counter()
@@ -111,7 +113,7 @@ def main() -> None:
         target = TARGETS.get(n_runs)
         target = f"<= {target:g} s, < 1024 MiB" if target else ""
         print(f"{n_runs:>7,} {args.groups:>6} {made:>11.1f} {figures['wall_s']:>9.1f} "
-              f"{figures['peak_mib']:>8.0f} {target}")  # fmt: skip
+              f"{figures['cpu_s']:>6.1f} {figures['peak_mib']:>8.0f} {target}")  # fmt: skip
         if args.keep:
             print(f"  kept {tmp}")
         else:
