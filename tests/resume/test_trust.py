@@ -2,7 +2,7 @@
 
 A checkpoint is data: a pickle planted in it, or a foreign ``_target_`` in its saved config,
 never runs (the marker file the payload would write stays absent) and the resume fails saying
-why. A damaged checkpoint is refused, or skipped for the newest one that verifies. A resume
+why. A damaged checkpoint is refused with one line naming the file, and nothing is moved. A resume
 override that disagrees with the checkpoint is an error, even one equal to the default. An
 export never copies what a symbolic link points to.
 """
@@ -10,7 +10,6 @@ export never copies what a symbolic link points to.
 from __future__ import annotations
 
 import json
-import logging
 import os
 import pickle
 import shutil
@@ -35,16 +34,13 @@ from torchrl_select.analysis.export import export_runs
 from torchrl_select.training.resume import (
     DATA_SUFFIXES,
     INTEGRITY_FILE,
-    SET_ASIDE_DIR,
     SealedRotation,
     checkpoint_dir,
     data_checkpoint,
-    find_checkpoint,
     find_resume,
-    is_verified,
-    latest_checkpoint,
     resume_config,
     seal,
+    verify,
 )
 
 
@@ -140,18 +136,16 @@ def test_a_pickle_in_an_old_checkpoints_prefetch_pkl_does_not_run(legacy_run, tm
     assert control.is_file()
 
     for _ in range(2):  # as found, then with integrity records forged for it
-        with pytest.raises(ValueError, match="does not unpickle") as err:
+        with pytest.raises(ValueError, match="'torchrl.dump_load', which resume does not read"):
             training.train(_compose([*SMALL, f"resume={run}"]), run)
         assert not marker.exists()
         for checkpoint in checkpoints(run):
             seal(checkpoint)
-    print(err.value)
-    assert "Finish this run with the code that wrote it" in str(err.value)
     # resume=auto neither loads nor discards it
-    with pytest.raises(ValueError, match="does not unpickle"):
+    with pytest.raises(ValueError, match="finish the run with the code that wrote it") as err:
         training.train(_compose([*SMALL, "resume=auto"]), run)
-    assert not marker.exists() and len(checkpoints(run)) == 2
-    assert not (checkpoint_dir(run) / SET_ASIDE_DIR).exists()
+    print(err.value)
+    assert not marker.exists() and len(checkpoints(run)) == 2 and "\n" not in str(err.value)
 
 
 def test_a_pickle_planted_in_a_checkpoint_is_never_read_even_when_resealed(run_copy, tmp_path):
@@ -230,7 +224,7 @@ def test_a_checkpoint_holds_only_json_and_memmaps(checkpointed_run):
     for checkpoint in checkpoints(checkpointed_run):
         files = [p for p in checkpoint.rglob("*") if p.is_file()]
         assert files and all(p.name.endswith(DATA_SUFFIXES) for p in files), files
-        assert (checkpoint / INTEGRITY_FILE).is_file() and is_verified(checkpoint)
+        assert verify(checkpoint) == run_id(checkpointed_run)
 
 
 @pytest.mark.parametrize("storage", ["tensor", "memmap"])
@@ -299,20 +293,15 @@ FILES = {  # one file of each kind, in a checkpoint
 
 @pytest.mark.parametrize("damage", [truncate, zero_fill], ids=["truncated", "zero-filled"])
 @pytest.mark.parametrize("kind", list(FILES))
-def test_a_damaged_file_is_refused_and_the_previous_checkpoint_used(run_copy, kind, damage):
-    older, newer = checkpoints(run_copy)
-    for checkpoint in (newer, older):
-        damage(FILES[kind](checkpoint))
-        found, _, failures = find_checkpoint(run_copy)
-        name = FILES[kind](checkpoint).relative_to(checkpoint).as_posix()
-        assert name in str(failures[-1]) and "is damaged" in str(failures[-1]), failures
-        if checkpoint == newer:  # skipped for the previous one, which verifies
-            assert found == older == latest_checkpoint(run_copy)
-    with pytest.raises(ValueError, match="verifies") as err:
+def test_a_damaged_file_is_refused_in_one_line_naming_it(run_copy, kind, damage):
+    newer = checkpoints(run_copy)[-1]
+    damage(FILES[kind](newer))
+    name = FILES[kind](newer).relative_to(newer).as_posix()
+    with pytest.raises(ValueError, match="is damaged") as err:
         training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
     print(err.value)
-    assert str(newer) in str(err.value) and str(older) in str(err.value)
-    assert "Nothing was loaded" in str(err.value)
+    assert str(newer) in str(err.value) and repr(name) in str(err.value)
+    assert "Nothing was loaded" in str(err.value) and "\n" not in str(err.value)
 
 
 def _add_file(c: Path) -> None:
@@ -324,7 +313,7 @@ def _remove_file(c: Path) -> None:
 
 
 def _unseal(c: Path) -> None:
-    (c / INTEGRITY_FILE).unlink()  # killed between TorchRL's publish and the seal
+    (c / INTEGRITY_FILE).unlink()
 
 
 def _tear_record(c: Path) -> None:
@@ -334,71 +323,54 @@ def _tear_record(c: Path) -> None:
 @pytest.mark.parametrize(
     ("fault", "message"),
     [
-        (_add_file, "which its record does not list"),
-        (_remove_file, "which its record lists"),
-        (_unseal, "has no integrity record"),
-        (_tear_record, "unreadable integrity record"),
+        (_add_file, "holds 'components/"),
+        (_remove_file, "lacks 'components/"),
+        (_unseal, "has no readable integrity record"),
+        (_tear_record, "has no readable integrity record"),
     ],
     ids=["added file", "removed file", "no record", "torn record"],
 )
-def test_an_unverifiable_newest_checkpoint_is_skipped(run_copy, fault, message):
-    older, newer = checkpoints(run_copy)
-    fault(newer)
-    found, _, failures = find_checkpoint(run_copy)
-    assert found == older and len(failures) == 1 and message in str(failures[0]), failures
+def test_an_unverifiable_newest_checkpoint_is_refused(run_copy, fault, message):
+    fault(checkpoints(run_copy)[-1])
+    with pytest.raises(ValueError, match=message):
+        find_resume(run_copy)
 
 
-def test_a_resume_past_a_damaged_checkpoint_says_so_and_matches_the_run(
-    checkpointed_run, run_copy, caplog
+def test_auto_resume_refuses_a_damaged_checkpoint_then_resumes_the_one_before_as_told(
+    checkpointed_run, run_copy
 ):
     older, newer = checkpoints(run_copy)
     zero_fill(FILES["reward memmap"](newer))
     (run_copy / "finished.json").unlink()
-    with caplog.at_level(logging.WARNING):
-        progress = training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
-    assert progress.frames == 400
-    assert "is damaged" in caplog.text and f"resuming from '{older}', which verifies" in caplog.text
-    print(caplog.text)
-    kept = checkpoint_dir(run_copy) / SET_ASIDE_DIR / newer.name
-    assert kept.is_dir() and not is_verified(kept)  # moved aside, never deleted
+    before = {p: p.stat().st_mtime_ns for p in run_copy.rglob("*")}
+    with pytest.raises(ValueError, match="delete it to resume from the one before"):
+        training.train(_compose([*SMALL, "resume=auto"]), run_copy)
+    assert {p: p.stat().st_mtime_ns for p in run_copy.rglob("*")} == before  # nothing moved
+    shutil.rmtree(newer)  # what the message says to do
+    assert training.train(_compose([*SMALL, "resume=auto"]), run_copy).frames == 400
     attempts = [json.loads(line) for line in (run_copy / "attempts.jsonl").read_text().splitlines()]
-    assert [a["event"] for a in attempts][-3:] == ["set-aside", "resume", "finished"]
-    assert "is damaged" in attempts[-3]["reason"]
+    assert [(a["event"], a["frame"]) for a in attempts][-2:] == [("resume", 200), ("finished", 400)]
     assert _metrics(run_copy) == _metrics(checkpointed_run)  # frames 200-400 trained again
-    assert is_verified(latest_checkpoint(run_copy))
+    verify(find_resume(run_copy).checkpoint)
 
 
-def test_auto_resume_with_no_verified_checkpoint_sets_them_aside_and_starts_afresh(
-    checkpointed_run, run_copy, caplog
-):
-    for checkpoint in checkpoints(run_copy):
-        truncate(FILES["weight"](checkpoint))
-    (run_copy / "finished.json").unlink()
-    with caplog.at_level(logging.WARNING):
-        progress = training.train(_compose([*SMALL, "resume=auto"]), run_copy)
-    assert progress.frames == 400 and "starting afresh" in caplog.text
-    aside = sorted(p.name for p in (checkpoint_dir(run_copy) / SET_ASIDE_DIR).iterdir())
-    assert aside == ["checkpoint-000000000200", "checkpoint-000000000400"]
-    attempts = [json.loads(line) for line in (run_copy / "attempts.jsonl").read_text().splitlines()]
-    assert [a["event"] for a in attempts][-4:] == ["set-aside", "set-aside", "start", "finished"]
-    assert _metrics(run_copy) == _metrics(checkpointed_run)  # the same seed, afresh
+def test_a_save_cut_off_before_its_seal_publishes_nothing(tmp_path, monkeypatch):
+    rotation = SealedRotation(tmp_path, keep_last=2)
+    first = rotation.save(data_checkpoint(n={"a": 1}), step=1)
 
+    def killed(*args):  # the process dies between TorchRL's save and the seal
+        raise SystemExit("killed")  # as a kill does, it skips the save's own clean-up
 
-def test_pruning_keeps_the_newest_sealed_checkpoints(tmp_path):
-    rotation = SealedRotation(tmp_path / "r", keep_last=2)
-    first = rotation.save(Checkpoint(progress={"n": 1}), step=1)
-    unsealed = CheckpointRotation(tmp_path / "r", keep_last=10)  # saves killed before the seal
-    for n in (2, 3):
-        unsealed.save(Checkpoint(progress={"n": n}), step=n)
-    shutil.copytree(tmp_path / "r", tmp_path / "control")
-    dropped = CheckpointRotation(tmp_path / "control", keep_last=2).prune()
-    assert [p.name for p in dropped] == [first.name]
-    assert rotation.prune() == ()  # TorchRL's rule would drop the only good one
-    assert [p.name[-1] for p in rotation.checkpoints()] == ["1", "2", "3"]
-    rotation.save(Checkpoint(progress={"n": 4}), step=4)  # two sealed: 1 and 4
-    assert [p.name[-1] for p in rotation.checkpoints()] == ["1", "2", "3", "4"]
-    rotation.save(Checkpoint(progress={"n": 5}), step=5)
-    assert [p.name[-1] for p in rotation.checkpoints()] == ["4", "5"]
+    monkeypatch.setattr(checkpoint_module, "seal", killed)
+    with pytest.raises(SystemExit):
+        rotation.save(data_checkpoint(n={"a": 2}), step=2)
+    monkeypatch.undo()
+    assert rotation.checkpoints() == (first,) and list(tmp_path.glob(".*stage*"))
+    for step in (3, 4):
+        rotation.save(data_checkpoint(n={"a": step}), step=step)
+    assert [p.name[-1] for p in rotation.checkpoints()] == ["3", "4"]
+    assert not list(tmp_path.glob(".*"))  # the next save cleared what the cut-off one left
+    assert all(verify(p) is None for p in rotation.checkpoints())
 
 
 # --------------------------------------------------------------------------- overrides

@@ -57,7 +57,7 @@ from torchrl.data.replay_buffers import ReplayBuffer
 from torchrl_select import rundir
 from torchrl_select.training.config import CONF_DIR, PRIMARY_CONFIGS, ConfigError
 from torchrl_select.training.parts import gym_generator, reset_snapshot
-from torchrl_select.training.records import Progress, log_attempt
+from torchrl_select.training.records import Progress
 
 log = logging.getLogger(__name__)
 
@@ -75,22 +75,20 @@ AUTO_RESUME = "auto"  #: ``resume=auto``: continue this run directory if it hold
 
 @dataclass(frozen=True)
 class ResumePoint:
-    """Where a resume continues: found and verified once, then handed down.
+    """Where a resume continues: found and verified once (:func:`find_resume`), then handed down.
 
     Attributes:
         run_dir: the run directory being continued.
-        checkpoint: its newest checkpoint that verifies.
+        checkpoint: its newest checkpoint, verified.
         frame: the collected frame the checkpoint was taken at.
-        run_id: the run's id (``run.json``, and each checkpoint's seal); ``None`` for a run
+        run_id: the run's id (``run.json`` and each checkpoint's seal); ``None`` for a run
             recorded before runs had ids.
-        failures: the newer checkpoints that failed verification, newest first.
     """
 
     run_dir: Path
     checkpoint: Path
     frame: int
     run_id: str | None = None
-    failures: tuple[UnverifiedCheckpoint, ...] = ()
 
     def component(self, name: str) -> Any:
         """One component of the checkpoint, read as data (``None`` if it has none).
@@ -99,44 +97,9 @@ class ResumePoint:
             ResumeError: the component cannot be read.
         """
         try:
-            if (
-                Checkpoint.manifest(self.checkpoint)["components"].get(name, {}).get("adapter")
-                == JSONCheckpointAdapter.adapter_id
-            ):  # the config: TorchRL reads JSON as data
-                return Checkpoint.read_component(self.checkpoint, name)
             return read_component(self.checkpoint, name)
         except (CheckpointError, KeyError, OSError, ValueError) as err:
             raise ResumeError(_unreadable(self.checkpoint, err)) from None
-
-
-def find_checkpoint(
-    run_dir: str | Path,
-) -> tuple[Path | None, str | None, list[UnverifiedCheckpoint]]:
-    """The newest complete checkpoint of ``run_dir`` that verifies, the run it was sealed
-    for, and the newer ones that fail.
-
-    Complete means TorchRL published it (its manifest is whole); it verifies when its files
-    match its integrity record (:func:`verify`). It only reads: what a cut-off save left is
-    cleared by the process that holds the run's lock (:func:`train`, before it looks).
-
-    Args:
-        run_dir: a run directory.
-
-    Returns:
-        ``(checkpoint, run_id, failures)``: the checkpoint (``None`` when none verifies), its
-        sealed run id, and one :class:`UnverifiedCheckpoint` for each newer checkpoint (for
-        all of them when none verifies), newest first.
-    """
-    directory = checkpoint_dir(run_dir)
-    failures = []
-    for path in reversed(CheckpointRotation(directory, keep_last=KEEP_LAST).checkpoints()):
-        try:
-            run_id = verify(path)
-        except UnverifiedCheckpoint as failure:
-            failures.append(failure)
-            continue
-        return path, run_id, failures
-    return None, None, failures
 
 
 def run_id_of(run_dir: str | Path) -> str | None:
@@ -152,9 +115,33 @@ def run_id_of(run_dir: str | Path) -> str | None:
     return record.get("id")
 
 
-def _point(run_dir: Path, path: Path, sealed: str | None, failures: list) -> ResumePoint:
-    """The resume point, once the checkpoint is shown to be the run's own."""
-    run_id = run_id_of(run_dir)
+def find_resume(run_dir: str | Path, *, required: bool = True) -> ResumePoint | None:
+    """The :class:`ResumePoint` of ``run_dir``: its newest checkpoint, verified (:func:`verify`)
+    and shown to be the run's own.
+
+    Args:
+        run_dir: the run directory.
+        required: a directory without a checkpoint is an error; else ``None``. Defaults to
+            ``True``.
+
+    Raises:
+        ResumeError: the directory does not exist, holds no checkpoint (when ``required``), or
+            its newest checkpoint fails verification or belongs to another run.
+    """
+    run_dir, directory = Path(run_dir), checkpoint_dir(run_dir)
+    if not run_dir.is_dir():
+        raise ResumeError(f"Config key 'resume': run directory {str(run_dir)!r} does not exist.")
+    path = CheckpointRotation(directory, keep_last=KEEP_LAST).latest()
+    if path is None:
+        if not required:
+            return None
+        found = sorted(p.name for p in directory.glob("*")) if directory.is_dir() else []
+        raise ResumeError(
+            f"Config key 'resume': no complete checkpoint in {str(directory)!r} "
+            f"(found {found or 'nothing'}); a run writes one every 'checkpoint_every' "
+            "frames and on SIGTERM/Ctrl-C."
+        )
+    sealed, run_id = verify(path), run_id_of(run_dir)
     if sealed != run_id:
         raise ResumeError(
             f"Config key 'resume': checkpoint {str(path)!r} belongs to run {sealed or '<no id>'}, "
@@ -162,53 +149,12 @@ def _point(run_dir: Path, path: Path, sealed: str | None, failures: list) -> Res
             "from another run. Nothing was loaded; move it out of the run's checkpoints/, "
             "or resume the run it came from."
         )
-    frame = int(Checkpoint.manifest(path)["metadata"]["step"])
-    return ResumePoint(run_dir, path, frame, run_id, tuple(failures))
-
-
-def find_resume(run_dir: str | Path) -> ResumePoint:
-    """The :class:`ResumePoint` of ``run_dir`` (``resume=<run dir>``).
-
-    Raises:
-        ResumeError: the directory does not exist, no checkpoint verifies, or the one that
-            does belongs to another run.
-    """
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise ResumeError(f"Config key 'resume': run directory {str(run_dir)!r} does not exist.")
-    path, sealed, failures = find_checkpoint(run_dir)
-    if path is not None:
-        return _point(run_dir, path, sealed, failures)
-    directory = checkpoint_dir(run_dir)
-    if not failures:
-        found = sorted(p.name for p in directory.glob("*")) if directory.is_dir() else []
-        raise ResumeError(
-            f"Config key 'resume': no complete checkpoint in {str(directory)!r} "
-            f"(found {found or 'nothing'}); a run writes one every 'checkpoint_every' "
-            "frames and on SIGTERM/Ctrl-C."
-        )
-    raise ResumeError(_none_verifies(directory, failures))
+    return ResumePoint(run_dir, path, int(Checkpoint.manifest(path)["metadata"]["step"]), run_id)
 
 
 def latest_checkpoint(run_dir: str | Path) -> Path:
-    """The newest complete checkpoint of ``run_dir`` that verifies (:func:`find_resume`)."""
+    """The newest checkpoint of ``run_dir``, verified (:func:`find_resume`)."""
     return find_resume(run_dir).checkpoint
-
-
-def _none_verifies(directory: Path, failures: list[UnverifiedCheckpoint]) -> str:
-    listed = "; ".join(str(failure) for failure in failures)
-    if any(failure.legacy for failure in failures):
-        advice = (
-            "Finish this run with the code that wrote it (attempts.jsonl names its commit: "
-            "'git worktree add <dir> <commit>'), or move "
-            f"{str(directory)!r} aside to start the run afresh."
-        )
-    else:
-        advice = (
-            "Nothing was loaded. Restore the files from a copy of the run, or move "
-            f"{str(directory)!r} aside to start afresh (resume=auto does that itself)."
-        )
-    return f"Config key 'resume': no checkpoint in {str(directory)!r} verifies ({listed}). {advice}"
 
 
 def finished_frames(run_dir: str | Path) -> int | None:
@@ -227,46 +173,6 @@ def finished_frames(run_dir: str | Path) -> int | None:
             f"Config key 'resume': {str(path)!r} is unreadable ({err!r}); it is written last, "
             "so the run's end was cut off: delete it and resume the run again."
         ) from None
-
-
-def auto_resume_decision(
-    run_dir: str | Path, total_frames: int
-) -> tuple[str, ResumePoint | None, list[UnverifiedCheckpoint]]:
-    """What ``resume=auto`` does in ``run_dir``: ``"finished"``, ``"resume"`` or ``"fresh"``,
-    with the :class:`ResumePoint` of a resume and the checkpoints that fail verification.
-
-    ``resume=auto`` makes a job idempotent, so a sweep relaunched into the same sweep directory
-    (after the session, the node or a Slurm requeue ended it) continues where it stopped: a run
-    whose ``finished.json`` covers ``total_frames`` is left as it is, one with a checkpoint
-    that verifies resumes from it, any other starts afresh (and :func:`set_aside_unverified`
-    moves its failed checkpoints aside first).
-
-    Args:
-        run_dir: the job's run directory.
-        total_frames: the ``collector.total_frames`` asked for.
-
-    Raises:
-        ResumeError: a record is unreadable, the checkpoint is another run's, or the
-            checkpoints were written by older code (TorchRL's pickle-based buffer format):
-            resume=auto neither loads nor discards them.
-
-    Examples:
-        >>> import tempfile
-        >>> auto_resume_decision(tempfile.mkdtemp(), 1000)
-        ('fresh', None, [])
-    """
-    run_dir = Path(run_dir)
-    frames = finished_frames(run_dir)
-    if frames is not None and frames >= total_frames:
-        return "finished", None, []
-    if not run_dir.is_dir():
-        return "fresh", None, []
-    path, sealed, failures = find_checkpoint(run_dir)
-    if path is not None:
-        return "resume", _point(run_dir, path, sealed, failures), failures
-    if any(failure.legacy for failure in failures):
-        raise ResumeError(_none_verifies(checkpoint_dir(run_dir), failures))
-    return "fresh", None, failures
 
 
 class RunLock:
@@ -330,45 +236,6 @@ def _holder(path: Path) -> str:
         if "FLOCK" in fields and "->" not in fields and inode in fields:
             return fields[fields.index(inode) - 1]
     return "?"
-
-
-def set_aside_unverified(
-    run_dir: str | Path, failures: Sequence[UnverifiedCheckpoint], resumed: Path | None = None
-) -> list[Path]:
-    """Moves every checkpoint newer than ``resumed`` that fails verification to ``set_aside/``.
-
-    Each move is logged (warning) and recorded in ``attempts.jsonl`` (event ``set-aside``,
-    with the reason), so a job that resumed from an older checkpoint, or started afresh,
-    says why. Nothing is deleted.
-
-    Args:
-        run_dir: the run directory.
-        failures: the checkpoints that failed verification (:func:`find_checkpoint`).
-        resumed: the checkpoint being resumed, or ``None`` (a fresh start).
-
-    Returns:
-        The new paths of the checkpoints set aside.
-    """
-    moved = []
-    for failure in failures:
-        target = set_aside(failure.path)
-        then = f"resuming from {str(resumed)!r}, which verifies" if resumed else "starting afresh"
-        log.warning("%s Moved it to %s; %s.", failure, target, then)
-        log_attempt(
-            run_dir,
-            "set-aside",
-            _frame_of(failure.path),
-            checkpoint=failure.path.name,
-            moved_to=str(target),
-            reason=failure.reason,
-        )
-        moved.append(target)
-    return moved
-
-
-def _frame_of(path: Path) -> int:
-    step = path.name.rpartition("-")[2]
-    return int(step) if step.isdigit() else 0
 
 
 # --------------------------------------------------------------------------- env state
@@ -533,12 +400,10 @@ class RunCheckpoints:
             self.runner.rotation = SealedRotation(directory, keep_last=KEEP_LAST, run_id=run_id)
 
     def restore(self) -> Progress | None:
-        """Restores every component from the newest verified checkpoint when resuming.
+        """Restores every component from the resume point's checkpoint when resuming.
 
-        Newer checkpoints that fail verification are moved to ``checkpoints/set_aside/``
-        first, each with a warning naming the file that failed. A checkpoint without the
-        learner's schedule (written before it was saved) gives the learner the update count
-        of the restored progress: every update advances both.
+        A checkpoint without the learner's schedule (written before it was saved) gives the
+        learner the update count of the restored progress: every update advances both.
 
         Returns:
             The restored :class:`~torchrl_select.training.records.Progress`, or ``None`` for
@@ -550,7 +415,6 @@ class RunCheckpoints:
         if self.point is None:
             return None
         path = self.point.checkpoint
-        set_aside_unverified(self.run_dir, self.point.failures, resumed=path)  # say so, keep
         try:
             self.runner.restore()
         except (CheckpointError, KeyError, RuntimeError, OSError, ValueError) as err:
@@ -601,27 +465,9 @@ INTEGRITY_FILE = "integrity.json"
 INTEGRITY_FORMAT = "torchrl_select.integrity"
 INTEGRITY_VERSION = 1
 HASH = "sha256"
-SET_ASIDE_DIR = "set_aside"  #: ``checkpoints/set_aside/``: checkpoints that failed verification
 #: Adapters whose payloads this package reads; any other component is refused before loading.
 KNOWN_ADAPTERS = ("torchrl.json", "torchrl.state_dict", "torchrl_select.replay_buffer")
-LEGACY_ADAPTER = "torchrl.dump_load"  # what TorchRL's default used for the buffer: pickles
 _CHUNK = 1 << 20
-
-
-class UnverifiedCheckpoint(ValueError):
-    """A checkpoint that cannot be shown to hold what was saved; the message says why.
-
-    Args:
-        path: the checkpoint.
-        reason: what failed, naming the file.
-        legacy: whether older code wrote it (TorchRL's pickle-based buffer format).
-    """
-
-    def __init__(self, path: Path, reason: str, *, legacy: bool = False) -> None:
-        super().__init__(f"Checkpoint {str(path)!r} {reason}")
-        self.path = path
-        self.reason = reason
-        self.legacy = legacy
 
 
 def _digest(path: Path) -> str:
@@ -642,15 +488,8 @@ def _files(checkpoint: Path) -> dict[str, Path]:
 
 
 def seal(checkpoint: str | Path, run_id: str | None = None) -> Path:
-    """Writes ``integrity.json`` into a published checkpoint: each file's size and SHA-256,
-    and the id of the run it belongs to. Written atomically: a torn record never verifies.
-
-    Args:
-        checkpoint: the checkpoint directory.
-        run_id: the run's id (``run.json``), or ``None`` for a run recorded without one.
-
-    Returns:
-        The path of the record.
+    """Writes ``integrity.json`` into a checkpoint, atomically: each file's size and SHA-256,
+    and the id of the run it belongs to (``None`` for a run recorded without one).
 
     Examples:
         >>> import tempfile
@@ -662,144 +501,72 @@ def seal(checkpoint: str | Path, run_id: str | None = None) -> Path:
     """
     checkpoint = Path(checkpoint)
     files = {n: {"size": p.stat().st_size, HASH: _digest(p)} for n, p in _files(checkpoint).items()}
-    record = {
-        "format": INTEGRITY_FORMAT,
-        "version": INTEGRITY_VERSION,
-        "hash": HASH,
-        "run": run_id,
-        "files": files,
-    }
-    text = json.dumps(record, indent=1, sort_keys=True) + "\n"
-    return rundir.write_atomic(checkpoint / INTEGRITY_FILE, text)
+    record = {"format": INTEGRITY_FORMAT, "version": INTEGRITY_VERSION, "hash": HASH}
+    text = json.dumps({**record, "run": run_id, "files": files}, indent=1, sort_keys=True)
+    return rundir.write_atomic(checkpoint / INTEGRITY_FILE, text + "\n")
 
 
 def verify(checkpoint: str | Path) -> str | None:
-    """Raises :class:`UnverifiedCheckpoint` unless ``checkpoint`` holds what its record lists;
-    returns the id of the run it was sealed for (``None`` before runs had ids).
+    """The id of the run ``checkpoint`` was sealed for, once it is shown to hold what its
+    record lists: adapters this package reads, and each file with its size and SHA-256.
 
-    Before any payload is read: the components use adapters this package reads (else older
-    or other code wrote it), the record is readable, and the files are exactly those recorded,
-    each with its size (any truncation) and its SHA-256 (a zero-filled file). The record
-    guards against damage and against mixing runs, not against someone who rewrites it as
-    well: what keeps a crafted checkpoint from running code is that nothing in it is read as
-    code (the adapters below read tensors and JSON only).
+    The record catches damage (truncation, a zero-filled file) and mixing runs, not someone
+    who rewrites it too: what keeps a crafted checkpoint from running code is that nothing in
+    it is read as code. No payload is read here.
 
-    Args:
-        checkpoint: a checkpoint directory with a readable manifest.
+    Raises:
+        ResumeError: one line naming the checkpoint, what failed and what to do.
     """
     checkpoint = Path(checkpoint)
-    _check_adapters(checkpoint)
-    path = checkpoint / INTEGRITY_FILE
-    if not path.is_file():
-        raise UnverifiedCheckpoint(
-            checkpoint,
-            f"has no integrity record ({INTEGRITY_FILE}): its save was cut off after TorchRL "
-            "published it and before it was sealed, so it is unverified.",
+
+    def refuse(reason: str) -> ResumeError:
+        return ResumeError(
+            f"Config key 'resume': checkpoint {str(checkpoint)!r} {reason} Nothing was loaded; "
+            "restore it from a copy of the run, or delete it to resume from the one before."
         )
+
+    for name, entry in sorted(Checkpoint.manifest(checkpoint)["components"].items()):
+        if entry["adapter"] not in KNOWN_ADAPTERS:  # older code's pickled buffer: dump_load
+            raise refuse(
+                f"stores its {name!r} component with the adapter {entry['adapter']!r}, which "
+                f"resume does not read (only {list(KNOWN_ADAPTERS)}); finish the run with "
+                "the code that wrote it (attempts.jsonl names its commit)."
+            )
     try:
-        record = json.loads(path.read_text(encoding="utf-8"))
+        record = json.loads((checkpoint / INTEGRITY_FILE).read_text(encoding="utf-8"))
         recorded = {name: (e["size"], e[HASH]) for name, e in record["files"].items()}
         if (record["format"], record["hash"]) != (INTEGRITY_FORMAT, HASH):
             raise ValueError(f"format {record['format']!r} with {record['hash']!r}")
-    except (ValueError, KeyError, TypeError, AttributeError) as err:
-        raise UnverifiedCheckpoint(
-            checkpoint, f"has an unreadable integrity record ({INTEGRITY_FILE}: {err!r})."
-        ) from err
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as err:
+        raise refuse(f"has no readable integrity record ({INTEGRITY_FILE}: {err!r}).") from None
     files = _files(checkpoint)
     for name in sorted(files.keys() ^ recorded.keys()):
-        what = (
-            "holds {!r}, which its record does not list"
-            if name in files
-            else "lacks {!r}, which its record lists"
-        )
-        raise UnverifiedCheckpoint(checkpoint, what.format(name) + ".")
+        raise refuse(f"{'holds' if name in files else 'lacks'} {name!r}, against its record.")
     for name, file in files.items():  # sizes first: cheap, and they catch any truncation
-        if file.stat().st_size != recorded[name][0]:
-            size, expected = file.stat().st_size, recorded[name][0]
-            raise UnverifiedCheckpoint(
-                checkpoint, f"is damaged: {name!r} has {size} bytes, its record says {expected}."
-            )
+        size, expected = file.stat().st_size, recorded[name][0]
+        if size != expected:
+            raise refuse(f"is damaged: {name!r} has {size} bytes, its record says {expected}.")
     for name, file in files.items():
         if _digest(file) != recorded[name][1]:
-            raise UnverifiedCheckpoint(
-                checkpoint,
-                f"is damaged: the content of {name!r} differs from its record ({HASH}; same "
-                "size, so overwritten, e.g. zero-filled).",
-            )
+            raise refuse(f"is damaged: the {HASH} of {name!r} differs from its record.")
     return record.get("run")
 
 
-def is_verified(checkpoint: str | Path) -> bool:
-    """Whether :func:`verify` passes for ``checkpoint``."""
-    try:
-        verify(checkpoint)
-    except (UnverifiedCheckpoint, CheckpointError, OSError):
-        return False
-    return True
-
-
-def _check_adapters(checkpoint: Path) -> None:
-    try:
-        components = Checkpoint.manifest(checkpoint)["components"]
-    except (CheckpointError, OSError, ValueError) as err:
-        raise UnverifiedCheckpoint(checkpoint, f"has no readable manifest ({err}).") from err
-    for name, entry in sorted(components.items()):
-        if entry["adapter"] == LEGACY_ADAPTER:
-            raise UnverifiedCheckpoint(
-                checkpoint,
-                f"was written before checkpoints became data only: its {name!r} component "
-                "is TorchRL's dump, with a pickled prefetch queue ('prefetch.pkl'), which "
-                "resume does not unpickle.",
-                legacy=True,
-            )
-        if entry["adapter"] not in KNOWN_ADAPTERS:
-            raise UnverifiedCheckpoint(
-                checkpoint,
-                f"stores its {name!r} component with the adapter {entry['adapter']!r}; resume "
-                f"reads only {list(KNOWN_ADAPTERS)}.",
-            )
-
-
-def set_aside(checkpoint: str | Path) -> Path:
-    """Moves ``checkpoint`` into the rotation's ``set_aside/`` folder, out of its reach.
-
-    Nothing is deleted: the rotation never sees the folder, so it neither resumes nor prunes
-    what is in it.
-
-    Returns:
-        The new path, ``<rotation dir>/set_aside/<name>`` (with ``-<n>`` if that exists).
-    """
-    checkpoint = Path(checkpoint)
-    folder = checkpoint.parent / SET_ASIDE_DIR
-    folder.mkdir(exist_ok=True)
-    target, n = folder / checkpoint.name, 1
-    while target.exists():
-        target, n = folder / f"{checkpoint.name}-{n}", n + 1
-    os.replace(checkpoint, target)
-    return target
-
-
 class SealedRotation(CheckpointRotation):
-    """TorchRL's checkpoint rotation, sealing each checkpoint (:func:`seal`) before pruning.
+    """TorchRL's checkpoint rotation, each checkpoint sealed (:func:`seal`) before it is published.
 
-    TorchRL prunes right after publishing, before the seal exists, so :meth:`prune` counts
-    sealed checkpoints: it keeps the ``keep_last`` newest sealed ones and every one newer
-    (just published, not yet sealed). A save cut off before its seal never costs the last
-    sealed checkpoint. Before a save, the disk must have room for a checkpoint the size of
-    the newest one (:func:`check_space`).
-
-    Args:
-        directory: the rotation directory.
-        keep_last: how many sealed checkpoints to keep.
-        run_id: the run's id, written into each seal. Defaults to ``None``.
+    A checkpoint is saved (TorchRL's atomic save) under a hidden staging name, sealed there and
+    renamed into place: every ``checkpoint-<step>`` holds its seal, so TorchRL's pruning keeps
+    ``keep_last`` sealed ones. Before a save, the disk must have room for a checkpoint the size
+    of the newest one (:func:`check_space`).
 
     Examples:
         >>> import tempfile
         >>> from torchrl.checkpoint import Checkpoint
         >>> rotation = SealedRotation(tempfile.mkdtemp(), keep_last=1)
         >>> saved = [rotation.save(Checkpoint(step={"n": n}), step=n) for n in (1, 2, 3)]
-        >>> [p.name for p in rotation.checkpoints()], is_verified(saved[-1])
-        (['checkpoint-000000000003'], True)
+        >>> [p.name for p in rotation.checkpoints()], verify(saved[-1])
+        (['checkpoint-000000000003'], None)
     """
 
     def __init__(self, directory: str | Path, *, keep_last: int, run_id: str | None = None) -> None:
@@ -807,7 +574,7 @@ class SealedRotation(CheckpointRotation):
         self.run_id = run_id
 
     def save(self, checkpoint: Checkpoint, *, step: int, **kwargs: Any) -> Path:
-        """Saves a checkpoint at ``step`` (TorchRL's save), seals it, then prunes.
+        """Saves, seals and publishes a checkpoint at ``step``, then prunes.
 
         Raises:
             CheckpointSpaceError: the disk lacks room for it (checked before writing, or hit
@@ -815,31 +582,23 @@ class SealedRotation(CheckpointRotation):
         """
         clear_stale(self.directory)
         check_space(self.directory, _size(self.latest()))
+        path = self.directory / f"{self.prefix}-{step:012d}"
+        stage = path.with_name(f".{path.name}.stage-sealed")
         try:
-            path = super().save(checkpoint, step=step, **kwargs)
+            checkpoint.save(stage, **kwargs)
+            seal(stage, self.run_id)
+            backup = path.with_name(f".{path.name}{_BACKUP}replaced")
+            if path.exists():  # the same step again; a cut-off swap leaves the backup to restore
+                os.replace(path, backup)
+            os.replace(stage, path)
+            shutil.rmtree(backup, ignore_errors=True)
         except OSError as err:
             clear_stale(self.directory)
             if err.errno == errno.ENOSPC and not isinstance(err, CheckpointSpaceError):
                 raise CheckpointSpaceError(errno.ENOSPC, f"Disk full while saving: {err}") from err
             raise
-        seal(path, self.run_id)
         self.prune()
         return path
-
-    def prune(self) -> tuple[Path, ...]:
-        """Removes the checkpoints older than the ``keep_last`` newest sealed ones.
-
-        Returns:
-            The removed paths.
-        """
-        paths = list(self.checkpoints())
-        sealed = [i for i, path in enumerate(paths) if (path / INTEGRITY_FILE).is_file()]
-        removed = tuple(paths[: sealed[-self.keep_last]] if len(sealed) >= self.keep_last else ())
-        for path in removed:  # renamed first: a cut-off removal is never taken for a checkpoint
-            trash = path.with_name(f".{path.name}.archive-pruned")
-            os.replace(path, trash)
-            shutil.rmtree(trash)
-        return removed
 
 
 def _size(path: Path | None) -> int:
@@ -902,6 +661,8 @@ def read_component(checkpoint: str | Path, name: str) -> Any:
     record = Checkpoint.manifest(checkpoint)["components"].get(name)
     if record is None:
         return None
+    if record["adapter"] == JSONCheckpointAdapter.adapter_id:  # the config: TorchRL reads JSON
+        return Checkpoint.read_component(checkpoint, name)
     if record["adapter"] != SafeStateDictAdapter.adapter_id:
         raise CheckpointError(
             f"Checkpoint component {name!r} uses adapter {record['adapter']!r}, not a state dict."
@@ -1321,7 +1082,7 @@ def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
 
 log = logging.getLogger(__name__)
 
-_INCOMPLETE = (".stage-", ".archive-")
+_INCOMPLETE = (".stage-", ".archive-", ".delete-")  # TorchRL's and ours
 _BACKUP = ".backup-"
 
 

@@ -53,13 +53,11 @@ from torchrl_select.training.resume import (
     ResumePoint,
     RunCheckpoints,
     RunLock,
-    auto_resume_decision,
     checkpoint_dir,
     clear_stale,
     find_resume,
     finished_frames,
     resume_config,
-    set_aside_unverified,
     truncate_metrics,
 )
 from torchrl_select.training.slurm import stop_signals
@@ -279,25 +277,22 @@ def _resumed(
 ) -> tuple[DictConfig, ResumePoint | None]:
     """The config to run and the checkpoint to continue from (``None``: a fresh start).
 
-    Called under the run's lock: what a cut-off save left is cleared first (the ``.backup-*``
-    of a replaced checkpoint may be the checkpoint to resume; another process's staging
-    directory would be the save in progress of a writer without the lock).
+    Called under the run's lock, so what a cut-off save left is cleared first. ``resume=auto``
+    resumes a checkpoint if there is one, leaves a finished run as it is, else starts afresh.
     """
-    if cfg.resume:
-        clear_stale(checkpoint_dir(run_dir))
-    if cfg.resume == AUTO_RESUME:
-        decision, point, failures = auto_resume_decision(run_dir, cfg.collector.total_frames)
-        if decision == "fresh":
-            set_aside_unverified(run_dir, failures)  # failing checkpoints: kept, not used
-            truncate_metrics(run_dir, 0)  # rows an earlier, uncheckpointed attempt logged
-        cfg = cfg.copy()
-        cfg.resume = str(run_dir) if decision != "fresh" else None
-        if decision == "finished":
-            return cfg, None
-    elif cfg.resume:
-        point = find_resume(run_dir)
-    else:
+    if not cfg.resume:
         return cfg, None
+    clear_stale(checkpoint_dir(run_dir))
+    if cfg.resume == AUTO_RESUME:
+        done = finished_frames(run_dir)
+        finished = done is not None and done >= cfg.collector.total_frames
+        point = None if finished else find_resume(run_dir, required=False)
+        cfg = cfg.copy()
+        cfg.resume = str(run_dir) if finished or point is not None else None
+        if cfg.resume is None:
+            truncate_metrics(run_dir, 0)  # rows an earlier, uncheckpointed attempt logged
+    else:
+        point = find_resume(run_dir)
     if point is None:
         return cfg, None
     return resume_config(cfg, point, overrides, config_name), point
