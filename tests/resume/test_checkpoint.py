@@ -336,34 +336,17 @@ def test_mid_episode_checkpoint_resumes_with_a_new_episode_and_says_so(tmp_path,
     assert [step for step, _ in _metrics(tmp_path)["train/episode_length"]] == [200]
 
 
-def _as_written_before_issue_17(checkpoint: Path) -> None:
-    """Rewrites a checkpoint as older code wrote it: no ``learner`` schedule component, and
-    timing fields in ``progress``; then seals it again."""
-    manifest_path = checkpoint / "manifest.json"
-    manifest = json.loads(manifest_path.read_text())
-    shutil.rmtree(checkpoint / manifest["components"].pop("learner")["path"])
-    manifest_path.write_text(json.dumps(manifest))
-    state = checkpoint / manifest["components"]["progress"]["path"] / "state.json"
-    schema = json.loads(state.read_text())
-    for key, value in (("learn_time_s", 9.4), ("learn_frames", 300), ("stopped_by", None)):
-        schema["items"].append([{"kind": "value", "value": key}, {"kind": "value", "value": value}])
-    state.write_text(json.dumps(schema))
-    seal(checkpoint, _run_id(checkpoint.parent.parent))
-
-
-@pytest.mark.slow
-def test_a_checkpoint_from_before_the_learner_schedule_resumes_exactly(tmp_path):
-    # Delay 7 and 400 updates at the checkpoint: a schedule restarted at 0 would move the
-    # actor at other updates than the uninterrupted run (400 is no multiple of 7).
-    td3 = [*SMALL[:-1], "algo=td3", "optim.policy_update_delay=7", "checkpoint_every=400"]
-    twin, run_dir = tmp_path / "twin", tmp_path / "run"
-    training.train(_compose([*td3, "collector.total_frames=600"]), twin)
-    training.train(_compose(td3), run_dir)
-    _as_written_before_issue_17(latest_checkpoint(run_dir))
-    cfg = _compose([*td3, "collector.total_frames=600", f"resume={run_dir}"])
-    progress = training.train(cfg, run_dir)
-    assert (progress.frames, progress.updates) == (600, 600)
-    ours, theirs = _metrics(run_dir), _metrics(twin)
-    print("loss_actor resumed:", ours["train/loss_actor"])
-    print("loss_actor twin:   ", theirs["train/loss_actor"])
-    assert ours == theirs
+def test_a_checkpoint_from_before_the_learner_schedule_is_refused_in_one_line(run_copy):
+    # Older code saved no "learner" component (TD3's update count): such a checkpoint is
+    # refused rather than resumed with a guessed schedule.
+    (run_copy / "finished.json").unlink()
+    latest = latest_checkpoint(run_copy)
+    manifest = json.loads((latest / "manifest.json").read_text())
+    shutil.rmtree(latest / manifest["components"].pop("learner")["path"])
+    (latest / "manifest.json").write_text(json.dumps(manifest))
+    seal(latest, _run_id(run_copy))
+    with pytest.raises(ValueError, match="cannot be restored") as err:
+        training.train(_compose([*SMALL, f"resume={run_copy}"]), run_copy)
+    print(err.value)
+    assert str(latest) in str(err.value) and "learner" in str(err.value)
+    assert "\n" not in str(err.value)

@@ -1,23 +1,17 @@
 """Checkpoints and the exact resume: save, rotate, and find-and-verify *once*.
 
-**A run directory is data, never code.** A resume finds the newest checkpoint that verifies
-once (:class:`ResumePoint`, handed down to everything that reads it), rebuilds the config from
-this install's ``conf/`` and the run's recorded choices (:func:`resume_config`: the override
-list in ``run.json``, parsed as data), and compares it with the config saved in the checkpoint,
-value by value. Nothing the directory alone names is resolved, instantiated or imported.
-Checkpoints are TorchRL's :class:`~torchrl.checkpoint.Checkpoint` with data-only adapters
-(tensors in memmaps read with ``allow_pickle=False``, JSON): no pickle is written or read.
-
-Saving: a :class:`~torchrl.checkpoint.RunCheckpointer` writes ``<run dir>/checkpoints/
-checkpoint-<frame>`` every ``checkpoint_every`` frames, at the end, and on SIGTERM, Ctrl-C or
-SIGUSR2 (:class:`~torchrl.checkpoint.StopOnSignal`). TorchRL stages and renames each one into
-place; :func:`seal` then writes ``integrity.json`` (each file's size and SHA-256, and the run's
-id), which catches what the rule above cannot: truncation, and a checkpoint of another run.
+**A run directory is data, never code.** A resume verifies the run's newest checkpoint once
+(:func:`find_resume`, a :class:`ResumePoint` handed down to all that reads it), rebuilds the
+config from this install's ``conf/`` and the override list ``run.json`` records, parsed as data
+(:func:`resume_config`), and compares it with the checkpoint's config value by value. Nothing
+the directory alone names is resolved, instantiated or imported, and checkpoints hold JSON and
+tensor memmaps only (read with ``allow_pickle=False``). The seal (:func:`seal`: each file's
+size and SHA-256, and the run's id) catches what that rule cannot: damage, and mixing runs.
 One process writes a run at a time (:class:`RunLock`).
 
-Exact resume: a checkpoint taken where an episode has just ended (a batch boundary that is an
-episode boundary) is restored step for step (:class:`EnvStates` replays the reset); one taken
-mid-episode resumes with a fresh episode, and a warning says so.
+A checkpoint taken where an episode has just ended is resumed step for step
+(:class:`EnvStates` replays the reset); one taken mid-episode starts a fresh episode, with a
+warning.
 """
 
 from __future__ import annotations
@@ -37,7 +31,6 @@ from pathlib import Path
 from typing import Any
 
 import torch
-import yaml
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDict, TensorDictBase
 from torch import nn
@@ -61,16 +54,48 @@ from torchrl_select.training.records import Progress
 
 log = logging.getLogger(__name__)
 
-CHECKPOINT_DIR = rundir.CHECKPOINTS
-KEEP_LAST = 2  # checkpoints kept by the rotation: the newest and one spare
+AUTO_RESUME = "auto"  #: ``resume=auto``: continue this run directory if it holds a checkpoint
+KEEP_LAST = 2  #: checkpoints kept by the rotation: the newest and one spare
+INTEGRITY_FILE = "integrity.json"
+INTEGRITY_FORMAT = "torchrl_select.integrity"
+HASH = "sha256"
+DATA_SUFFIXES = (".json", ".memmap")  #: the only files a checkpoint of this package holds
+#: Adapters whose payloads this package reads; any other component is refused before loading.
+KNOWN_ADAPTERS = ("torchrl.json", "torchrl.state_dict", "torchrl_select.replay_buffer")
+#: Keys a resume may change; any other difference from the checkpoint's config is an error.
+RESUME_MAY_CHANGE = (
+    "resume",
+    "checkpoint_every",
+    "collector.total_frames",
+    "threads",
+    "logger.progress_bar",
+    "logger.plot",
+    "logger.video",
+)
+
+
+class ResumeError(ConfigError):
+    """A run that cannot be resumed as asked; the message (one line) says why and what to do."""
+
+
+class CheckpointSpaceError(OSError):
+    """The disk has too little free space for the next checkpoint (``errno.ENOSPC``)."""
 
 
 def checkpoint_dir(run_dir: str | Path) -> Path:
     """``<run_dir>/checkpoints``, the rotation directory of a run."""
-    return Path(run_dir) / CHECKPOINT_DIR
+    return Path(run_dir) / rundir.CHECKPOINTS
 
 
-AUTO_RESUME = "auto"  #: ``resume=auto``: continue this run directory if it holds a checkpoint
+def _unreadable(path: Path, err: Exception) -> str:
+    why = str(err).splitlines()[0] if str(err) else type(err).__name__
+    return (
+        f"Config key 'resume': {str(path)!r} is unreadable ({why}); restore it from a copy of "
+        "the run, or start the run afresh in another directory."
+    )
+
+
+# --------------------------------------------------------------------------- find and verify
 
 
 @dataclass(frozen=True)
@@ -81,8 +106,7 @@ class ResumePoint:
         run_dir: the run directory being continued.
         checkpoint: its newest checkpoint, verified.
         frame: the collected frame the checkpoint was taken at.
-        run_id: the run's id (``run.json`` and each checkpoint's seal); ``None`` for a run
-            recorded before runs had ids.
+        run_id: the run's id (``run.json`` and the seal); ``None`` for runs from before ids.
     """
 
     run_dir: Path
@@ -91,28 +115,20 @@ class ResumePoint:
     run_id: str | None = None
 
     def component(self, name: str) -> Any:
-        """One component of the checkpoint, read as data (``None`` if it has none).
-
-        Raises:
-            ResumeError: the component cannot be read.
-        """
+        """One component of the checkpoint, read as data (``None`` if it has none)."""
         try:
             return read_component(self.checkpoint, name)
         except (CheckpointError, KeyError, OSError, ValueError) as err:
             raise ResumeError(_unreadable(self.checkpoint, err)) from None
 
 
-def run_id_of(run_dir: str | Path) -> str | None:
-    """The run's id in its ``run.json`` (``None``: no record, or one from before run ids).
-
-    Raises:
-        ResumeError: ``run.json`` is unreadable.
-    """
+def run_record(run_dir: str | Path) -> dict[str, Any]:
+    """The run's ``run.json`` as data (``{}`` if none): its ``id`` and its ``choices`` (the
+    primary config and command-line overrides; ``None`` for a run configured in code)."""
     try:
-        record = rundir.read_record(run_dir) or {}
+        return rundir.read_record(run_dir) or {}
     except ValueError as err:
         raise ResumeError(_unreadable(Path(run_dir) / rundir.RUN_RECORD, err)) from None
-    return record.get("id")
 
 
 def find_resume(run_dir: str | Path, *, required: bool = True) -> ResumePoint | None:
@@ -121,12 +137,12 @@ def find_resume(run_dir: str | Path, *, required: bool = True) -> ResumePoint | 
 
     Args:
         run_dir: the run directory.
-        required: a directory without a checkpoint is an error; else ``None``. Defaults to
+        required: a directory without a checkpoint is an error, else ``None``. Defaults to
             ``True``.
 
     Raises:
-        ResumeError: the directory does not exist, holds no checkpoint (when ``required``), or
-            its newest checkpoint fails verification or belongs to another run.
+        ResumeError: no such directory, no checkpoint (when ``required``), or the newest one
+            fails verification or belongs to another run.
     """
     run_dir, directory = Path(run_dir), checkpoint_dir(run_dir)
     if not run_dir.is_dir():
@@ -141,7 +157,7 @@ def find_resume(run_dir: str | Path, *, required: bool = True) -> ResumePoint | 
             f"(found {found or 'nothing'}); a run writes one every 'checkpoint_every' "
             "frames and on SIGTERM/Ctrl-C."
         )
-    sealed, run_id = verify(path), run_id_of(run_dir)
+    sealed, run_id = verify(path), run_record(run_dir).get("id")
     if sealed != run_id:
         raise ResumeError(
             f"Config key 'resume': checkpoint {str(path)!r} belongs to run {sealed or '<no id>'}, "
@@ -158,11 +174,7 @@ def latest_checkpoint(run_dir: str | Path) -> Path:
 
 
 def finished_frames(run_dir: str | Path) -> int | None:
-    """The frames ``finished.json`` says the run completed, or ``None`` if it has none.
-
-    Raises:
-        ResumeError: ``finished.json`` is unreadable (one line, naming it and the fix).
-    """
+    """The frames ``finished.json`` says the run completed, or ``None`` if it has none."""
     path = Path(run_dir) / rundir.FINISHED
     if not path.is_file():
         return None
@@ -175,18 +187,93 @@ def finished_frames(run_dir: str | Path) -> int | None:
         ) from None
 
 
-class RunLock:
-    """One writer per run directory: an OS lock (``fcntl.flock``) on the directory itself.
+def _digest(path: Path) -> str:
+    digest = hashlib.new(HASH)
+    with path.open("rb") as file:
+        while chunk := file.read(1 << 20):
+            digest.update(chunk)
+    return digest.hexdigest()
 
-    The kernel releases it when the process ends, ``kill -9`` included, so none is left
-    stale, and no lock file is written into the run.
 
-    Args:
-        run_dir: the run directory.
+def _files(checkpoint: Path) -> dict[str, Path]:
+    """Every file of ``checkpoint`` but its seal, by POSIX path relative to it."""
+    return {
+        path.relative_to(checkpoint).as_posix(): path
+        for path in sorted(checkpoint.rglob("*"))
+        if path.is_file() and not path.name.lstrip(".").startswith(INTEGRITY_FILE)
+    }
+
+
+def seal(checkpoint: str | Path, run_id: str | None = None) -> Path:
+    """Writes ``integrity.json`` into a checkpoint, atomically: each file's size and SHA-256,
+    and the id of the run it belongs to.
+
+    Examples:
+        >>> import tempfile
+        >>> path = Checkpoint(progress={"frames": 5}).save(f"{tempfile.mkdtemp()}/c")
+        >>> record = json.loads(seal(path, "r1").read_text())
+        >>> sorted(record["files"]), verify(path)
+        (['components/0000-progress/value.json', 'manifest.json'], 'r1')
+    """
+    checkpoint = Path(checkpoint)
+    files = {n: {"size": p.stat().st_size, HASH: _digest(p)} for n, p in _files(checkpoint).items()}
+    record = {"format": INTEGRITY_FORMAT, "version": 1, "hash": HASH, "run": run_id}
+    text = json.dumps({**record, "files": files}, indent=1, sort_keys=True) + "\n"
+    return rundir.write_atomic(checkpoint / INTEGRITY_FILE, text)
+
+
+def verify(checkpoint: str | Path) -> str | None:
+    """The run id ``checkpoint`` was sealed for, once its adapters are ones this package reads
+    and each file has the size and SHA-256 its seal lists. No payload is read.
+
+    The seal catches damage and mixing runs, not someone who rewrites it too: what keeps a
+    crafted checkpoint from running code is that nothing in it is read as code.
 
     Raises:
-        ResumeError: on entering, when another process holds the lock (naming its PID), or
-            the directory does not exist.
+        ResumeError: one line naming the checkpoint, what failed and what to do.
+    """
+    checkpoint = Path(checkpoint)
+
+    def refuse(reason: str) -> ResumeError:
+        return ResumeError(
+            f"Config key 'resume': checkpoint {str(checkpoint)!r} {reason} Nothing was loaded; "
+            "restore it from a copy of the run, or delete it to resume from the one before."
+        )
+
+    for name, entry in sorted(Checkpoint.manifest(checkpoint)["components"].items()):
+        if entry["adapter"] not in KNOWN_ADAPTERS:  # older code pickled the buffer (dump_load)
+            raise refuse(
+                f"stores its {name!r} component with the adapter {entry['adapter']!r}, which "
+                f"resume does not read (only {list(KNOWN_ADAPTERS)}); finish the run with "
+                "the code that wrote it (attempts.jsonl names its commit)."
+            )
+    try:
+        record = json.loads((checkpoint / INTEGRITY_FILE).read_text(encoding="utf-8"))
+        recorded = {name: (e["size"], e[HASH]) for name, e in record["files"].items()}
+        if (record["format"], record["hash"]) != (INTEGRITY_FORMAT, HASH):
+            raise ValueError(f"format {record['format']!r} with {record['hash']!r}")
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as err:
+        raise refuse(f"has no readable integrity record ({INTEGRITY_FILE}: {err!r}).") from None
+    files = _files(checkpoint)
+    for name in sorted(files.keys() ^ recorded.keys()):
+        raise refuse(f"{'holds' if name in files else 'lacks'} {name!r}, against its record.")
+    for name, file in files.items():  # sizes first: cheap, and they catch any truncation
+        size, expected = file.stat().st_size, recorded[name][0]
+        if size != expected:
+            raise refuse(f"is damaged: {name!r} has {size} bytes, its record says {expected}.")
+    for name, file in files.items():
+        if _digest(file) != recorded[name][1]:
+            raise refuse(f"is damaged: the {HASH} of {name!r} differs from its record.")
+    return record.get("run")
+
+
+class RunLock:
+    """One writer per run directory: an OS lock (``fcntl.flock``) on the directory itself,
+    which the kernel releases when the process ends (``kill -9`` included).
+
+    Raises:
+        ResumeError: on entering, when the directory does not exist, or another process holds
+            the lock (naming its PID).
 
     Examples:
         >>> import tempfile
@@ -238,694 +325,10 @@ def _holder(path: Path) -> str:
     return "?"
 
 
-# --------------------------------------------------------------------------- env state
-
-
-class EnvStates:
-    """The ``envs`` checkpoint component: Gymnasium generators of the train and eval envs.
-
-    Args:
-        parts: the run's parts; ``parts.env`` must carry a
-            :class:`~torchrl_select.training.parts.ResetSnapshot` (``make_env(...,
-            resumable=True)``, as :func:`~torchrl_select.training.parts.build` makes it).
-
-    Raises:
-        ValueError: the training env has no ``ResetSnapshot``.
-    """
-
-    def __init__(self, parts: Any) -> None:
-        snapshot = reset_snapshot(parts.env)
-        if snapshot is None:
-            raise ValueError(
-                "The training env has no ResetSnapshot transform, which checkpoints need to "
-                "resume exactly: build it with make_env(..., resumable=True)."
-            )
-        self.parts = parts
-        self.snapshot = snapshot
-        self.saved: dict | None = None
-
-    def state_dict(self) -> dict[str, Any]:
-        """Generators' states (NumPy bit-generator dicts) and the position in the episode."""
-        return {
-            "train": gym_generator(self.parts.env).bit_generator.state,
-            "train_before_reset": self.snapshot.before_reset,
-            "train_steps_since_reset": self.snapshot.steps_since_reset,
-            "eval": gym_generator(self.parts.eval_env).bit_generator.state,
-        }
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Keeps ``state`` for :meth:`apply`, which runs after every other component."""
-        self.saved = state
-
-    def apply(self) -> bool:
-        """Restores the generators and resets the collector; ``True`` if the resume is exact."""
-        state = self.saved
-        gym_generator(self.parts.eval_env).bit_generator.state = state["eval"]
-        train = gym_generator(self.parts.env)
-        exact = state["train_steps_since_reset"] == 0 and state["train_before_reset"] is not None
-        train.bit_generator.state = state["train_before_reset" if exact else "train"]
-        self.parts.collector.reset()  # replays the reset (exact) or starts a fresh episode
-        return exact
-
-
-class _ProgressState:
-    """The ``progress`` component: saves the Progress it is handed, keeps the one it loads."""
-
-    def __init__(self) -> None:
-        self.progress = Progress()
-
-    def state_dict(self) -> dict[str, Any]:
-        return self.progress.state_dict()
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.progress = Progress.from_state_dict(state)
-
-
-# --------------------------------------------------------------------------- metric files
-
-
-def truncate_metrics(run_dir: str | Path, frame: int) -> int:
-    """Drops rows logged after ``frame`` from the run's CSV files; returns how many went.
-
-    TorchRL's CSV logger appends, so without this a resumed run would log the frames between
-    its checkpoint and the interruption twice. Covers ``metrics/scalars/**/*.csv``
-    (``step,value``) and ``batch_rewards.csv`` (a header, then ``frame,...``). A last row
-    without its newline was cut off mid-write (a killed job): it is dropped too, or the next
-    row would be appended onto it.
-    """
-    run_dir = Path(run_dir)
-    dropped = 0
-    files = [(p, False) for p in sorted((run_dir / rundir.SCALARS).rglob("*.csv"))]
-    files.append((run_dir / rundir.BATCH_REWARDS, True))
-    for path, has_header in files:
-        if not path.is_file():
-            continue
-        lines = path.read_bytes().splitlines(keepends=True)  # keep the bytes as written
-        head, body = (lines[:1], lines[1:]) if has_header else ([], lines)
-        keep = [line for line in body if _whole(line) and _step(line) <= frame]
-        dropped += len(body) - len(keep)
-        path.write_bytes(b"".join(head + keep))
-    return dropped
-
-
-def _whole(line: bytes) -> bool:
-    return line.endswith(b"\n") and bool(line.strip())
-
-
-def _step(line: bytes) -> int:
-    return int(float(line.split(b",", 1)[0]))
-
-
-# --------------------------------------------------------------------------- the run
-
-
-class RunCheckpoints:
-    """What a run saves, when, and how a resume puts it back.
-
-    Constructing it changes nothing in ``parts``: it registers them as components.
-
-    Args:
-        cfg: the run's config (``checkpoint_every``, ``resume``).
-        parts: the run's :class:`~torchrl_select.training.parts.Parts`.
-        logger: the TorchRL logger, or ``None``.
-        run_dir: the run directory; checkpoints go to ``<run_dir>/checkpoints``.
-        point: where a resume continues (:func:`find_resume`), or ``None`` for a fresh run.
-        run_id: the run's id, sealed into each checkpoint. Defaults to ``None``.
-    """
-
-    def __init__(
-        self,
-        cfg: DictConfig,
-        parts: Any,
-        logger: Any,
-        run_dir: str | Path,
-        point: ResumePoint | None = None,
-        run_id: str | None = None,
-    ) -> None:
-        self.run_dir = Path(run_dir)
-        self.learner = parts.learner
-        self.envs = EnvStates(parts)
-        self.progress = _ProgressState()
-        saved_cfg = OmegaConf.to_container(cfg, resolve=False)
-        saved_cfg["resume"] = None
-        components: dict[str, Any] = {"config": saved_cfg}
-        for name, value in vars(parts.learner).items():  # every module and optimizer
-            if isinstance(value, nn.Module | Optimizer):
-                components[f"learner.{name}"] = value
-        components.update(
-            learner=parts.learner,  # its schedule (update count)
-            noise=parts.noise,
-            collector=parts.collector,
-            replay_buffer=parts.replay_buffer,
-            rng=GlobalRNGState(),
-            envs=self.envs,
-            progress=self.progress,
-        )
-        if logger is not None:
-            components["logger"] = logger
-        self.checkpoint = data_checkpoint(**components)  # no component can hold code
-        self.point = point
-        every = cfg.checkpoint_every
-        self.runner = RunCheckpointer(
-            self.checkpoint,
-            directory=checkpoint_dir(run_dir),
-            interval=every if every > 0 else sys.maxsize,
-            keep_last=KEEP_LAST,
-            # "logger": a run with logger.backend=none saves none; "learner" is newer than some runs
-            optional=("logger", "learner"),
-            resume_path=point.checkpoint if point is not None else None,  # verified
-        )
-        if self.runner.rotation is not None:  # seal each save; never prune the last good one
-            directory = self.runner.rotation.directory
-            self.runner.rotation = SealedRotation(directory, keep_last=KEEP_LAST, run_id=run_id)
-
-    def restore(self) -> Progress | None:
-        """Restores every component from the resume point's checkpoint when resuming.
-
-        A checkpoint without the learner's schedule (written before it was saved) gives the
-        learner the update count of the restored progress: every update advances both.
-
-        Returns:
-            The restored :class:`~torchrl_select.training.records.Progress`, or ``None`` for
-            a fresh run.
-
-        Raises:
-            ResumeError: the checkpoint cannot be restored into this run's parts.
-        """
-        if self.point is None:
-            return None
-        path = self.point.checkpoint
-        try:
-            self.runner.restore()
-        except (CheckpointError, KeyError, RuntimeError, OSError, ValueError) as err:
-            why = str(err).splitlines()[0] if str(err) else type(err).__name__
-            raise ResumeError(
-                f"Config key 'resume': checkpoint {str(path)!r} cannot be restored (corrupt, "
-                f"or written by other code or config): {why}"
-            ) from err
-        manifest = Checkpoint.manifest(path)
-        progress = self.progress.progress
-        if "learner" not in manifest["components"]:
-            self.learner.updates = progress.updates
-        frame = self.point.frame
-        if not self.envs.apply():
-            log.warning(
-                "Checkpoint at frame %d was taken mid-episode: the resumed run starts a new "
-                "episode there and will not match an uninterrupted run step for step.",
-                frame,
-            )
-        dropped = truncate_metrics(self.run_dir, frame)
-        (self.run_dir / rundir.FINISHED).unlink(missing_ok=True)
-        log.info("Resumed %s at frame %d (%d metric rows after it dropped).", path, frame, dropped)
-        return progress
-
-    def save(self, progress: Progress, *, force: bool = False) -> Path | None:
-        """Saves when ``checkpoint_every`` frames have passed, or now with ``force``.
-
-        A save the disk has no room for is logged as an error and skipped (training goes on,
-        and the next collector batch tries again); the previous checkpoints stay.
-
-        Args:
-            progress: the loop's progress; its frame count is the checkpoint's step.
-            force: save now, unless this frame is saved already. Defaults to ``False``.
-        """
-        frame = progress.frames
-        self.progress.progress = progress
-        try:
-            return self.runner.save(frame, force=force)
-        except CheckpointSpaceError as err:
-            log.error("Checkpoint at frame %d not written: %s.", frame, err.strerror)
-            return None
-
-
-# --------------------------------------------------------------------------- integrity
-
-
-INTEGRITY_FILE = "integrity.json"
-INTEGRITY_FORMAT = "torchrl_select.integrity"
-INTEGRITY_VERSION = 1
-HASH = "sha256"
-#: Adapters whose payloads this package reads; any other component is refused before loading.
-KNOWN_ADAPTERS = ("torchrl.json", "torchrl.state_dict", "torchrl_select.replay_buffer")
-_CHUNK = 1 << 20
-
-
-def _digest(path: Path) -> str:
-    digest = hashlib.new(HASH)
-    with path.open("rb") as file:
-        while chunk := file.read(_CHUNK):
-            digest.update(chunk)
-    return digest.hexdigest()
-
-
-def _files(checkpoint: Path) -> dict[str, Path]:
-    """Every file of ``checkpoint`` but its record, by POSIX path relative to it."""
-    return {
-        path.relative_to(checkpoint).as_posix(): path
-        for path in sorted(checkpoint.rglob("*"))
-        if path.is_file() and not path.name.lstrip(".").startswith(INTEGRITY_FILE)
-    }
-
-
-def seal(checkpoint: str | Path, run_id: str | None = None) -> Path:
-    """Writes ``integrity.json`` into a checkpoint, atomically: each file's size and SHA-256,
-    and the id of the run it belongs to (``None`` for a run recorded without one).
-
-    Examples:
-        >>> import tempfile
-        >>> from torchrl.checkpoint import Checkpoint
-        >>> path = Checkpoint(progress={"frames": 5}).save(f"{tempfile.mkdtemp()}/c")
-        >>> record = json.loads(seal(path, "r1").read_text())
-        >>> sorted(record["files"]), verify(path)
-        (['components/0000-progress/value.json', 'manifest.json'], 'r1')
-    """
-    checkpoint = Path(checkpoint)
-    files = {n: {"size": p.stat().st_size, HASH: _digest(p)} for n, p in _files(checkpoint).items()}
-    record = {"format": INTEGRITY_FORMAT, "version": INTEGRITY_VERSION, "hash": HASH}
-    text = json.dumps({**record, "run": run_id, "files": files}, indent=1, sort_keys=True)
-    return rundir.write_atomic(checkpoint / INTEGRITY_FILE, text + "\n")
-
-
-def verify(checkpoint: str | Path) -> str | None:
-    """The id of the run ``checkpoint`` was sealed for, once it is shown to hold what its
-    record lists: adapters this package reads, and each file with its size and SHA-256.
-
-    The record catches damage (truncation, a zero-filled file) and mixing runs, not someone
-    who rewrites it too: what keeps a crafted checkpoint from running code is that nothing in
-    it is read as code. No payload is read here.
-
-    Raises:
-        ResumeError: one line naming the checkpoint, what failed and what to do.
-    """
-    checkpoint = Path(checkpoint)
-
-    def refuse(reason: str) -> ResumeError:
-        return ResumeError(
-            f"Config key 'resume': checkpoint {str(checkpoint)!r} {reason} Nothing was loaded; "
-            "restore it from a copy of the run, or delete it to resume from the one before."
-        )
-
-    for name, entry in sorted(Checkpoint.manifest(checkpoint)["components"].items()):
-        if entry["adapter"] not in KNOWN_ADAPTERS:  # older code's pickled buffer: dump_load
-            raise refuse(
-                f"stores its {name!r} component with the adapter {entry['adapter']!r}, which "
-                f"resume does not read (only {list(KNOWN_ADAPTERS)}); finish the run with "
-                "the code that wrote it (attempts.jsonl names its commit)."
-            )
-    try:
-        record = json.loads((checkpoint / INTEGRITY_FILE).read_text(encoding="utf-8"))
-        recorded = {name: (e["size"], e[HASH]) for name, e in record["files"].items()}
-        if (record["format"], record["hash"]) != (INTEGRITY_FORMAT, HASH):
-            raise ValueError(f"format {record['format']!r} with {record['hash']!r}")
-    except (OSError, ValueError, KeyError, TypeError, AttributeError) as err:
-        raise refuse(f"has no readable integrity record ({INTEGRITY_FILE}: {err!r}).") from None
-    files = _files(checkpoint)
-    for name in sorted(files.keys() ^ recorded.keys()):
-        raise refuse(f"{'holds' if name in files else 'lacks'} {name!r}, against its record.")
-    for name, file in files.items():  # sizes first: cheap, and they catch any truncation
-        size, expected = file.stat().st_size, recorded[name][0]
-        if size != expected:
-            raise refuse(f"is damaged: {name!r} has {size} bytes, its record says {expected}.")
-    for name, file in files.items():
-        if _digest(file) != recorded[name][1]:
-            raise refuse(f"is damaged: the {HASH} of {name!r} differs from its record.")
-    return record.get("run")
-
-
-class SealedRotation(CheckpointRotation):
-    """TorchRL's checkpoint rotation, each checkpoint sealed (:func:`seal`) before it is published.
-
-    A checkpoint is saved (TorchRL's atomic save) under a hidden staging name, sealed there and
-    renamed into place: every ``checkpoint-<step>`` holds its seal, so TorchRL's pruning keeps
-    ``keep_last`` sealed ones. Before a save, the disk must have room for a checkpoint the size
-    of the newest one (:func:`check_space`).
-
-    Examples:
-        >>> import tempfile
-        >>> from torchrl.checkpoint import Checkpoint
-        >>> rotation = SealedRotation(tempfile.mkdtemp(), keep_last=1)
-        >>> saved = [rotation.save(Checkpoint(step={"n": n}), step=n) for n in (1, 2, 3)]
-        >>> [p.name for p in rotation.checkpoints()], verify(saved[-1])
-        (['checkpoint-000000000003'], None)
-    """
-
-    def __init__(self, directory: str | Path, *, keep_last: int, run_id: str | None = None) -> None:
-        super().__init__(directory, keep_last=keep_last)
-        self.run_id = run_id
-
-    def save(self, checkpoint: Checkpoint, *, step: int, **kwargs: Any) -> Path:
-        """Saves, seals and publishes a checkpoint at ``step``, then prunes.
-
-        Raises:
-            CheckpointSpaceError: the disk lacks room for it (checked before writing, or hit
-                while writing); what the attempt staged is removed, older checkpoints stay.
-        """
-        clear_stale(self.directory)
-        check_space(self.directory, _size(self.latest()))
-        path = self.directory / f"{self.prefix}-{step:012d}"
-        stage = path.with_name(f".{path.name}.stage-sealed")
-        try:
-            checkpoint.save(stage, **kwargs)
-            seal(stage, self.run_id)
-            backup = path.with_name(f".{path.name}{_BACKUP}replaced")
-            if path.exists():  # the same step again; a cut-off swap leaves the backup to restore
-                os.replace(path, backup)
-            os.replace(stage, path)
-            shutil.rmtree(backup, ignore_errors=True)
-        except OSError as err:
-            clear_stale(self.directory)
-            if err.errno == errno.ENOSPC and not isinstance(err, CheckpointSpaceError):
-                raise CheckpointSpaceError(errno.ENOSPC, f"Disk full while saving: {err}") from err
-            raise
-        self.prune()
-        return path
-
-
-def _size(path: Path | None) -> int:
-    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file()) if path else 0
-
-
-# --------------------------------------------------------------------------- safe_state
-
-
-DATA_SUFFIXES = (".json", ".memmap")  #: the only files a checkpoint of this package holds
-
-
-def read_state(path: Path, map_location: Any = None) -> Any:
-    """The state dict stored by TorchRL's state-dict adapter below ``path``, read as data.
-
-    Args:
-        path: the component directory (``state/`` memmap folder and ``state.json``).
-        map_location: device mapping for the tensors, as in :meth:`Checkpoint.load`.
-
-    Returns:
-        The decoded state dict; its tensors are copies, not views of the checkpoint's files.
-    """
-    directory = path / StateDictCheckpointAdapter.state_directory
-    schema_file = path / StateDictCheckpointAdapter.schema_filename
-    if not directory.is_dir() or not schema_file.is_file():
-        raise CheckpointError(
-            f"Checkpoint component {str(path)!r} has no state-dict payload "
-            f"('{directory.name}/' and '{schema_file.name}')."
-        )
-    tensors = TensorDict.load_memmap(directory, allow_pickle=False)
-    schema = json.loads(schema_file.read_text(encoding="utf-8"))
-    return _decode_state_dict_value(schema, tensors, map_location)
-
-
-def read_component(checkpoint: str | Path, name: str) -> Any:
-    """One component's state dict, read from a directory checkpoint as data, before the
-    object it belongs to exists (the logger, built from its saved state).
-
-    :meth:`Checkpoint.read_component <torchrl.checkpoint.Checkpoint.read_component>` does the
-    same through TorchRL's state-dict adapter, which reads tensors with ``allow_pickle``
-    unset; this reads them with :func:`read_state`.
-
-    Args:
-        checkpoint: the checkpoint directory.
-        name: the component's name in the checkpoint's manifest.
-
-    Returns:
-        The stored state dict, or ``None`` when the checkpoint has no such component.
-
-    Raises:
-        CheckpointError: the component is not a state-dict payload of data files.
-
-    Examples:
-        >>> import tempfile, torch
-        >>> with tempfile.TemporaryDirectory() as tmpdir:
-        ...     _ = data_checkpoint(policy=torch.nn.Linear(2, 1)).save(f"{tmpdir}/c")
-        ...     sorted(read_component(f"{tmpdir}/c", "policy")), read_component(f"{tmpdir}/c", "x")
-        (['bias', 'weight'], None)
-    """
-    record = Checkpoint.manifest(checkpoint)["components"].get(name)
-    if record is None:
-        return None
-    if record["adapter"] == JSONCheckpointAdapter.adapter_id:  # the config: TorchRL reads JSON
-        return Checkpoint.read_component(checkpoint, name)
-    if record["adapter"] != SafeStateDictAdapter.adapter_id:
-        raise CheckpointError(
-            f"Checkpoint component {name!r} uses adapter {record['adapter']!r}, not a state dict."
-        )
-    return read_state(Path(checkpoint) / record["path"])
-
-
-class SafeStateDictAdapter(StateDictCheckpointAdapter):
-    """TorchRL's state-dict adapter, reading its payload without pickle.
-
-    Saving is TorchRL's (the ``directory`` payload); the adapter id and version are TorchRL's
-    too, since the files are the same. Loading accepts only that payload, reads the tensors
-    with ``TensorDict.load_memmap(..., allow_pickle=False)`` and decodes ``state.json`` with
-    TorchRL's codec; a ``state.pt`` (``torch.save``) or any other file is refused.
-
-    Examples:
-        >>> import tempfile, torch
-        >>> from torchrl.checkpoint import Checkpoint
-        >>> source, target = torch.nn.Linear(2, 1), torch.nn.Linear(2, 1)
-        >>> with tempfile.TemporaryDirectory() as tmpdir:
-        ...     _ = Checkpoint(policy=source).save(f"{tmpdir}/c")
-        ...     loaded = Checkpoint().register("policy", target, adapter=SafeStateDictAdapter())
-        ...     _ = loaded.load(f"{tmpdir}/c")
-        >>> bool((source.weight == target.weight).all())
-        True
-    """
-
-    def __init__(self) -> None:
-        super().__init__(payload_format="directory")
-
-    def load(
-        self,
-        component: Any,
-        path: Path,
-        *,
-        map_location: Any,
-        tensor_load_kwargs: Mapping[str, Any],
-        args: tuple[Any, ...],
-        kwargs: Mapping[str, Any],
-    ) -> Any:
-        """Restores ``component`` with ``load_state_dict`` from the data below ``path``."""
-        del tensor_load_kwargs  # only meaningful for torch.load, which this adapter never calls
-        component.load_state_dict(read_state(path, map_location), *args, **kwargs)
-        return None
-
-
-class _StateView:
-    """Hands a ready state dict to TorchRL's state-dict writer."""
-
-    def __init__(self, state: Any) -> None:
-        self.state = state
-
-    def state_dict(self) -> Any:
-        return self.state
-
-
-class ReplayBufferAdapter(SafeStateDictAdapter):
-    """A replay buffer as data: its ``state_dict()`` in TorchRL's state-dict payload.
-
-    ``ReplayBuffer.state_dict`` takes its snapshot under the buffer's locks: storage (the
-    TensorDict's tensors), sampler and writer state (JSON values), transforms, counters, the
-    buffer's generator, and the prefetched batches, each a ``(TensorDict, info)`` pair that is
-    stored as the batch's own state dict. Restoring initialises an empty lazy storage from the
-    saved first row (so a memmap storage is allocated in its ``scratch_dir``, as TorchRL's
-    storage checkpointer does) and then calls ``ReplayBuffer.load_state_dict``, which copies
-    the rows in place and requeues the prefetched batches. Only the filled rows are saved
-    (TorchRL's ``dumps`` writes the whole capacity), so the checkpoint grows with the data.
-
-    Examples:
-        >>> import tempfile, torch
-        >>> from tensordict import TensorDict
-        >>> from torchrl.checkpoint import Checkpoint
-        >>> from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-        >>> def buffer():
-        ...     return TensorDictReplayBuffer(storage=LazyTensorStorage(10), batch_size=4,
-        ...                                   generator=torch.Generator().manual_seed(0))
-        >>> source, target = buffer(), buffer()
-        >>> _ = source.extend(TensorDict(obs=torch.arange(6.0), batch_size=[6]))
-        >>> with tempfile.TemporaryDirectory() as tmpdir:
-        ...     _ = data_checkpoint(rb=source).save(f"{tmpdir}/c")
-        ...     _ = data_checkpoint(rb=target).load(f"{tmpdir}/c")
-        >>> len(target), bool((source.sample()["obs"] == target.sample()["obs"]).all())
-        (6, True)
-    """
-
-    adapter_id = "torchrl_select.replay_buffer"
-    format_version = 1
-
-    def save(
-        self,
-        component: Any,
-        path: Path,
-        *,
-        args: tuple[Any, ...],
-        kwargs: Mapping[str, Any],
-    ) -> Any:
-        """Writes ``component.state_dict()`` below ``path``, prefetched batches as tensors."""
-        if args or kwargs:
-            raise TypeError("The replay-buffer checkpoint adapter takes no save options.")
-        state = component.state_dict()
-        state["_storage"] = _filled_rows(component.storage, state["_storage"])
-        prefetch = state.get("_prefetch_state")
-        if prefetch is not None:
-            prefetch["queue"] = [
-                {"batch": batch.state_dict(), "info": info} for batch, info in prefetch["queue"]
-            ]
-        return super().save(_StateView(state), path, args=(), kwargs={})
-
-    def load(
-        self,
-        component: Any,
-        path: Path,
-        *,
-        map_location: Any,
-        tensor_load_kwargs: Mapping[str, Any],
-        args: tuple[Any, ...],
-        kwargs: Mapping[str, Any],
-    ) -> Any:
-        """Restores the buffer ``component`` from the data below ``path``."""
-        if args or kwargs:
-            raise TypeError("The replay-buffer checkpoint adapter takes no load options.")
-        state = read_state(path, map_location)
-        prefetch = state.get("_prefetch_state")
-        if prefetch is not None:
-            prefetch["queue"] = tuple(
-                (TensorDict().load_state_dict(item["batch"], strict=False), item["info"])
-                for item in prefetch["queue"]
-            )
-        state["_storage"] = _fill_storage(component.storage, state["_storage"])
-        component.load_state_dict(state)
-        return None
-
-
-def _filled_rows(storage: Any, saved: dict[str, Any]) -> dict[str, Any]:
-    """The storage's state with only its filled rows, so a checkpoint grows with the data.
-
-    The rows past ``len(storage)`` of a 1-D storage that is not yet full were never written
-    (their bytes are whatever the allocation held) and are never sampled.
-    """
-    rows = getattr(storage, "_storage", None)
-    if not saved.get("initialized") or not isinstance(rows, TensorDictBase) or storage.ndim != 1:
-        return saved
-    filled = len(storage)
-    if filled >= rows.shape[0]:
-        return saved
-    plain = rows[:filled].apply(lambda t: t.as_subclass(torch.Tensor))  # views, no copy
-    return {**saved, "_storage": plain.state_dict()}
-
-
-def _fill_storage(storage: Any, saved: Mapping[str, Any]) -> Mapping[str, Any]:
-    """Allocates an empty lazy storage like the saved one and copies the saved rows in.
-
-    Returns the storage state for ``ReplayBuffer.load_state_dict``: the saved one when it
-    holds every row, else the storage's own (now filled) rows, which it copies onto themselves.
-    """
-    _allocate_storage(storage, saved)
-    if not saved["initialized"]:
-        return saved
-    rows = TensorDict().load_state_dict(saved["_storage"], strict=False)  # views, no copy
-    capacity = storage._storage.shape[0]
-    if storage.ndim != 1 or rows.shape[0] >= capacity:
-        return saved
-    storage._storage[: rows.shape[0]] = rows
-    own = storage._storage.apply(lambda t: t.as_subclass(torch.Tensor))
-    return {**saved, "_storage": own.state_dict()}
-
-
-def _allocate_storage(storage: Any, saved: Mapping[str, Any]) -> None:
-    """Initialises an empty lazy storage like the saved one, so the rows are copied into it."""
-    if not saved["initialized"] or storage.initialized:
-        return
-    if not isinstance(saved["_storage"], Mapping):
-        raise CheckpointError(
-            "The replay buffer's checkpoint holds a tensor storage; this adapter restores "
-            "TensorDict storages only."
-        )
-    rows = TensorDict().load_state_dict(saved["_storage"], strict=False)  # views, no copy
-    # What TorchRL's TensorStorageCheckpointer.loads does before copying rows in: private API.
-    storage._init(rows[0])
-
-
-_JSON_TYPES = (dict, list, str, int, float, bool, type(None))
-
-
-def data_checkpoint(**components: Any) -> Checkpoint:
-    """A :class:`~torchrl.checkpoint.Checkpoint` of ``components`` that restores data only.
-
-    JSON values (the config) use TorchRL's JSON adapter, replay buffers the
-    :class:`ReplayBufferAdapter`, every other component the :class:`SafeStateDictAdapter`
-    (so it needs ``state_dict``/``load_state_dict``); no component can fall back to
-    TorchRL's ``dump``/``load`` adapter, the one that pickles.
-
-    Args:
-        **components: named components, as for :class:`~torchrl.checkpoint.Checkpoint`.
-
-    Returns:
-        The checkpoint.
-    """
-    checkpoint = Checkpoint()
-    checkpoint.register_adapter(object, SafeStateDictAdapter())
-    checkpoint.register_adapter(ReplayBuffer, ReplayBufferAdapter())  # looked up first
-    for name, value in components.items():
-        json_value = isinstance(value, _JSON_TYPES)
-        checkpoint.register(name, value, adapter=JSONCheckpointAdapter() if json_value else None)
-    return checkpoint
-
-
 # --------------------------------------------------------------------------- the config
 
 
-#: Keys a resume may change; any other difference from the checkpoint's config is an error.
-RESUME_MAY_CHANGE = (
-    "resume",
-    "checkpoint_every",
-    "collector.total_frames",
-    "threads",
-    "logger.progress_bar",
-    "logger.plot",
-    "logger.video",
-)
 _HYDRA_KEY = re.compile(r"(^|[./@])_")  # Hydra's _target_, _args_, _partial_, ... at any depth
-
-
-class ResumeError(ConfigError):
-    """A run that cannot be resumed as asked; the message (one line) says why and what to do."""
-
-
-def recorded_choices(run_dir: str | Path) -> tuple[str, list[str]] | None:
-    """The primary config and the command-line overrides the run was launched with, as data.
-
-    ``run.json`` holds them (``choices``). A run recorded before that has Hydra's record,
-    ``.hydra/overrides.yaml`` and the ``job.config_name`` in ``.hydra/hydra.yaml``, read with
-    ``yaml.safe_load`` (plain data; nothing is resolved). ``None``: the run was configured in
-    code (``train(cfg, run_dir)`` outside Hydra), and its resume compares that code's config.
-
-    Raises:
-        ResumeError: a record is unreadable.
-    """
-    run_dir = Path(run_dir)
-    try:
-        record = rundir.read_record(run_dir) or {}
-    except ValueError as err:
-        raise ResumeError(_unreadable(run_dir / rundir.RUN_RECORD, err)) from None
-    if record.get("choices") is not None:
-        choices = record["choices"]
-        return choices.get("config_name"), choices.get("overrides")
-    hydra_dir = run_dir / rundir.HYDRA
-    if not (hydra_dir / "overrides.yaml").is_file():
-        return None
-    try:
-        overrides = yaml.safe_load((hydra_dir / "overrides.yaml").read_text())
-        name = yaml.safe_load((hydra_dir / "hydra.yaml").read_text())["hydra"]["job"]
-    except (OSError, yaml.YAMLError, KeyError, TypeError) as err:
-        raise ResumeError(_unreadable(hydra_dir, err)) from None
-    return name.get("config_name") if isinstance(name, dict) else None, overrides
-
-
-def _unreadable(path: Path, err: Exception) -> str:
-    why = str(err).splitlines()[0] if str(err) else type(err).__name__
-    return (
-        f"Config key 'resume': {str(path)!r} is unreadable ({why}); restore it from a copy of "
-        "the run, or start the run afresh in another directory."
-    )
 
 
 def _plain(value: Any) -> bool:
@@ -944,10 +347,9 @@ def _rebuilt_overrides(
 ) -> list[str]:
     """The recorded overrides, each checked to be data, with the ``typed`` ones on top.
 
-    A typed override (trusted: the user typed it) replaces the recorded one of the same key.
-    Of the others, group choices must name an option file of this install's ``conf/``, and
-    ``key=value`` overrides must not set a ``_``-key (``_target_``) nor hold an interpolation
-    (``${...}``, resolvers included). Hydra's own overrides and ``resume`` are left out.
+    A typed override (trusted: the user typed it) replaces the recorded one of its key. Of the
+    others, a group choice must name an option file of this install's ``conf/``, and a
+    ``key=value`` must not set a ``_``-key (``_target_``) nor hold an interpolation.
 
     Raises:
         ResumeError: naming the first recorded override that is not data.
@@ -1006,21 +408,18 @@ def resume_config(
     overrides: Sequence[str] | None = None,
     config_name: str = "config",
 ) -> DictConfig:
-    """The config a resume runs, built from this install's ``conf/``, and the check that it
-    is the run's.
+    """The config a resume runs, built from this install's ``conf/``, checked to be the run's.
 
-    Under Hydra (or with ``overrides``), the config is composed from the run's recorded
-    choices (:func:`recorded_choices`, each checked to be data) with this command line's
-    overrides on top: those are trusted, the user typed them. A config built in code (no
-    ``overrides``, no Hydra) is ``cfg`` itself. Either is then compared with the config saved
-    in the checkpoint, value by value; only :data:`RESUME_MAY_CHANGE` may differ. The saved
-    config is only compared: nothing in it is resolved, instantiated or imported.
+    With command-line ``overrides`` (Hydra's task overrides by default, under the app), the
+    config is composed from the run's recorded choices (each checked to be data) with those on
+    top; without (a config built in code), it is ``cfg``. Either is compared with the config
+    saved in the checkpoint, value by value: only :data:`RESUME_MAY_CHANGE` may differ. The
+    saved config is only compared, never resolved or instantiated.
 
     Args:
         cfg: the config composed for this invocation (``resume`` set).
         point: the checkpoint the resume continues from (:func:`find_resume`).
-        overrides: this invocation's command-line overrides. Defaults to Hydra's task
-            overrides; outside a Hydra app, ``None`` means "``cfg`` is the request".
+        overrides: this invocation's command-line overrides. Defaults to Hydra's.
         config_name: the primary config of ``overrides``. Defaults to Hydra's, else
             ``"config"``.
 
@@ -1040,21 +439,16 @@ def resume_config(
         request = cfg.copy()
     else:
         typed = [o for o in overrides if not o.lstrip("+~").startswith(("resume=", "hydra"))]
-        choices = recorded_choices(point.run_dir)
+        choices = run_record(point.run_dir).get("choices")
         if choices is not None:
-            config_name, recorded = choices
-            typed = _rebuilt_overrides(config_name, recorded, typed, point.run_dir)
+            config_name = choices.get("config_name")
+            typed = _rebuilt_overrides(config_name, choices.get("overrides"), typed, point.run_dir)
         request = _compose(config_name, typed)
     request.resume = str(point.run_dir)
     saved = point.component("config")
-    _check_same_config(saved, OmegaConf.to_container(request, resolve=False), point.checkpoint)
-    return request
-
-
-def _check_same_config(saved: Any, requested: dict, path: Path) -> None:
     if not isinstance(saved, dict):
-        raise ResumeError(_unreadable(path, ValueError("its 'config' component is not a dict")))
-    a, b = _flat(saved), _flat(requested)
+        raise ResumeError(_unreadable(point.checkpoint, ValueError("its config is not a dict")))
+    a, b = _flat(saved), _flat(OmegaConf.to_container(request, resolve=False))
     diffs = [
         f"{key}: {a.get(key, '<absent>')!r} in the checkpoint, {b.get(key, '<absent>')!r} asked"
         for key in sorted(set(a) | set(b))
@@ -1062,10 +456,11 @@ def _check_same_config(saved: Any, requested: dict, path: Path) -> None:
     ]
     if diffs:
         raise ResumeError(
-            f"Config key 'resume': the checkpoint {str(path)!r} was written by a different "
-            f"config ({'; '.join(diffs)}). Resume with 'resume=<run dir>' alone or with the "
-            f"run's own overrides; only {list(RESUME_MAY_CHANGE)} may change."
+            f"Config key 'resume': the checkpoint {str(point.checkpoint)!r} was written by a "
+            f"different config ({'; '.join(diffs)}). Resume with 'resume=<run dir>' alone or "
+            f"with the run's own overrides; only {list(RESUME_MAY_CHANGE)} may change."
         )
+    return request
 
 
 def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
@@ -1077,42 +472,244 @@ def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
     return {prefix[:-1]: node}
 
 
-# --------------------------------------------------------------------------- diskspace
+# --------------------------------------------------------------------------- data only
 
 
-log = logging.getLogger(__name__)
+def read_state(path: Path, map_location: Any = None) -> Any:
+    """The state dict TorchRL's state-dict adapter stored below ``path`` (``state/`` memmaps
+    and ``state.json``), read as data: tensors with ``allow_pickle=False``, copied out."""
+    directory = path / StateDictCheckpointAdapter.state_directory
+    schema_file = path / StateDictCheckpointAdapter.schema_filename
+    if not directory.is_dir() or not schema_file.is_file():
+        raise CheckpointError(
+            f"Checkpoint component {str(path)!r} has no state-dict payload "
+            f"('{directory.name}/' and '{schema_file.name}')."
+        )
+    tensors = TensorDict.load_memmap(directory, allow_pickle=False)
+    schema = json.loads(schema_file.read_text(encoding="utf-8"))
+    return _decode_state_dict_value(schema, tensors, map_location)
 
-_INCOMPLETE = (".stage-", ".archive-", ".delete-")  # TorchRL's and ours
-_BACKUP = ".backup-"
+
+def read_component(checkpoint: str | Path, name: str) -> Any:
+    """One component of a checkpoint, read as data before its object exists (the config, the
+    logger's state); ``None`` if the checkpoint has none.
+
+    Examples:
+        >>> import tempfile
+        >>> with tempfile.TemporaryDirectory() as tmpdir:
+        ...     _ = data_checkpoint(policy=torch.nn.Linear(2, 1)).save(f"{tmpdir}/c")
+        ...     sorted(read_component(f"{tmpdir}/c", "policy")), read_component(f"{tmpdir}/c", "x")
+        (['bias', 'weight'], None)
+    """
+    record = Checkpoint.manifest(checkpoint)["components"].get(name)
+    if record is None:
+        return None
+    if record["adapter"] == JSONCheckpointAdapter.adapter_id:  # TorchRL reads JSON as data
+        return Checkpoint.read_component(checkpoint, name)
+    if record["adapter"] != SafeStateDictAdapter.adapter_id:
+        raise CheckpointError(
+            f"Checkpoint component {name!r} uses adapter {record['adapter']!r}, not a state dict."
+        )
+    return read_state(Path(checkpoint) / record["path"])
 
 
-class CheckpointSpaceError(OSError):
-    """The disk has too little free space for the next checkpoint (``errno.ENOSPC``)."""
+class SafeStateDictAdapter(StateDictCheckpointAdapter):
+    """TorchRL's state-dict adapter (its files, id and version), loading with :func:`read_state`:
+    a ``state.pt`` (``torch.save``) or any other payload is refused, never unpickled."""
 
+    def __init__(self) -> None:
+        super().__init__(payload_format="directory")
 
-def check_space(directory: str | Path, needed: int) -> None:
-    """Raises :class:`CheckpointSpaceError` if ``directory``'s disk has less than ``needed``
-    bytes free."""
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    free = shutil.disk_usage(directory).free
-    if free < needed:
-        raise CheckpointSpaceError(
-            errno.ENOSPC,
-            f"No room for a checkpoint in {str(directory)!r}: the last one took "
-            f"{needed / 2**20:,.1f} MiB, the disk has {free / 2**20:,.1f} MiB free. The "
-            "previous checkpoints are kept; free some space (or point the run elsewhere) and "
-            "the next save will be written",
+    def load(self, component: Any, path: Path, *, map_location: Any, **kwargs: Any) -> None:
+        """Restores ``component`` with ``load_state_dict`` from the data below ``path``."""
+        component.load_state_dict(
+            read_state(path, map_location), *kwargs["args"], **kwargs["kwargs"]
         )
 
 
+class _StateView:
+    """Hands a ready state dict to TorchRL's state-dict writer."""
+
+    def __init__(self, state: Any) -> None:
+        self.state = state
+
+    def state_dict(self) -> Any:
+        return self.state
+
+
+class ReplayBufferAdapter(SafeStateDictAdapter):
+    """A replay buffer as data: ``ReplayBuffer.state_dict()`` (storage, sampler, writer,
+    generator, counters and prefetched batches, taken under the buffer's locks) in TorchRL's
+    state-dict payload, with only the filled rows of the storage, so it grows with the data.
+
+    Restoring allocates an empty lazy storage from the first saved row (a memmap storage in its
+    own ``scratch_dir``), then calls ``ReplayBuffer.load_state_dict``.
+
+    Examples:
+        >>> import tempfile
+        >>> from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+        >>> def buffer():
+        ...     return TensorDictReplayBuffer(storage=LazyTensorStorage(10), batch_size=4,
+        ...                                   generator=torch.Generator().manual_seed(0))
+        >>> source, target = buffer(), buffer()
+        >>> _ = source.extend(TensorDict(obs=torch.arange(6.0), batch_size=[6]))
+        >>> with tempfile.TemporaryDirectory() as tmpdir:
+        ...     _ = data_checkpoint(rb=source).save(f"{tmpdir}/c")
+        ...     _ = data_checkpoint(rb=target).load(f"{tmpdir}/c")
+        >>> len(target), bool((source.sample()["obs"] == target.sample()["obs"]).all())
+        (6, True)
+    """
+
+    adapter_id = "torchrl_select.replay_buffer"
+    format_version = 1
+
+    def save(self, component: Any, path: Path, *, args: tuple, kwargs: Mapping) -> Any:
+        """Writes ``component.state_dict()`` below ``path``, prefetched batches as tensors."""
+        if args or kwargs:
+            raise TypeError("The replay-buffer checkpoint adapter takes no save options.")
+        state = component.state_dict()
+        state["_storage"] = _filled_rows(component.storage, state["_storage"])
+        prefetch = state.get("_prefetch_state")
+        if prefetch is not None:
+            prefetch["queue"] = [
+                {"batch": batch.state_dict(), "info": info} for batch, info in prefetch["queue"]
+            ]
+        return super().save(_StateView(state), path, args=(), kwargs={})
+
+    def load(self, component: Any, path: Path, *, map_location: Any, **kwargs: Any) -> None:
+        """Restores the buffer ``component`` from the data below ``path``."""
+        if kwargs["args"] or kwargs["kwargs"]:
+            raise TypeError("The replay-buffer checkpoint adapter takes no load options.")
+        state = read_state(path, map_location)
+        prefetch = state.get("_prefetch_state")
+        if prefetch is not None:
+            prefetch["queue"] = tuple(
+                (TensorDict().load_state_dict(item["batch"], strict=False), item["info"])
+                for item in prefetch["queue"]
+            )
+        state["_storage"] = _fill_storage(component.storage, state["_storage"])
+        component.load_state_dict(state)
+
+
+def _filled_rows(storage: Any, saved: dict[str, Any]) -> dict[str, Any]:
+    """The storage's state with only its filled rows (the rows past ``len(storage)`` of a 1-D
+    storage not yet full were never written, and are never sampled)."""
+    rows = getattr(storage, "_storage", None)
+    if not saved.get("initialized") or not isinstance(rows, TensorDictBase) or storage.ndim != 1:
+        return saved
+    filled = len(storage)
+    if filled >= rows.shape[0]:
+        return saved
+    plain = rows[:filled].apply(lambda t: t.as_subclass(torch.Tensor))  # views, no copy
+    return {**saved, "_storage": plain.state_dict()}
+
+
+def _fill_storage(storage: Any, saved: Mapping[str, Any]) -> Mapping[str, Any]:
+    """Allocates an empty lazy storage like the saved one and copies the saved rows in; returns
+    the storage state for ``ReplayBuffer.load_state_dict`` (whole, or the storage's own rows)."""
+    if not saved["initialized"]:
+        return saved
+    if not isinstance(saved["_storage"], Mapping):
+        raise CheckpointError(
+            "The replay buffer's checkpoint holds a tensor storage; this adapter restores "
+            "TensorDict storages only."
+        )
+    rows = TensorDict().load_state_dict(saved["_storage"], strict=False)  # views, no copy
+    if not storage.initialized:
+        storage._init(rows[0])  # what TorchRL's TensorStorageCheckpointer.loads does: private
+    capacity = storage._storage.shape[0]
+    if storage.ndim != 1 or rows.shape[0] >= capacity:
+        return saved
+    storage._storage[: rows.shape[0]] = rows
+    own = storage._storage.apply(lambda t: t.as_subclass(torch.Tensor))
+    return {**saved, "_storage": own.state_dict()}
+
+
+def data_checkpoint(**components: Any) -> Checkpoint:
+    """A :class:`~torchrl.checkpoint.Checkpoint` of ``components`` that holds data only: JSON
+    values (the config) through TorchRL's JSON adapter, replay buffers through
+    :class:`ReplayBufferAdapter`, all else through :class:`SafeStateDictAdapter`; none can fall
+    back to TorchRL's pickling ``dump``/``load`` adapter."""
+    checkpoint = Checkpoint()
+    checkpoint.register_adapter(object, SafeStateDictAdapter())
+    checkpoint.register_adapter(ReplayBuffer, ReplayBufferAdapter())  # looked up first
+    for name, value in components.items():
+        as_json = isinstance(value, dict | list | str | int | float | bool | type(None))
+        checkpoint.register(name, value, adapter=JSONCheckpointAdapter() if as_json else None)
+    return checkpoint
+
+
+# --------------------------------------------------------------------------- saving
+
+
+_INCOMPLETE = (".stage-", ".archive-", ".delete-")  # cut-off saves and prunes (TorchRL's, ours)
+_BACKUP = ".backup-"
+
+
+class SealedRotation(CheckpointRotation):
+    """TorchRL's checkpoint rotation, each checkpoint sealed (:func:`seal`) before it is published.
+
+    A checkpoint is saved (TorchRL's atomic save) under a hidden staging name, sealed there and
+    renamed into place: every ``checkpoint-<step>`` holds its seal, so TorchRL's pruning keeps
+    ``keep_last`` sealed ones. Before a save, the disk must have room for a checkpoint the size
+    of the newest one.
+
+    Examples:
+        >>> import tempfile
+        >>> rotation = SealedRotation(tempfile.mkdtemp(), keep_last=1)
+        >>> saved = [rotation.save(Checkpoint(step={"n": n}), step=n) for n in (1, 2, 3)]
+        >>> [p.name for p in rotation.checkpoints()], verify(saved[-1])
+        (['checkpoint-000000000003'], None)
+    """
+
+    def __init__(self, directory: str | Path, *, keep_last: int, run_id: str | None = None) -> None:
+        super().__init__(directory, keep_last=keep_last)
+        self.run_id = run_id
+
+    def save(self, checkpoint: Checkpoint, *, step: int, **kwargs: Any) -> Path:
+        """Saves, seals and publishes a checkpoint at ``step``, then prunes.
+
+        Raises:
+            CheckpointSpaceError: the disk lacks room for it (checked before writing, or hit
+                while writing); what the attempt staged is removed, older checkpoints stay.
+        """
+        self.directory.mkdir(parents=True, exist_ok=True)
+        clear_stale(self.directory)
+        latest = self.latest()
+        needed = sum(p.stat().st_size for p in latest.rglob("*") if p.is_file()) if latest else 0
+        free = shutil.disk_usage(self.directory).free
+        if free < needed:
+            raise CheckpointSpaceError(
+                errno.ENOSPC,
+                f"No room for a checkpoint in {str(self.directory)!r}: the last one took "
+                f"{needed / 2**20:,.1f} MiB, the disk has {free / 2**20:,.1f} MiB free. The "
+                "previous checkpoints are kept; free some space (or point the run elsewhere) "
+                "and the next save will be written",
+            )
+        path = self.directory / f"{self.prefix}-{step:012d}"
+        stage = path.with_name(f".{path.name}.stage-sealed")
+        try:
+            checkpoint.save(stage, **kwargs)
+            seal(stage, self.run_id)
+            backup = path.with_name(f".{path.name}{_BACKUP}replaced")
+            if path.exists():  # the same step again; a cut-off swap leaves the backup to restore
+                os.replace(path, backup)
+            os.replace(stage, path)
+            shutil.rmtree(backup, ignore_errors=True)
+        except OSError as err:
+            clear_stale(self.directory)
+            if err.errno == errno.ENOSPC and not isinstance(err, CheckpointSpaceError):
+                raise CheckpointSpaceError(errno.ENOSPC, f"Disk full while saving: {err}") from err
+            raise
+        self.prune()
+        return path
+
+
 def clear_stale(directory: str | Path) -> list[Path]:
-    """Removes what cut-off saves left in a rotation directory; returns the paths handled."""
-    directory = Path(directory)
-    if not directory.is_dir():
-        return []
-    handled = []
-    for path in sorted(directory.glob(".*")):
+    """Removes what cut-off saves left in a rotation directory (a ``.backup-`` whose
+    replacement never arrived is put back); returns the paths handled."""
+    directory, handled = Path(directory), []
+    for path in sorted(directory.glob(".*")) if directory.is_dir() else ():
         name = path.name
         if not path.is_dir() or path.is_symlink():
             continue
@@ -1129,3 +726,178 @@ def clear_stale(directory: str | Path) -> list[Path]:
         log.warning("Checkpoints: cleared %s, left by a save that was cut off.", path)
         handled.append(path)
     return handled
+
+
+# --------------------------------------------------------------------------- the run
+
+
+class EnvStates:
+    """The ``envs`` checkpoint component: the Gymnasium generators of the train and eval envs,
+    and where the training env is in its episode (its
+    :class:`~torchrl_select.training.parts.ResetSnapshot`)."""
+
+    def __init__(self, parts: Any) -> None:
+        snapshot = reset_snapshot(parts.env)
+        if snapshot is None:
+            raise ValueError(
+                "The training env has no ResetSnapshot transform, which checkpoints need to "
+                "resume exactly: build it with make_env(..., resumable=True)."
+            )
+        self.parts = parts
+        self.snapshot = snapshot
+        self.saved: dict | None = None
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "train": gym_generator(self.parts.env).bit_generator.state,
+            "train_before_reset": self.snapshot.before_reset,
+            "train_steps_since_reset": self.snapshot.steps_since_reset,
+            "eval": gym_generator(self.parts.eval_env).bit_generator.state,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.saved = state  # applied by :meth:`apply`, after every other component
+
+    def apply(self) -> bool:
+        """Restores the generators and resets the collector; ``True`` if the resume is exact."""
+        state = self.saved
+        gym_generator(self.parts.eval_env).bit_generator.state = state["eval"]
+        exact = state["train_steps_since_reset"] == 0 and state["train_before_reset"] is not None
+        train = gym_generator(self.parts.env)
+        train.bit_generator.state = state["train_before_reset" if exact else "train"]
+        self.parts.collector.reset()  # replays the reset (exact) or starts a fresh episode
+        return exact
+
+
+class _ProgressState:
+    """The ``progress`` component: saves the Progress it is handed, keeps the one it loads."""
+
+    def __init__(self) -> None:
+        self.progress = Progress()
+
+    def state_dict(self) -> dict[str, Any]:
+        return self.progress.state_dict()
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.progress = Progress.from_state_dict(state)
+
+
+def truncate_metrics(run_dir: str | Path, frame: int) -> int:
+    """Drops the rows logged after ``frame`` from ``metrics/scalars/**/*.csv`` and
+    ``batch_rewards.csv``, and a last row cut off mid-write (no newline), which the next row
+    would be glued to; returns how many went. TorchRL's CSV logger appends: without this, a
+    resumed run would log the frames between its checkpoint and the interruption twice."""
+    run_dir = Path(run_dir)
+    dropped = 0
+    files = [(p, False) for p in sorted((run_dir / rundir.SCALARS).rglob("*.csv"))]
+    for path, has_header in [*files, (run_dir / rundir.BATCH_REWARDS, True)]:
+        if not path.is_file():
+            continue
+        lines = path.read_bytes().decode().splitlines(keepends=True)  # the bytes as written
+        head, body = (lines[:1], lines[1:]) if has_header else ([], lines)
+        keep = [ln for ln in body if ln.endswith("\n") and ln.strip() and _step(ln) <= frame]
+        if len(keep) < len(body):
+            dropped += len(body) - len(keep)
+            rundir.write_atomic(path, "".join(head + keep))
+    return dropped
+
+
+def _step(line: str) -> int:
+    return int(float(line.split(",", 1)[0]))
+
+
+class RunCheckpoints:
+    """What a run saves, when, and how a resume puts it back; constructing it registers the
+    ``parts`` as components and changes nothing in them.
+
+    Args:
+        cfg: the run's config (``checkpoint_every``).
+        parts: the run's :class:`~torchrl_select.training.parts.Parts`.
+        logger: the TorchRL logger, or ``None``.
+        run_dir: the run directory; checkpoints go to ``<run_dir>/checkpoints``.
+        point: where a resume continues (:func:`find_resume`), or ``None`` for a fresh run.
+        run_id: the run's id, sealed into each checkpoint. Defaults to ``None``.
+    """
+
+    def __init__(
+        self,
+        cfg: DictConfig,
+        parts: Any,
+        logger: Any,
+        run_dir: str | Path,
+        point: ResumePoint | None = None,
+        run_id: str | None = None,
+    ) -> None:
+        self.run_dir = Path(run_dir)
+        self.envs = EnvStates(parts)
+        self.progress = _ProgressState()
+        self.point = point
+        saved_cfg = OmegaConf.to_container(cfg, resolve=False)
+        saved_cfg["resume"] = None
+        components: dict[str, Any] = {"config": saved_cfg}
+        for name, value in vars(parts.learner).items():  # every module and optimizer
+            if isinstance(value, nn.Module | Optimizer):
+                components[f"learner.{name}"] = value
+        components.update(
+            learner=parts.learner,  # its schedule (update count)
+            noise=parts.noise,
+            collector=parts.collector,
+            replay_buffer=parts.replay_buffer,
+            rng=GlobalRNGState(),
+            envs=self.envs,
+            progress=self.progress,
+        )
+        if logger is not None:
+            components["logger"] = logger
+        every = cfg.checkpoint_every
+        self.runner = RunCheckpointer(
+            data_checkpoint(**components),  # no component can hold code
+            directory=checkpoint_dir(run_dir),
+            interval=every if every > 0 else sys.maxsize,
+            keep_last=KEEP_LAST,
+            optional=("logger",),  # a run with logger.backend=none saves none
+            resume_path=point.checkpoint if point is not None else None,  # verified
+        )
+        if self.runner.rotation is not None:
+            directory = self.runner.rotation.directory
+            self.runner.rotation = SealedRotation(directory, keep_last=KEEP_LAST, run_id=run_id)
+
+    def restore(self) -> Progress | None:
+        """Restores every component from the resume point (``None`` for a fresh run), drops the
+        metric rows logged after it and the run's ``finished.json``.
+
+        Raises:
+            ResumeError: the checkpoint cannot be restored into this run's parts.
+        """
+        if self.point is None:
+            return None
+        path, frame = self.point.checkpoint, self.point.frame
+        try:
+            self.runner.restore()
+        except (CheckpointError, KeyError, RuntimeError, OSError, ValueError) as err:
+            why = str(err).splitlines()[0] if str(err) else type(err).__name__
+            raise ResumeError(
+                f"Config key 'resume': checkpoint {str(path)!r} cannot be restored (corrupt, "
+                f"or written by other code or config): {why}"
+            ) from err
+        if not self.envs.apply():
+            log.warning(
+                "Checkpoint at frame %d was taken mid-episode: the resumed run starts a new "
+                "episode there and will not match an uninterrupted run step for step.",
+                frame,
+            )
+        dropped = truncate_metrics(self.run_dir, frame)
+        (self.run_dir / rundir.FINISHED).unlink(missing_ok=True)
+        log.info("Resumed %s at frame %d (%d metric rows after it dropped).", path, frame, dropped)
+        return self.progress.progress
+
+    def save(self, progress: Progress, *, force: bool = False) -> Path | None:
+        """Saves when ``checkpoint_every`` frames have passed, or now with ``force`` (unless this
+        frame is saved already). A save the disk has no room for is logged as an error and
+        skipped: training goes on, the next batch tries again, the previous checkpoints stay."""
+        self.progress.progress = progress
+        try:
+            return self.runner.save(progress.frames, force=force)
+        except CheckpointSpaceError as err:
+            log.error("Checkpoint at frame %d not written: %s.", progress.frames, err.strerror)
+            return None
