@@ -1,13 +1,10 @@
 """The parts of a run, built from the composed config: env, networks, exploration, learner,
 replay buffer and collector.
 
-Config groups with a ``_target_`` are instantiated before any environment exists (cheapest
-first), so a bad sampler, exploration, network or algorithm option fails in a second. A
-network preset is a function ``(observation_dim, action_spec, **yaml_keys) -> (actor, critic)``
-and an algorithm a builder ``(actor, critic, optim_cfg, *, action_spec, compile, **yaml_keys)
--> Learner``, each named by ``_target_`` in ``conf/network/`` or ``conf/algo/``. The
-:class:`Learner` owns the algorithm's schedule (TD3's policy-update delay) and checkpoints it.
-The training env carries a :class:`ResetSnapshot`, which an exact resume needs.
+The config groups are instantiated before any environment exists, so a bad option fails in a
+second. A network preset (``conf/network/``) is ``(observation_dim, action_spec, **keys) ->
+(actor, critic)``; an algorithm (``conf/algo/``) is ``(actor, critic, optim_cfg, *,
+action_spec, compile, **keys) -> Learner``.
 """
 
 from __future__ import annotations
@@ -77,8 +74,7 @@ def _mujoco_warning(message: str) -> None:
 
 
 def route_mujoco_warnings() -> None:
-    """Sends MuJoCo's warnings to this module's logger (the run's log) instead of stderr and a
-    ``MUJOCO_LOG.TXT`` in the working directory; the one known deprecation goes to DEBUG."""
+    """Sends MuJoCo's warnings to the run's log (not stderr and a ``MUJOCO_LOG.TXT``)."""
     try:
         import mujoco
     except ImportError:  # not a MuJoCo task
@@ -103,12 +99,9 @@ def gym_generator(env: EnvBase) -> np.random.Generator:
 
 
 class ResetSnapshot(Transform):
-    """Records the Gymnasium generator's state before each reset and the steps since it.
-
-    With it, a checkpoint taken right after an episode ended (the collector has already
-    reset the env) can replay that reset on resume: same first observation, same generator.
-    It reads the generator's state and draws nothing, so the env's output is unchanged.
-    """
+    """Records the Gymnasium generator's state before each reset and the steps since it, so a
+    checkpoint taken right after an episode ended can replay that reset on resume. It draws
+    nothing: the env's output is unchanged."""
 
     def __init__(self) -> None:
         super().__init__()
@@ -140,21 +133,9 @@ def reset_snapshot(env: EnvBase) -> ResetSnapshot | None:
 def make_env(
     env_cfg: DictConfig, seed: int, *, device: str = "cpu", resumable: bool = False
 ) -> EnvBase:
-    """Builds ``GymEnv(env.name)`` with float32 observations, a step counter and a return sum.
-
-    ``InitTracker`` marks episode starts (the OU noise resets on it); ``StepCounter`` cuts
-    episodes at ``env.max_episode_steps``; ``RewardSum`` writes ``episode_reward``; with
-    ``resumable``, a last :class:`ResetSnapshot` lets a checkpoint resume exactly.
-
-    Args:
-        env_cfg: the ``env`` config node (``name``, ``library``, ``max_episode_steps``).
-        seed: seed of the environment's random generator.
-        device: device of the environment's output tensors.
-        resumable: add the :class:`ResetSnapshot` (the training env). Defaults to ``False``.
-
-    Returns:
-        The transformed, seeded environment.
-    """
+    """``GymEnv(env.name)``, seeded, with ``InitTracker`` (the OU noise resets on it),
+    ``StepCounter(env.max_episode_steps)``, float32 observations, ``RewardSum`` and, when
+    ``resumable`` (the training env), a :class:`ResetSnapshot` for an exact resume."""
     route_mujoco_warnings()
     try:
         with set_gym_backend(env_cfg.library):
@@ -211,17 +192,8 @@ def sota_mlp(
     hidden_sizes: Sequence[int] = (256, 256),
     activation: str = "relu",
 ) -> tuple[TensorDictSequential, ValueOperator]:
-    """TorchRL's sota DDPG networks: MLPs, the critic on ``concat(observation, action)``.
-
-    Args:
-        observation_dim: size of the flat observation.
-        action_spec: the unbatched action spec (size and bounds of the action).
-        hidden_sizes: hidden layer widths of both MLPs. Defaults to ``(256, 256)``.
-        activation: hidden activation, a key of :data:`ACTIVATIONS`. Defaults to ``"relu"``.
-
-    Returns:
-        ``(actor, critic)``.
-    """
+    """TorchRL's sota DDPG networks ``(actor, critic)``: MLPs of ``hidden_sizes`` with
+    ``activation`` (a key of :data:`ACTIVATIONS`), the critic on ``[observation, action]``."""
     act = _activation(activation)
     action_dim = action_spec.shape[-1]
     actor_net = MLP(
@@ -255,21 +227,10 @@ def tanh_normal_mlp(
 ) -> tuple[ProbabilisticActor, ValueOperator]:
     """TorchRL's sota SAC networks: a tanh-Normal actor and the :func:`sota_mlp` critic.
 
-    The actor MLP writes ``loc`` and ``scale`` (``biased_softplus`` with value
-    ``default_policy_scale`` at zero, floored at ``scale_lb``); :class:`TanhNormal` squashes
-    the Gaussian into the action box. It samples under ``ExplorationType.RANDOM`` (the
-    collector) and returns its deterministic action under ``ExplorationType.DETERMINISTIC``.
-
-    Args:
-        observation_dim: size of the flat observation.
-        action_spec: the unbatched, bounded action spec.
-        hidden_sizes: hidden layer widths of both MLPs. Defaults to ``(256, 256)``.
-        activation: hidden activation, a key of :data:`ACTIVATIONS`. Defaults to ``"relu"``.
-        default_policy_scale: the scale at a zero network output. Defaults to ``1.0``.
-        scale_lb: lower bound of the scale. Defaults to ``0.1``.
-
-    Returns:
-        ``(actor, critic)``.
+    The actor MLP writes ``loc`` and ``scale`` (``biased_softplus``, ``default_policy_scale``
+    at zero, floored at ``scale_lb``); :class:`TanhNormal` squashes the Gaussian into the
+    action box. It samples under ``ExplorationType.RANDOM`` and acts deterministically under
+    ``ExplorationType.DETERMINISTIC``.
     """
     act = _activation(activation)
     action_dim = action_spec.shape[-1]
@@ -326,22 +287,9 @@ def ddpg_paper(
     critic_hidden: int = 300,
     final_layer_init: float = 3e-3,
 ) -> tuple[TensorDictSequential, ValueOperator]:
-    """Networks of Lillicrap et al. (2016), the report's reference [7] (no batch norm).
-
-    Actor: ``observation → 400 → 300 → tanh(action)``; critic: :class:`PaperCritic`.
-    Output layers start uniform in ``±final_layer_init`` as in the paper.
-
-    Args:
-        observation_dim: size of the flat observation.
-        action_spec: the unbatched action spec (size and bounds of the action).
-        actor_hidden_sizes: actor hidden widths. Defaults to ``(400, 300)``.
-        critic_state_hidden: width of the critic's state-only layer. Defaults to ``400``.
-        critic_hidden: width of the critic's joint layer. Defaults to ``300``.
-        final_layer_init: bound of the uniform init of both output layers. Defaults to ``3e-3``.
-
-    Returns:
-        ``(actor, critic)``.
-    """
+    """Networks of Lillicrap et al. (2016), without batch norm: the actor ``observation →
+    400 → 300 → tanh(action)``, the critic a :class:`PaperCritic`; both output layers start
+    uniform in ``±final_layer_init``."""
     action_dim = action_spec.shape[-1]
     actor_net = MLP(
         in_features=observation_dim,
@@ -363,25 +311,16 @@ def ddpg_paper(
 
 
 class NoExploration(TensorDictModuleBase):
-    """Returns its input unchanged; :meth:`step` does nothing.
-
-    Examples:
-        >>> from tensordict import TensorDict
-        >>> module = NoExploration()
-        >>> td = TensorDict({"action": torch.ones(2)})
-        >>> (module(td)["action"] == 1).all().item()
-        True
-    """
+    """Returns its input unchanged; :meth:`step` does nothing."""
 
     in_keys: list = []
     out_keys: list = []
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Returns ``tensordict`` as it is."""
         return tensordict
 
     def step(self, frames: int = 1) -> None:
-        """Nothing to anneal."""
+        pass
 
 
 def no_exploration(
@@ -397,24 +336,13 @@ def exploration_parts(
     action_spec: TensorSpec,
     device: torch.device | None = None,
 ) -> tuple[TensorDictModuleBase, TensorDictSequential]:
-    """Builds the exploration module and the collector's policy: ``actor``, then the noise.
+    """The exploration module (``noise.step(frames)`` anneals it) and the collector's policy:
+    ``actor``, then the noise.
 
-    TorchRL's OrnsteinUhlenbeckProcessModule keeps its noisy action inside the action box with
-    a forward hook (``safe=True``, its default): ``spec.is_in``, then ``spec.project``, which
-    is ``torch.clamp`` into the box. Where the config leaves ``safe`` unset, the module is
-    built with ``safe=False`` and the policy ends with that clamp instead: the same values (a
-    clamp leaves an action inside the box as it is) for 0.02 ms per frame, where the hook took
-    0.13 (HalfCheetah, 1 thread, thread CPU time). The clamp holds no state, so the policy's
-    ``state_dict`` does not change. A ``safe`` set in the config is obeyed as it is.
-
-    Args:
-        builder: the instantiated ``exploration`` group (a partial taking ``spec``, ``device``).
-        actor: the deterministic actor (writes ``action``).
-        action_spec: the environment's unbatched action spec.
-        device: device of the policy.
-
-    Returns:
-        The exploration module (``noise.step(frames)`` anneals it) and the policy.
+    TorchRL's OU module keeps its action in the box with a forward hook (``safe=True``):
+    ``spec.is_in``, then ``spec.project`` (a clamp). Where the config leaves ``safe`` unset,
+    the policy ends with that clamp instead: the same values for 0.02 ms per frame, against
+    0.13 ms for the hook (HalfCheetah, 1 thread), and no state.
     """
     clamp_here = (
         getattr(builder, "func", None) is OrnsteinUhlenbeckProcessModule
@@ -442,20 +370,18 @@ ACTOR_LOSS = "loss_actor"
 class Learner:
     """One gradient step on a sampled batch, then a soft target update.
 
-    Actor and critic are stepped together, on the sum of their losses: a simultaneous update,
-    as in TorchRL's sota DDPG and SAC scripts (the actor loss reads the critic through a
-    detached copy of its parameters, so it sends no gradient into the critic). TorchRL's sota
-    TD3 script steps the critic first and then the actor on the updated critic; ours does not.
+    Actor and critic are stepped together on the sum of their ``loss_*`` outputs, as in
+    TorchRL's sota DDPG and SAC scripts (the actor loss reads a detached critic). TorchRL's
+    sota TD3 steps the critic first, then the actor on the updated critic; this does not.
 
     Args:
-        loss_module: a TorchRL loss whose output keys ``loss_*`` are summed and minimised.
+        loss_module: a TorchRL loss whose ``loss_*`` outputs are summed and minimised.
         optimizer: optimizer over the loss module's trainable parameters.
         target_updater: TorchRL target-network updater (e.g. :class:`SoftUpdate`).
 
     Keyword Args:
-        policy_update_delay (int, optional): the actor and the targets move on every this
-            many-th update (the ``d``-th, ``2d``-th, ...), the critic on every update.
-            Defaults to ``1`` (every update).
+        policy_update_delay (int, optional): the actor and the targets move on every ``d``-th
+            update, the critic on every one. Defaults to ``1``.
         compile (bool, optional): wrap the step in :func:`torch.compile`. Defaults to ``False``.
 
     Examples:
@@ -524,22 +450,13 @@ class Learner:
         return losses.detach()
 
     def update(self, batch: TensorDictBase) -> TensorDictBase:
-        """Runs one optimisation step on ``batch`` and returns the detached loss values.
-
-        The critic (and SAC's temperature) is stepped every time; the actor and the target
-        networks when this is a ``policy_update_delay``-th update.
-
-        Args:
-            batch: the sampled transitions.
-        """
+        """One optimisation step on ``batch`` (the actor and targets only on a
+        ``policy_update_delay``-th update); returns the detached losses."""
         self.updates += 1
         return self._step(batch, self.updates % self.policy_update_delay == 0)
 
     def state_dict(self) -> dict[str, int]:
-        """The schedule's position: ``updates`` done and the ``policy_update_delay``.
-
-        The networks and the optimizer are checkpointed as modules of their own.
-        """
+        """The schedule (the networks and optimizer are checkpointed on their own)."""
         return {"updates": self.updates, "policy_update_delay": self.policy_update_delay}
 
     def load_state_dict(self, state: dict[str, int]) -> None:
@@ -605,20 +522,17 @@ def ddpg(
     delay_value: bool = True,
     compile: bool = False,
 ) -> Learner:
-    """DDPG from TorchRL's :class:`DDPGLoss` with target actor and critic and :class:`SoftUpdate`.
+    """DDPG: TorchRL's :class:`DDPGLoss` with target actor and critic, and :class:`SoftUpdate`.
 
     Args:
         actor: deterministic policy writing ``action``.
         critic: Q network writing ``state_action_value``.
         optim: the ``optim`` config node (``gamma``, ``loss_function``, learning rates,
-            weight decays, ``target_update_polyak``, ``fused``).
-        action_spec: unused (DDPG needs no action bounds); part of the builder signature.
+            weight decays, ``target_update_polyak``, ``fused``, ``policy_update_delay``).
+        action_spec: unused; part of the builder signature.
         delay_actor: keep a target actor. Defaults to ``True``.
         delay_value: keep a target critic. Defaults to ``True``.
         compile: compile the update step. Defaults to ``False``.
-
-    Returns:
-        The :class:`Learner`.
     """
     loss_module = DDPGLoss(
         actor_network=actor,
@@ -641,25 +555,9 @@ def td3(
     noise_clip: float = 0.5,
     compile: bool = False,
 ) -> Learner:
-    """TD3 from TorchRL's :class:`TD3Loss`: twin critics, target policy smoothing, targets.
-
-    The actor and the targets move every ``optim.policy_update_delay`` updates (the
-    :class:`Learner`'s schedule; ``conf/algo/td3.yaml`` sets 2).
-
-    Args:
-        actor: deterministic policy writing ``action``.
-        critic: Q network writing ``state_action_value``; TD3Loss keeps
-            ``num_qvalue_nets`` independently initialised copies of it.
-        optim: the ``optim`` config node.
-        action_spec: the bounded action spec; the smoothed target action is clamped to it.
-        num_qvalue_nets: number of critics (the minimum is the target). Defaults to ``2``.
-        policy_noise: std of the Gaussian added to the target action. Defaults to ``0.2``.
-        noise_clip: that noise is clipped to ``±noise_clip``. Defaults to ``0.5``.
-        compile: compile the update step. Defaults to ``False``.
-
-    Returns:
-        The :class:`Learner`.
-    """
+    """TD3: TorchRL's :class:`TD3Loss` (``num_qvalue_nets`` critics, the target action
+    smoothed by Gaussian ``policy_noise`` clipped to ``±noise_clip``); the actor and targets
+    move every ``optim.policy_update_delay`` updates (``conf/algo/td3.yaml`` sets 2)."""
     loss_module = TD3Loss(
         actor_network=actor,
         qvalue_network=critic,
@@ -687,26 +585,12 @@ def sac(
     target_entropy: str | float = "auto",
     compile: bool = False,
 ) -> Learner:
-    """SAC from TorchRL's :class:`SACLoss` (v2: twin critics, no value net), learned temperature.
-
-    Args:
-        actor: a :class:`~torchrl.modules.ProbabilisticActor` (e.g. a tanh-Normal one,
-            ``network=tanh_normal_mlp``).
-        critic: Q network writing ``state_action_value``.
-        optim: the ``optim`` config node.
-        action_spec: the action spec (``target_entropy="auto"`` is ``-action_dim``).
-        num_qvalue_nets: number of critics. Defaults to ``2``.
-        alpha_init: initial temperature. Defaults to ``1.0``.
-        alpha_lr: Adam learning rate of ``log_alpha``. Defaults to ``3e-4``.
-        fixed_alpha: keep the temperature at ``alpha_init``. Defaults to ``False``.
-        target_entropy: entropy target of the temperature loss. Defaults to ``"auto"``.
-        compile: compile the update step. Defaults to ``False``.
-
-    Returns:
-        The :class:`Learner`.
+    """SAC: TorchRL's :class:`SACLoss` (v2: twin critics, no value net), the temperature
+    learned from ``alpha_init`` at ``alpha_lr`` unless ``fixed_alpha``.
 
     Raises:
-        ValueError: when ``actor`` is not stochastic.
+        ValueError: ``actor`` is not a :class:`~torchrl.modules.ProbabilisticActor` (use
+            ``network=tanh_normal_mlp``).
     """
     if not isinstance(actor, ProbabilisticActor):
         raise ValueError(
@@ -744,22 +628,9 @@ def make_collector(
     *,
     device: torch.device,
 ) -> Collector:
-    """Synchronous collector; the first ``init_random_frames`` frames use random actions.
-
-    Args:
-        env: the training environment.
-        policy: the exploration policy (actor followed by the noise module).
-        collector_cfg: the ``collector`` config node.
-        device: device of the policy and of the collected batches.
-
-    Returns:
-        The collector; iterating it yields ``frames_per_batch`` frames per batch.
-
-    The collector tracks no trajectory ids (``("collector", "traj_ids")``): the loop stores only
-    the keys the loss and the sampler read, so the ids were never kept, and tracking them cost
-    about 10 % of the collection time (benchmarks/bench_collection.py). A checkpoint saved
-    with them (``traj_pool``) still loads: the collector reads that entry only when it tracks.
-    """
+    """Synchronous collector of ``frames_per_batch`` frames, random actions for the first
+    ``init_random_frames``. It tracks no trajectory ids: the buffer never stores them, and
+    tracking cost about 10 % of the collection time (benchmarks/bench_collection.py)."""
     return Collector(
         env,
         policy,
@@ -772,14 +643,7 @@ def make_collector(
 
 
 def make_storage(rb_cfg: DictConfig) -> LazyTensorStorage:
-    """Storage named by ``replay_buffer.storage``: ``lazy_tensor`` (RAM) or ``lazy_memmap``.
-
-    Args:
-        rb_cfg: the ``replay_buffer`` config node.
-
-    Returns:
-        The storage with capacity ``replay_buffer.size``.
-    """
+    """``replay_buffer.storage``: ``lazy_tensor`` (RAM) or ``lazy_memmap``, of ``size`` rows."""
     if rb_cfg.storage == "lazy_memmap":
         return LazyMemmapStorage(rb_cfg.size, scratch_dir=rb_cfg.scratch_dir)
     return LazyTensorStorage(rb_cfg.size)
@@ -788,17 +652,7 @@ def make_storage(rb_cfg: DictConfig) -> LazyTensorStorage:
 def make_replay_buffer(
     rb_cfg: DictConfig, sampler: Sampler, batch_size: int, seed: int
 ) -> TensorDictReplayBuffer:
-    """Replay buffer over :func:`make_storage` with the configured sampler.
-
-    Args:
-        rb_cfg: the ``replay_buffer`` config node (``size``, ``storage``, ``prefetch``).
-        sampler: the sampler instantiated from the ``sampler`` config group.
-        batch_size: rows per sampled batch (``optim.batch_size``).
-        seed: seed of the buffer's own random generator.
-
-    Returns:
-        The replay buffer.
-    """
+    """Replay buffer over :func:`make_storage` with ``sampler``, its own generator seeded."""
     return TensorDictReplayBuffer(
         storage=make_storage(rb_cfg),
         sampler=sampler,
@@ -897,16 +751,8 @@ def instantiate_groups(cfg: DictConfig) -> Builders:
 
 
 def build(cfg: DictConfig, builders: Builders, device: torch.device) -> Parts:
-    """Builds envs, networks, learner, buffer and collector; no environment step is taken.
-
-    Args:
-        cfg: the validated config.
-        builders: the output of :func:`instantiate_groups`.
-        device: device of the networks and of the sampled batches.
-
-    Returns:
-        The :class:`Parts` of the run.
-    """
+    """The run's :class:`Parts` from the validated config and :func:`instantiate_groups`'
+    builders; no environment step is taken."""
     env = make_env(cfg.env, cfg.seed, resumable=True)  # its ResetSnapshot: exact resume
     eval_env = make_env(cfg.env, cfg.seed + EVAL_SEED_OFFSET)
     action_spec = env.action_spec_unbatched
