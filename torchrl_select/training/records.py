@@ -1,10 +1,7 @@
 """The run's files and counters (names and layout: :mod:`torchrl_select.rundir`).
 
-``run.json`` when the run starts, ``attempts.jsonl`` at each start, resume and end, the TorchRL
-logger's ``metrics/``, ``batch_rewards.csv`` (the absolute values of the sampler's selection
-key in the batches drawn just before each evaluation), ``learning_curve.png`` and, last,
-``finished.json``. :class:`Progress` is what a checkpoint saves of the loop; :class:`Timings`
-is what this process measured (never restored, so a resumed run reports its own speed).
+:class:`Progress` is what a checkpoint saves of the loop; :class:`Timings` is what this
+process measured (never restored: a resumed run reports its own speed).
 """
 
 from __future__ import annotations
@@ -38,28 +35,16 @@ RESUMABLE_BACKENDS = ("csv", "tensorboard", "wandb")
 def make_logger(
     logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig, point: Any = None
 ) -> Logger | None:
-    """TorchRL logger for ``logger.backend``: ``csv``, ``tensorboard``, ``wandb``; ``none``: none.
+    """TorchRL logger for ``logger.backend`` (``csv``, ``tensorboard``, ``wandb``; ``none``:
+    ``None``), writing to ``run_dir``.
 
-    A run that resumes (``point`` given) gets its logger from the state saved in the
-    checkpoint it resumes from, through TorchRL's ``get_logger(..., state_dict=...)``: W&B
-    continues the saved run (same id, ``resume="must"``), TensorBoard writes into the same run
-    directory (and hides there the steps after the checkpoint that the stopped attempt
-    logged), and the CSV logger keeps its counters. The files go to ``run_dir`` as in a
-    fresh run, wherever the run directory was when the checkpoint was written.
-
-    Args:
-        logger_cfg: the ``logger`` config node.
-        run_dir: the Hydra run directory.
-        cfg: the whole config (sent to wandb).
-        point: the :class:`~torchrl_select.training.resume.ResumePoint` of a resume (its
-            ``checkpoint`` and ``frame``), or ``None``.
-
-    Returns:
-        The logger, or ``None``.
+    A resume (``point``, a :class:`~torchrl_select.training.resume.ResumePoint`) rebuilds it
+    from the checkpoint's saved state (TorchRL's ``get_logger(..., state_dict=...)``): W&B
+    continues the saved run id, TensorBoard writes into the same directory and hides the steps
+    logged after the checkpoint, the CSV logger keeps its counters.
 
     Raises:
-        ValueError: the backend needs a package that is missing, or cannot continue the
-            saved logger state.
+        ValueError: the backend needs a missing package, or cannot continue the saved state.
     """
     backend = logger_cfg.backend
     if backend in (None, "", "none"):
@@ -102,12 +87,8 @@ def make_logger(
 
 
 def _purge_tensorboard_after(logger: Logger, frame: int) -> None:
-    """Hides the steps after ``frame`` that a stopped attempt logged, in TensorBoard's reader.
-
-    What ``SummaryWriter(purge_step=frame + 1)`` does (TorchRL's logger makes the writer
-    without it): a ``SessionLog.START`` event at that step, on which TensorBoard discards
-    the events of later steps read before it.
-    """
+    """What ``SummaryWriter(purge_step=frame + 1)`` does (TorchRL's writer has none): a
+    ``SessionLog.START`` event, on which TensorBoard drops the later steps read before it."""
     from tensorboard.compat.proto.event_pb2 import Event, SessionLog
 
     start = Event(step=frame + 1, session_log=SessionLog(status=SessionLog.START))
@@ -115,20 +96,9 @@ def _purge_tensorboard_after(logger: Logger, frame: int) -> None:
 
 
 class BatchRewardWriter:
-    """Appends rows of ``frame`` and one batch's ``|key|`` values to ``batch_rewards.csv``.
-
-    The header names the key (:func:`torchrl_select.rundir.batch_record_header`):
-    ``frame,r0,...,r{N-1}`` for the reward, ``frame,<key>[0],...`` for another stored key.
-
-    Args:
-        run_dir: the run directory.
-        batch_size: N, the number of values per row.
-
-    Keyword Args:
-        key (NestedKey): the stored entry recorded, one scalar per transition. Defaults to
-            ``("next", "reward")``.
-        append: keep an existing file (a resumed run). Defaults to ``False``.
-    """
+    """Appends rows of ``frame`` and one batch's ``|key|`` values (``batch_size`` of them) to
+    ``batch_rewards.csv``, whose header names the key
+    (:func:`torchrl_select.rundir.batch_record_header`); ``append`` keeps an existing file."""
 
     def __init__(
         self,
@@ -157,11 +127,7 @@ class BatchRewardWriter:
             csv.writer(f).writerow([frame, *(f"{v:.6g}" for v in values)])
 
     def write_batches(self, frame: int, batches: Sequence[TensorDictBase]) -> None:
-        """Writes one row per sampled batch: ``frame`` and the batch's ``key`` values.
-
-        Raises:
-            KeyError: a batch lacks ``key`` (the buffer must store it).
-        """
+        """Writes one row per sampled batch: ``frame`` and the batch's ``key`` values."""
         for batch in batches:
             self.write(frame, batch[self.key])
 
@@ -193,14 +159,9 @@ def write_run_record(
 ) -> Path:
     """Writes ``run.json`` from the composed config; touches no random stream.
 
-    Args:
-        run_dir: the run directory.
-        cfg: the run's config.
-        choices: the primary config and the command-line overrides it was composed from
-            (``choices`` in the record: what a resume rebuilds the config from), or ``None``
-            for a config built in code.
-        run_id: the run's id (``id``), which each of its checkpoints carries too; runs
-            recorded before ids existed have none, and nothing but a resume reads it.
+    ``choices`` (the primary config and command-line overrides, what a resume rebuilds the
+    config from; ``None`` for a config built in code) and ``run_id`` (which each checkpoint
+    carries too; only a resume reads it) are recorded as they are.
 
     Examples:
         >>> import tempfile
@@ -225,8 +186,7 @@ def write_finished(run_dir: str | Path, frames: int, updates: int, wall_time_s: 
 
 def log_attempt(run_dir: str | Path, event: str, frame: int, **details: object) -> Path:
     """Appends one line to ``attempts.jsonl``: ``event`` (``start``, ``resume``, ``stopped``,
-    ``finished``) at collected ``frame``, with the UTC time, host, process id and the git
-    commit of the training code.
+    ``finished``) at ``frame``, with the UTC time, host, process id and code commit.
 
     Examples:
         >>> import json, tempfile
@@ -326,14 +286,7 @@ class Progress:
 
     @classmethod
     def from_state_dict(cls, state: dict[str, Any]) -> Progress:
-        """The progress saved in ``state``.
-
-        Checkpoints written before timings were split off also hold ``learn_time_s``,
-        ``learn_frames``, ``split``, ``iteration_s`` and ``stopped_by``: those are ignored.
-
-        Raises:
-            ValueError: a counter is missing from ``state``.
-        """
+        """The progress saved in ``state`` (its other keys are ignored)."""
         missing = [name for name in cls.CHECKPOINTED if name not in state]
         if missing:
             raise ValueError(f"The saved progress lacks {missing} (it holds {sorted(state)}).")

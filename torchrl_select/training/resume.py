@@ -133,12 +133,7 @@ def run_record(run_dir: str | Path) -> dict[str, Any]:
 
 def find_resume(run_dir: str | Path, *, required: bool = True) -> ResumePoint | None:
     """The :class:`ResumePoint` of ``run_dir``: its newest checkpoint, verified (:func:`verify`)
-    and shown to be the run's own.
-
-    Args:
-        run_dir: the run directory.
-        required: a directory without a checkpoint is an error, else ``None``. Defaults to
-            ``True``.
+    and shown to be the run's own; without a checkpoint, ``None`` unless ``required``.
 
     Raises:
         ResumeError: no such directory, no checkpoint (when ``required``), or the newest one
@@ -269,18 +264,8 @@ def verify(checkpoint: str | Path) -> str | None:
 
 class RunLock:
     """One writer per run directory: an OS lock (``fcntl.flock``) on the directory itself,
-    which the kernel releases when the process ends (``kill -9`` included).
-
-    Raises:
-        ResumeError: on entering, when the directory does not exist, or another process holds
-            the lock (naming its PID).
-
-    Examples:
-        >>> import tempfile
-        >>> with RunLock(tempfile.mkdtemp()) as lock:
-        ...     lock.run_dir.is_dir()
-        True
-    """
+    which the kernel releases when the process ends (``kill -9`` included). Entering raises
+    :class:`ResumeError` when another process holds it, naming its PID."""
 
     def __init__(self, run_dir: str | Path) -> None:
         self.run_dir = Path(run_dir)
@@ -408,27 +393,14 @@ def resume_config(
     overrides: Sequence[str] | None = None,
     config_name: str = "config",
 ) -> DictConfig:
-    """The config a resume runs, built from this install's ``conf/``, checked to be the run's.
+    """The config a resume runs (``resume`` set to the run directory), built from this
+    install's ``conf/`` and checked to be the run's.
 
-    With command-line ``overrides`` (Hydra's task overrides by default, under the app), the
-    config is composed from the run's recorded choices (each checked to be data) with those on
-    top; without (a config built in code), it is ``cfg``. Either is compared with the config
-    saved in the checkpoint, value by value: only :data:`RESUME_MAY_CHANGE` may differ. The
-    saved config is only compared, never resolved or instantiated.
-
-    Args:
-        cfg: the config composed for this invocation (``resume`` set).
-        point: the checkpoint the resume continues from (:func:`find_resume`).
-        overrides: this invocation's command-line overrides. Defaults to Hydra's.
-        config_name: the primary config of ``overrides``. Defaults to Hydra's, else
-            ``"config"``.
-
-    Returns:
-        The config to run, with ``resume`` set to the run directory.
-
-    Raises:
-        ResumeError: a record is unreadable or not data, or the configs differ (naming each
-            key with both values).
+    With command-line ``overrides`` (``config_name`` and the overrides default to Hydra's
+    under the app), the config is composed from the run's recorded choices, each checked to be
+    data, with those on top; without (a config built in code), it is ``cfg``. Either is
+    compared value by value with the checkpoint's config, which is never resolved: only
+    :data:`RESUME_MAY_CHANGE` may differ, else a :class:`ResumeError` names each key.
     """
     from hydra.core.hydra_config import HydraConfig
 
@@ -492,15 +464,7 @@ def read_state(path: Path, map_location: Any = None) -> Any:
 
 def read_component(checkpoint: str | Path, name: str) -> Any:
     """One component of a checkpoint, read as data before its object exists (the config, the
-    logger's state); ``None`` if the checkpoint has none.
-
-    Examples:
-        >>> import tempfile
-        >>> with tempfile.TemporaryDirectory() as tmpdir:
-        ...     _ = data_checkpoint(policy=torch.nn.Linear(2, 1)).save(f"{tmpdir}/c")
-        ...     sorted(read_component(f"{tmpdir}/c", "policy")), read_component(f"{tmpdir}/c", "x")
-        (['bias', 'weight'], None)
-    """
+    logger's state); ``None`` if the checkpoint has none."""
     record = Checkpoint.manifest(checkpoint)["components"].get(name)
     if record is None:
         return None
@@ -544,20 +508,6 @@ class ReplayBufferAdapter(SafeStateDictAdapter):
 
     Restoring allocates an empty lazy storage from the first saved row (a memmap storage in its
     own ``scratch_dir``), then calls ``ReplayBuffer.load_state_dict``.
-
-    Examples:
-        >>> import tempfile
-        >>> from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-        >>> def buffer():
-        ...     return TensorDictReplayBuffer(storage=LazyTensorStorage(10), batch_size=4,
-        ...                                   generator=torch.Generator().manual_seed(0))
-        >>> source, target = buffer(), buffer()
-        >>> _ = source.extend(TensorDict(obs=torch.arange(6.0), batch_size=[6]))
-        >>> with tempfile.TemporaryDirectory() as tmpdir:
-        ...     _ = data_checkpoint(rb=source).save(f"{tmpdir}/c")
-        ...     _ = data_checkpoint(rb=target).load(f"{tmpdir}/c")
-        >>> len(target), bool((source.sample()["obs"] == target.sample()["obs"]).all())
-        (6, True)
     """
 
     adapter_id = "torchrl_select.replay_buffer"
@@ -807,17 +757,10 @@ def _step(line: str) -> int:
 
 
 class RunCheckpoints:
-    """What a run saves, when, and how a resume puts it back; constructing it registers the
-    ``parts`` as components and changes nothing in them.
-
-    Args:
-        cfg: the run's config (``checkpoint_every``).
-        parts: the run's :class:`~torchrl_select.training.parts.Parts`.
-        logger: the TorchRL logger, or ``None``.
-        run_dir: the run directory; checkpoints go to ``<run_dir>/checkpoints``.
-        point: where a resume continues (:func:`find_resume`), or ``None`` for a fresh run.
-        run_id: the run's id, sealed into each checkpoint. Defaults to ``None``.
-    """
+    """What a run saves (its ``parts``, ``logger`` and config) every ``checkpoint_every``
+    frames to ``<run_dir>/checkpoints``, sealed with ``run_id``, and how a resume from
+    ``point`` (:func:`find_resume`; ``None``: a fresh run) puts it back. Constructing it
+    changes nothing in ``parts``."""
 
     def __init__(
         self,

@@ -1,12 +1,8 @@
 """Runs under submitit (``hydra/launcher=slurm`` or ``submitit_local``): which signals stop a
 run, and how a job stopped by one ends.
 
-Submitit's handler for its preemption signal (``USR2``; on Slurm ``#SBATCH
---signal=USR2@<signal_delay_s>``) resubmits the same job (Hydra's launcher is checkpointable)
-and runs ``scontrol requeue``. We put the run's checkpoint in front of it: the loop's
-:class:`~torchrl.checkpoint.StopOnSignal` listens to that signal, SIGTERM and SIGINT
-(:func:`stop_signals`), finishes its batch, checkpoints and returns; then
-:func:`end_stopped_job` raises the preemption signal again for submitit to requeue, and
+On submitit's preemption signal (``USR2``) the loop finishes its batch and checkpoints; then
+:func:`end_stopped_job` raises the signal again for submitit's handler to requeue the job, and
 ``resume=auto`` on the same command line continues the run. On any other signal (``scancel``
 sends SIGTERM) the job returns, so submitit writes its result file.
 """
@@ -48,18 +44,12 @@ def stop_signals() -> tuple[signal.Signals, ...]:
 
 
 def end_stopped_job(stopped_by: str, resume: str | None) -> None:
-    """Ends a submitit job that a signal stopped after its checkpoint: returns, or requeues.
+    """Ends a submitit job that signal ``stopped_by`` stopped after its checkpoint.
 
-    Args:
-        stopped_by: the signal's name (``Progress.stopped_by``).
-        resume: the job's ``resume`` value as launched. The requeued job runs the same command
-            line, so it continues the run only with ``auto`` (or a run directory); without, it
-            would start over in a directory that holds the stopped run, and it is not requeued.
-
-    Returns normally, except on the preemption signal with ``resume`` set: then submitit's
-    handler requeues the job and exits the process (``SystemExit``, which Hydra and submitit
-    let through), or, when the job timed out more than ``max_num_timeout`` times, raises
-    submitit's ``UncompletedJobError``, which the sweep reports.
+    Returns, except on the preemption signal with ``resume`` set (the requeued job runs the
+    same command line; without ``resume`` it would start over): then submitit's handler
+    requeues the job and exits (``SystemExit``), or raises ``UncompletedJobError`` past
+    ``max_num_timeout``.
     """
     sig = preemption_signal()
     if stopped_by != sig.name:

@@ -1,12 +1,8 @@
 """Training, top to bottom: setup → loop (collect → extend → sample → update → evaluate) → finish.
 
-Why not TorchRL's config-driven ``DDPGTrainer`` (``torchrl.trainers.algorithms``)? It would own
-the loop through hooks, takes one optimizer with gradient clipping on by default, logs on its
-own cadence and has no place for the two things this project is about — recording the sampled
-batches' selection key and a noise-free evaluation on the frame axis — without custom hooks a
-reader must chase across files. Its components are the same TorchRL parts used here
-(``Collector``, ``TensorDictReplayBuffer``, ``DDPGLoss``, ``SoftUpdate``, loggers), so the
-explicit loop below loses nothing and reads in the order it runs.
+Not TorchRL's ``DDPGTrainer``: it owns the loop through hooks and has no place for what this
+project records (the sampled batches' selection key, a noise-free evaluation on the frame
+axis). Its parts are the ones used here, so the explicit loop loses nothing.
 """
 
 from __future__ import annotations
@@ -87,25 +83,19 @@ def transition_bytes(parts: Parts) -> int:
 
 
 def record_key(sampler: Sampler) -> NestedKey:
-    """The stored key ``batch_rewards.csv`` records: the sampler's ``selection_key`` when it
-    has one (the reward for the reward presets), else the reward (TorchRL's samplers)."""
+    """The key ``batch_rewards.csv`` records: the sampler's ``selection_key``, else the reward."""
     return getattr(sampler, "selection_key", None) or REWARD_KEY
 
 
 def stored_keys(parts: Parts) -> list[NestedKey]:
-    """Keys kept in the replay buffer: what the loss reads and what the sampler selects on
-    (:func:`record_key`, also what ``batch_rewards.csv`` records)."""
+    """Keys kept in the replay buffer: what the loss reads, and :func:`record_key`."""
     keys = [k if isinstance(k, str) else tuple(k) for k in parts.learner.loss_module.in_keys]
     return [*keys, record_key(parts.replay_buffer.sampler)]
 
 
 def batches_per_record(sampler: Sampler) -> int:
-    """How many consecutive batches one ``batch_rewards.csv`` record holds: a whole cycle.
-
-    A sampler with a pattern (one that alternates selected and uniform batches, say) says
-    how many batches one cycle holds in its ``period``; one batch would always come from the
-    same phase. Samplers without one (TorchRL's): one batch.
-    """
+    """Batches per ``batch_rewards.csv`` record: a sampler's whole cycle (its ``period``, as
+    an alternating sampler has; one batch would always be the same phase), else one."""
     return int(getattr(sampler, "period", 1))
 
 
@@ -213,24 +203,20 @@ def train(
     overrides: Sequence[str] | None = None,
     config_name: str = "config",
 ) -> Progress:
-    """Trains per ``cfg`` and writes the run directory's files (see ``records``).
+    """Trains per ``cfg`` and writes the run directory's files, holding its lock.
 
     ``resume=<run dir>`` continues that run in place; ``resume=auto`` continues ``run_dir``
-    if it holds a checkpoint. Either finds and verifies the checkpoint once
-    (:class:`~torchrl_select.training.resume.ResumePoint`), rebuilds the config from this
-    install's ``conf/`` (:func:`~torchrl_select.training.resume.resume_config`) and holds
-    the run directory's lock (:class:`~torchrl_select.training.resume.RunLock`) while it runs.
-    A finished run with nothing to extend is left as it is.
+    if it holds a checkpoint (:mod:`~torchrl_select.training.resume`). A finished run with
+    nothing to extend is left as it is.
 
     Args:
         cfg: the composed config (``conf/config.yaml``).
         run_dir: the run directory (Hydra's, under the app).
-        overrides: the command-line overrides ``cfg`` was composed from; ``run.json`` records
-            them with ``config_name``, and a resume rebuilds the run's config from them.
-            Defaults to Hydra's task overrides under the app; ``None`` outside it (a config
-            built in code, which a resume compares instead).
-        config_name: the primary config of ``overrides``. Defaults to Hydra's under the app,
-            else ``"config"``.
+        overrides: the command-line overrides ``cfg`` was composed from, which ``run.json``
+            records for a resume. Defaults to Hydra's under the app; ``None`` outside it (a
+            config built in code, which a resume compares instead).
+        config_name: the primary config of ``overrides``. Defaults to Hydra's, else
+            ``"config"``.
 
     Returns:
         The final :class:`Progress`.
@@ -334,19 +320,18 @@ def run(
 ) -> Progress:
     """The loop proper: collect, store, learn, evaluate, log — until ``collector.total_frames``.
 
-    Learning starts with the collector batch that brings the frame count to
-    ``collector.init_random_frames`` (``>=``, as TorchRL's sota scripts count): that batch
-    already learns.
+    Learning starts with the batch that brings the frame count to ``init_random_frames``
+    (``>=``, as TorchRL's sota scripts count).
 
     Args:
         cfg: the validated config.
         parts: the output of :func:`setup`.
         device: device of the networks.
         run_dir: where metrics, ``batch_rewards.csv`` and ``checkpoints/`` go.
-        stop: when it has seen a signal, the loop checkpoints and returns after the batch.
-        point: the checkpoint a resume continues from, or ``None`` for a fresh run.
-        record: a fresh run's ``id`` and ``choices`` for ``run.json``; a resumed run's ``id``,
-            sealed into its checkpoints (:func:`train`). Defaults to neither.
+        stop: once it has seen a signal, the loop checkpoints and returns after the batch.
+        point: the checkpoint a resume continues from, or ``None``.
+        record: a fresh run's ``id`` and ``choices`` for ``run.json``, a resumed run's ``id``
+            (:func:`train`). Defaults to neither.
 
     Returns:
         The final :class:`Progress` (its ``timings`` cover this process's learning phase).
@@ -406,17 +391,8 @@ def run(
 
 
 def evaluate(env: EnvBase, actor: TensorDictModuleBase, episodes: int, max_steps: int) -> float:
-    """Mean return of ``episodes`` episodes of the deterministic actor.
-
-    Args:
-        env: the evaluation environment (its own seed; never the training env).
-        actor: the policy without exploration noise.
-        episodes: number of episodes to average.
-        max_steps: cap on each episode's length.
-
-    Returns:
-        The mean undiscounted return.
-    """
+    """Mean undiscounted return of ``episodes`` episodes (at most ``max_steps`` each) of the
+    noise-free ``actor`` on the evaluation ``env``."""
     returns = []
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(episodes):

@@ -1,4 +1,6 @@
-"""TODO docstring of video."""
+"""A video of the trained, noise-free policy (``logger.video=true``): ``video.mp4`` and
+``video_strip.png``, rendered with Gymnasium and written with imageio (TorchRL's mp4 path needs
+torchcodec). MuJoCo renders headless through OSMesa or EGL (``MUJOCO_GL``)."""
 
 from __future__ import annotations
 
@@ -30,12 +32,8 @@ INSTALL_HINT = (
 
 
 def set_gl_defaults() -> None:
-    """Defaults ``MUJOCO_GL`` and ``PYOPENGL_PLATFORM`` to ``osmesa`` when no display is set.
-
-    Call it before the first render context is made (Gymnasium reads ``MUJOCO_GL`` when it
-    creates its renderer; PyOpenGL reads ``PYOPENGL_PLATFORM`` when first imported). Values
-    already in the environment are kept.
-    """
+    """Defaults ``MUJOCO_GL`` and ``PYOPENGL_PLATFORM`` to ``osmesa`` when no display is set
+    (values already set are kept); call it before the first render context is made."""
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         os.environ.setdefault("MUJOCO_GL", "osmesa")
     backend = os.environ.get("MUJOCO_GL")
@@ -69,14 +67,8 @@ def renders_with_mujoco(env_name: str) -> bool:
 
 def check_gl() -> None:
     """Raises ``RuntimeError`` or ``ImportError`` unless MuJoCo can make an OpenGL context with
-    the ``MUJOCO_GL`` backend.
-
-    Call it before a rendering MuJoCo env is made. When Gymnasium's renderer fails to make
-    its context, the half-made renderer and context are left for the garbage collector,
-    whose calls to their ``__del__`` print two "Exception ignored" tracebacks after the
-    clear message; failing here first leaves nothing half-made. Without ``MUJOCO_GL``,
-    Gymnasium tries each backend itself and nothing is checked.
-    """
+    the ``MUJOCO_GL`` backend (unset: Gymnasium tries each itself). Failing here, before
+    Gymnasium's renderer, leaves nothing half-made to print tracebacks from ``__del__``."""
     backend = os.environ.get("MUJOCO_GL")
     if backend is None:
         return
@@ -101,22 +93,9 @@ def render_policy(
     height: int = 240,
     camera: str | None = "track",
 ) -> tuple[np.ndarray, int]:
-    """Rolls out the noise-free ``actor`` in a rendering copy of the task.
-
-    Args:
-        env_cfg: the ``env`` config node (``name``, ``library``, ``max_episode_steps``).
-        actor: the deterministic policy (reads ``observation``, writes ``action``).
-        seed: seed of the rendered episode.
-        steps: frames to render (fewer if the episode ends). Defaults to ``150``.
-        width: frame width in pixels. Defaults to ``320``.
-        height: frame height in pixels. Defaults to ``240``.
-        camera: MuJoCo camera to film with; the Gymnasium MuJoCo models' ``track`` camera
-            follows the body (a model without it falls back to the default free view, which
-            stays put). Defaults to ``"track"``.
-
-    Returns:
-        ``(frames, fps)``: uint8 frames ``[T, H, W, 3]`` and the task's ``render_fps``.
-    """
+    """Rolls out the noise-free ``actor`` for up to ``steps`` frames in a rendering copy of
+    the task, filmed by ``camera`` (MuJoCo's ``track`` follows the body); returns uint8 frames
+    ``[T, H, W, 3]`` and the task's ``render_fps``."""
     if steps <= 0:
         raise ValueError(f"render_policy: steps must be > 0, got {steps}.")
     set_gl_defaults()
@@ -140,15 +119,8 @@ def render_policy(
 
 
 def strip(frames: np.ndarray, count: int = 6, gap: int = 4) -> np.ndarray:
-    """``count`` evenly spaced frames side by side, ``gap`` white pixels apart.
-
-    Args:
-        frames: uint8 ``[T, H, W, 3]``.
-        count: frames in the strip (at most ``T``). Defaults to ``6``.
-        gap: width of the white separator. Defaults to ``4``.
-
-    Returns:
-        A uint8 image ``[H, count * W + (count - 1) * gap, 3]``.
+    """``count`` evenly spaced frames of ``[T, H, W, 3]`` side by side, ``gap`` white pixels
+    apart.
 
     Examples:
         >>> import numpy as np
@@ -168,20 +140,9 @@ def strip(frames: np.ndarray, count: int = 6, gap: int = 4) -> np.ndarray:
 def write_policy_video(
     cfg: DictConfig, actor: TensorDictModuleBase, run_dir: str | Path, *, steps: int = 150
 ) -> list[Path]:
-    """Writes ``video.mp4`` and ``video_strip.png`` of the noise-free policy into ``run_dir``.
-
-    Never raises: a missing GL backend, renderer or encoder is logged with
-    :data:`INSTALL_HINT`, and the files that could not be made are left out.
-
-    Args:
-        cfg: the run's config (``env``, ``seed``).
-        actor: the trained deterministic policy.
-        run_dir: the run directory.
-        steps: frames to render. Defaults to ``150`` (7.5 s of HalfCheetah).
-
-    Returns:
-        The paths written.
-    """
+    """Writes ``video.mp4`` and ``video_strip.png`` of the noise-free policy into ``run_dir``;
+    returns the paths written. Never raises: a missing GL backend, renderer or encoder is
+    logged with :data:`INSTALL_HINT`, and what could not be made is left out."""
     run_dir = Path(run_dir)
     try:
         frames, fps = render_policy(cfg.env, actor, seed=cfg.seed + VIDEO_SEED_OFFSET, steps=steps)
