@@ -261,14 +261,17 @@ def script_run(tmp_path_factory) -> Path:
 
 def test_a_resume_through_the_script_leaves_no_stray_directory(script_run, tmp_path):
     hydra_files = {p: p.read_bytes() for p in (script_run / ".hydra").iterdir()}
-    before = {p: p.stat().st_mtime_ns for p in script_run.rglob("*")}
+    (log,) = script_run.glob("*.log")  # the run's log: the attempt is appended to it
+    logged = log.read_bytes()
+    before = {p: p.stat().st_mtime_ns for p in script_run.rglob("*") if p != log}
     out = subprocess.run(
         [sys.executable, str(SCRIPT), f"resume={script_run}"],
         capture_output=True, text=True, env=ENV, cwd=tmp_path,
     )  # fmt: skip
     assert out.returncode == 0 and "nothing to extend" in out.stderr, out.stderr[-2000:]
     assert list(tmp_path.iterdir()) == []  # no outputs/<date>/<time> of its own
-    assert {p: p.stat().st_mtime_ns for p in script_run.rglob("*")} == before
+    assert {p: p.stat().st_mtime_ns for p in script_run.rglob("*") if p != log} == before
+    assert log.read_bytes().startswith(logged)  # the log only grows
     assert {p: p.read_bytes() for p in (script_run / ".hydra").iterdir()} == hydra_files
 
 

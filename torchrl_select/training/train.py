@@ -238,7 +238,7 @@ def train(
         if done is not None and done >= cfg.collector.total_frames:
             print(
                 f"{run_dir} is finished at {done:,} frames: nothing to extend (raise "
-                "collector.total_frames to extend it); nothing changed.",
+                "collector.total_frames to extend it); its records are left as they are.",
                 file=sys.stderr,
             )
             return _finished_progress(run_dir)
