@@ -13,7 +13,16 @@ round, figures the median over rounds:
   ``--updates`` learner updates on sampled batches between its blocks, as the loop does them
   (``utd_ratio`` 1: one update per frame). Only the collection is timed.
 
+With ``--num-envs K`` (K > 1) it times TorchRL's batched modes instead, K envs stepped together
+with random actions (``rand_action`` + ``step_and_maybe_reset``), per frame (one frame is one
+sub-env step): ``GymEnv(num_envs=K)`` (Gymnasium's AsyncVectorEnv, K worker processes),
+``GymWrapper(SyncVectorEnv)`` (in-process, what ``collector.num_envs`` uses), ``SerialEnv``
+and ``ParallelEnv`` (K ``GymEnv``, in-process / in worker processes), beside the single
+``GymEnv`` and the run's own collector with ``collector.num_envs=K`` (exploration policy).
+Worker processes use other cores: on a 2-core machine they compete with the learner.
+
     python benchmarks/bench_collection.py                   # HalfCheetah-v5, 1000-frame blocks
+    python benchmarks/bench_collection.py --num-envs 4 --rounds 7   # which batched mode
     python benchmarks/bench_collection.py --rounds 3 --updates 100   # quick look
     python benchmarks/bench_collection.py --clock cpu       # on a loaded machine
 """
@@ -21,6 +30,7 @@ round, figures the median over rounds:
 from __future__ import annotations
 
 import argparse
+import functools
 import random
 import statistics
 import time
@@ -32,8 +42,8 @@ import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
-from torchrl.envs import EnvBase
-from torchrl.envs.libs.gym import GymEnv
+from torchrl.envs import EnvBase, ParallelEnv, SerialEnv
+from torchrl.envs.libs.gym import GymEnv, GymWrapper
 
 import torchrl_select.training as training
 from torchrl_select.training.parts import make_env
@@ -115,6 +125,45 @@ def rows(cfg: DictConfig, updates: int) -> dict[str, Callable[[int], None]]:
     }
 
 
+def batched_rows(cfg: DictConfig, k: int) -> dict[str, Callable[[int], None]]:
+    """TorchRL's ways of stepping ``k`` envs together, each seeded with ``cfg.seed``."""
+    name = cfg.env.name
+    make = functools.partial(gym.make, name, disable_env_checker=True)
+    disabled = gym.vector.AutoresetMode.DISABLED
+    envs: dict[str, EnvBase] = {
+        "GymEnv (1 env)": GymEnv(name),
+        f"GymEnv(num_envs={k}) (async)": GymEnv(name, num_envs=k),
+        f"GymWrapper(SyncVectorEnv x{k})": GymWrapper(
+            gym.vector.SyncVectorEnv([make] * k, autoreset_mode=disabled)
+        ),
+        f"SerialEnv({k})": SerialEnv(k, functools.partial(GymEnv, name)),
+        f"ParallelEnv({k})": ParallelEnv(k, functools.partial(GymEnv, name)),
+    }
+    for env in envs.values():
+        env.set_seed(cfg.seed)
+    out = {label: batched_steps(env) for label, env in envs.items()}
+    batched_cfg = cfg.copy()
+    batched_cfg.collector.num_envs = k
+    parts, _ = training.setup(batched_cfg)
+    out[f"Collector, policy, num_envs={k}"] = collector_blocks(iter(parts.collector))
+    return out
+
+
+def batched_steps(env: EnvBase) -> Callable[[int], None]:
+    """Like :func:`env_steps`, one call stepping every env of the batch."""
+    state = {"td": env.reset()}
+    k = max(env.batch_size.numel(), 1)
+
+    def block(frames: int) -> None:
+        td = state["td"]
+        for _ in range(frames // k):
+            env.rand_action(td)
+            _, td = env.step_and_maybe_reset(td)
+        state["td"] = td
+
+    return block
+
+
 def bench(
     blocks: dict[str, Callable[[int], None]], rounds: int, frames: int, clock: Callable[[], float]
 ) -> dict[str, list[float]]:
@@ -140,6 +189,9 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=1000, help="frames per block (a batch)")
     parser.add_argument("--updates", type=int, default=1000, help="updates between batches")
     parser.add_argument("--clock", choices=list(CLOCKS), default="wall")
+    parser.add_argument(
+        "--num-envs", type=int, default=1, help="K > 1: time TorchRL's batched modes of K envs"
+    )
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/config.yaml")
     args = parser.parse_args()
     fixed = [
@@ -151,11 +203,15 @@ def main() -> None:
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("config", overrides=fixed + args.overrides)
     torch.set_num_threads(cfg.threads)
-    results = bench(rows(cfg, args.updates), args.rounds, args.frames, CLOCKS[args.clock])
+    if args.num_envs > 1 and args.frames % args.num_envs:
+        parser.error(f"--frames ({args.frames}) must be a multiple of --num-envs ({args.num_envs})")
+    blocks = rows(cfg, args.updates) if args.num_envs == 1 else batched_rows(cfg, args.num_envs)
+    results = bench(blocks, args.rounds, args.frames, CLOCKS[args.clock])
     print(
         f"{cfg.env.name}, torch {torch.__version__}, {cfg.threads} thread(s), {args.rounds} "
         f"rounds x {args.frames} frames, {args.updates} updates between learning blocks, "
         f"{args.clock} clock; median over rounds"
+        + (f"; batched modes of {args.num_envs} envs" if args.num_envs > 1 else "")
     )
     print("| row | ms / frame | IQR over rounds |\n|---|---|---|")
     for name, per_frame in results.items():

@@ -31,6 +31,7 @@ collector:
   # init_random_frames is a multiple of frames_per_batch.
   init_random_frames: 25_000
   frames_per_batch: 1000         # frames per collector batch; the updates follow each batch
+  num_envs: 1                    # envs stepped together (a multiple of it per batch); >1 changes the data stream (docs/training.md)
 
 replay_buffer:
   size: 1_000_000                # capacity in transitions; the oldest are overwritten first

@@ -98,6 +98,7 @@ class CollectorConfig:
     total_frames: int = _num(1_000_000, POSITIVE)
     init_random_frames: int = _num(25_000, NON_NEGATIVE)
     frames_per_batch: int = _num(1000, POSITIVE)
+    num_envs: int = _num(1, POSITIVE)  # envs stepped together; frames count over all of them
 
 
 @dataclass
@@ -228,6 +229,11 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(
             f"Config key 'collector.init_random_frames' ({c.init_random_frames}) must not "
             f"exceed 'collector.total_frames' ({c.total_frames})."
+        )
+    if c.frames_per_batch % c.num_envs:
+        raise ConfigError(
+            f"Config key 'collector.frames_per_batch' ({c.frames_per_batch}) must be a multiple "
+            f"of 'collector.num_envs' ({c.num_envs})."
         )
     for group in ("sampler", "exploration", "network", "algo"):
         node = cfg[group]

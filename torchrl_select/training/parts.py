@@ -48,7 +48,7 @@ from torchrl.envs import (
     Transform,
     TransformedEnv,
 )
-from torchrl.envs.libs.gym import GymEnv, set_gym_backend
+from torchrl.envs.libs.gym import GymEnv, GymWrapper, set_gym_backend
 from torchrl.envs.utils import ExplorationType
 from torchrl.modules import (
     MLP,
@@ -92,25 +92,37 @@ def _unknown_env(name: str, err: Exception) -> ConfigError:
     return ConfigError(f"Config key 'env.name={name}': Gymnasium has no such environment. {hint}")
 
 
-def gym_generator(env: EnvBase) -> np.random.Generator:
-    """The NumPy generator of the Gymnasium env inside TorchRL's ``GymEnv`` (transformed or not)."""
+def gym_generators(env: EnvBase) -> list[np.random.Generator]:
+    """The NumPy generators of the Gymnasium env inside TorchRL's ``GymEnv`` (transformed or
+    not): one, or one per sub-env of a vector env (:func:`make_env` with ``num_envs > 1``)."""
     base = env.base_env if isinstance(env, TransformedEnv) else env
-    return base._env.unwrapped.np_random
+    if base.batch_size:  # Gymnasium's SyncVectorEnv
+        return [sub.unwrapped.np_random for sub in base._env.envs]
+    return [base._env.unwrapped.np_random]
 
 
 class ResetSnapshot(Transform):
-    """Records the Gymnasium generator's state before each reset and the steps since it, so a
-    checkpoint taken right after an episode ended can replay that reset on resume. It draws
-    nothing: the env's output is unchanged."""
+    """Records each Gymnasium generator's state before its env resets and the steps since, so
+    a checkpoint taken right after an episode ended can replay that reset on resume. One entry
+    per sub-env of a vector env; a partial reset (``"_reset"``) records the envs it resets. It
+    draws nothing: the env's output is unchanged."""
 
     def __init__(self) -> None:
         super().__init__()
-        self.before_reset: dict | None = None
-        self.steps_since_reset = 0
+        self.before_reset: list[dict | None] = []
+        self.steps_since_reset: list[int] = []
 
     def _reset_env_preprocess(self, tensordict: TensorDictBase | None) -> TensorDictBase | None:
-        self.before_reset = copy.deepcopy(gym_generator(self.parent).bit_generator.state)
-        self.steps_since_reset = 0
+        generators = gym_generators(self.parent)
+        if len(self.before_reset) != len(generators):
+            self.before_reset = [None] * len(generators)
+            self.steps_since_reset = [0] * len(generators)
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        resets = [True] * len(generators) if mask is None else mask.reshape(-1).tolist()
+        for i, (generator, reset) in enumerate(zip(generators, resets, strict=True)):
+            if reset:
+                self.before_reset[i] = copy.deepcopy(generator.bit_generator.state)
+                self.steps_since_reset[i] = 0
         return tensordict
 
     def _reset(
@@ -119,7 +131,7 @@ class ResetSnapshot(Transform):
         return tensordict_reset
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        self.steps_since_reset += 1
+        self.steps_since_reset = [steps + 1 for steps in self.steps_since_reset]
         return next_tensordict
 
 
@@ -131,15 +143,26 @@ def reset_snapshot(env: EnvBase) -> ResetSnapshot | None:
 
 
 def make_env(
-    env_cfg: DictConfig, seed: int, *, device: str = "cpu", resumable: bool = False
+    env_cfg: DictConfig,
+    seed: int,
+    *,
+    device: str = "cpu",
+    resumable: bool = False,
+    num_envs: int = 1,
 ) -> EnvBase:
     """``GymEnv(env.name)``, seeded, with ``InitTracker`` (the OU noise resets on it),
     ``StepCounter(env.max_episode_steps)``, float32 observations, ``RewardSum`` and, when
-    ``resumable`` (the training env), a :class:`ResetSnapshot` for an exact resume."""
+    ``resumable`` (the training env), a :class:`ResetSnapshot` for an exact resume.
+
+    With ``num_envs > 1`` the base is TorchRL's ``GymWrapper`` over Gymnasium's
+    ``SyncVectorEnv`` (of TorchRL's batched modes the fastest here: ``benchmarks/
+    bench_collection.py --num-envs``), batch size ``[num_envs]``, sub-env ``i`` seeded
+    ``seed + i``, resetting only the sub-envs whose episode ended (``AutoresetMode.DISABLED``).
+    """
     route_mujoco_warnings()
     try:
         with set_gym_backend(env_cfg.library):
-            base = GymEnv(env_cfg.name, device=device)
+            base = _gym_env(env_cfg, device, num_envs)
     except Exception as err:
         if type(err).__module__.startswith("gymnasium") and "NotFound" in type(err).__name__:
             raise _unknown_env(env_cfg.name, err) from err
@@ -156,6 +179,23 @@ def make_env(
     )
     env.set_seed(seed)
     return env
+
+
+def _gym_env(env_cfg: DictConfig, device: str, num_envs: int) -> EnvBase:
+    if num_envs == 1:
+        return GymEnv(env_cfg.name, device=device)
+    if env_cfg.library != "gymnasium":
+        raise ConfigError(
+            f"Config key 'env.library={env_cfg.library}': {num_envs} envs stepped together "
+            "(collector.num_envs, logger.eval_episodes) need library=gymnasium."
+        )
+    import gymnasium
+
+    make = functools.partial(gymnasium.make, env_cfg.name, disable_env_checker=True)
+    vector = gymnasium.vector.SyncVectorEnv(
+        [make] * num_envs, autoreset_mode=gymnasium.vector.AutoresetMode.DISABLED
+    )
+    return GymWrapper(vector, device=device)
 
 
 # --------------------------------------------------------------------------- networks
@@ -753,7 +793,8 @@ def instantiate_groups(cfg: DictConfig) -> Builders:
 def build(cfg: DictConfig, builders: Builders, device: torch.device) -> Parts:
     """The run's :class:`Parts` from the validated config and :func:`instantiate_groups`'
     builders; no environment step is taken."""
-    env = make_env(cfg.env, cfg.seed, resumable=True)  # its ResetSnapshot: exact resume
+    k = cfg.collector.num_envs
+    env = make_env(cfg.env, cfg.seed, resumable=True, num_envs=k)  # ResetSnapshot: exact resume
     eval_env = make_env(cfg.env, cfg.seed + EVAL_SEED_OFFSET)
     action_spec = env.action_spec_unbatched
     obs_dim = env.observation_spec["observation"].shape[-1]

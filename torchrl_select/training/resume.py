@@ -49,7 +49,7 @@ from torchrl.data.replay_buffers import ReplayBuffer
 
 from torchrl_select import rundir
 from torchrl_select.training.config import CONF_DIR, PRIMARY_CONFIGS, ConfigError
-from torchrl_select.training.parts import gym_generator, reset_snapshot
+from torchrl_select.training.parts import gym_generators, reset_snapshot
 from torchrl_select.training.records import Progress
 
 log = logging.getLogger(__name__)
@@ -698,24 +698,30 @@ class EnvStates:
         self.saved: dict | None = None
 
     def state_dict(self) -> dict[str, Any]:
-        return {
-            "train": gym_generator(self.parts.env).bit_generator.state,
-            "train_before_reset": self.snapshot.before_reset,
-            "train_steps_since_reset": self.snapshot.steps_since_reset,
-            "eval": gym_generator(self.parts.eval_env).bit_generator.state,
+        return {  # one entry per env (collector.num_envs, logger.eval_episodes)
+            "train": [g.bit_generator.state for g in gym_generators(self.parts.env)],
+            "train_before_reset": list(self.snapshot.before_reset),
+            "train_steps_since_reset": list(self.snapshot.steps_since_reset),
+            "eval": [g.bit_generator.state for g in gym_generators(self.parts.eval_env)],
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.saved = state  # applied by :meth:`apply`, after every other component
 
     def apply(self) -> bool:
-        """Restores the generators and resets the collector; ``True`` if the resume is exact."""
+        """Restores the generators and resets the collector; ``True`` if the resume is exact:
+        every training env was at an episode boundary."""
         state = self.saved
-        gym_generator(self.parts.eval_env).bit_generator.state = state["eval"]
-        exact = state["train_steps_since_reset"] == 0 and state["train_before_reset"] is not None
-        train = gym_generator(self.parts.env)
-        train.bit_generator.state = state["train_before_reset" if exact else "train"]
-        self.parts.collector.reset()  # replays the reset (exact) or starts a fresh episode
+        for generator, saved in zip(
+            gym_generators(self.parts.eval_env), state["eval"], strict=True
+        ):
+            generator.bit_generator.state = saved
+        steps, before = state["train_steps_since_reset"], state["train_before_reset"]
+        exact = not any(steps) and None not in before
+        train = gym_generators(self.parts.env)
+        for generator, saved in zip(train, before if exact else state["train"], strict=True):
+            generator.bit_generator.state = saved
+        self.parts.collector.reset()  # replays the resets (exact) or starts fresh episodes
         return exact
 
 
