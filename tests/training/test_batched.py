@@ -75,3 +75,16 @@ def test_ou_noise_is_per_env_and_restarts_with_each_episode():
     td = parts.policy(td)
     assert td["_ou_steps"].reshape(-1).tolist() == [1, 2, 2, 2]
     training.close(parts)
+
+
+@pytest.mark.parametrize("env", ["pendulum", "hopper"])  # fixed-length / falls at any step
+def test_batched_evaluation_is_the_mean_of_each_envs_first_episode(env):
+    cfg = compose([f"env={env}", "logger.backend=none", "replay_buffer.size=1000"])
+    parts, _ = training.setup(cfg)
+    steps = cfg.env.max_episode_steps
+    batched = training.evaluate(make_env(cfg.env, 5, num_envs=3), parts.actor, 3, steps)
+    alone = [training.evaluate(make_env(cfg.env, 5 + i), parts.actor, 1, steps) for i in range(3)]
+    print(f"{env}: batched {batched:.4f}, one by one {alone}")
+    assert len(set(alone)) == 3  # three different episodes
+    assert batched == pytest.approx(sum(alone) / 3, rel=1e-5)
+    training.close(parts)

@@ -795,7 +795,8 @@ def build(cfg: DictConfig, builders: Builders, device: torch.device) -> Parts:
     builders; no environment step is taken."""
     k = cfg.collector.num_envs
     env = make_env(cfg.env, cfg.seed, resumable=True, num_envs=k)  # ResetSnapshot: exact resume
-    eval_env = make_env(cfg.env, cfg.seed + EVAL_SEED_OFFSET)
+    # one env per eval episode, stepped together (train.evaluate)
+    eval_env = make_env(cfg.env, cfg.seed + EVAL_SEED_OFFSET, num_envs=cfg.logger.eval_episodes)
     action_spec = env.action_spec_unbatched
     obs_dim = env.observation_spec["observation"].shape[-1]
     actor, critic = call_builder("network", builders.network, obs_dim, action_spec)

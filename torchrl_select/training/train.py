@@ -26,7 +26,7 @@ from torchrl._utils import timeit
 from torchrl.checkpoint import StopOnSignal
 from torchrl.data.replay_buffers.samplers import Sampler
 from torchrl.envs import EnvBase
-from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 from torchrl.record.loggers import Logger
 from tqdm import tqdm
 
@@ -392,10 +392,32 @@ def run(
 
 def evaluate(env: EnvBase, actor: TensorDictModuleBase, episodes: int, max_steps: int) -> float:
     """Mean undiscounted return of ``episodes`` episodes (at most ``max_steps`` each) of the
-    noise-free ``actor`` on the evaluation ``env``."""
-    returns = []
+    noise-free ``actor`` on the evaluation ``env``.
+
+    A batched ``env`` (``make_env(..., num_envs=E)``; the run's has ``E =
+    logger.eval_episodes``) runs E episodes side by side, one actor call per step for all;
+    each env's first episode counts (one that ends early is reset and stepped on, uncounted).
+    An unbatched env runs the episodes one after another."""
+    returns: list[float] = []
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        for _ in range(episodes):
-            rollout = env.rollout(max_steps, actor, break_when_any_done=True)
-            returns.append(rollout["next", "reward"].sum().item())
-    return sum(returns) / len(returns)
+        while len(returns) < episodes:
+            returns += _first_episode_returns(env, actor, max_steps).tolist()
+    return sum(returns[:episodes]) / episodes
+
+
+def _first_episode_returns(
+    env: EnvBase, actor: TensorDictModuleBase, max_steps: int
+) -> torch.Tensor:
+    """The return of each env's first episode from a reset, one actor call per step."""
+    td = env.reset()
+    rewards, counting = [], None
+    for _ in range(max_steps):
+        td = env.step(actor(td))
+        done = td["next", "done"]
+        counting = torch.ones_like(done) if counting is None else counting
+        rewards.append(torch.where(counting, td["next", "reward"], 0.0))
+        counting = counting & ~done
+        if not counting.any():
+            break
+        td = env.maybe_reset(step_mdp(td))  # resets only the envs whose episode ended
+    return torch.stack(rewards).sum(0).reshape(-1)
