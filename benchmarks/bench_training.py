@@ -13,17 +13,37 @@ With ``--sota PATH/TO/sota-implementations/ddpg/ddpg.py`` it also runs TorchRL's
 issue prescribes (``env.name=HalfCheetah-v5 logger.backend= collector.total_frames=30000
 collector.init_random_frames=10000``) under each ``--sota-variants`` setting and derives its
 updates/s from the timestamps of the per-iteration ``timeit`` prints (median over learning
-iterations; 1000 updates per iteration). Variants alternate ours/sota so load drifts hit both.
+iterations; 1000 updates per iteration).
+
+With ``--cleanrl PATH/TO/ddpg_continuous_action.py`` (CleanRL's script, fetched outside this
+repository with its ``cleanrl_utils/`` beside it or one level up) it runs CleanRL's DDPG in a
+venv of its own (``--cleanrl-venv``, made on first use with CleanRL's pins, :data:`CLEANRL_PINS`,
+and this environment's torch) on ``HalfCheetah-v4`` (Gymnasium 0.29.1 has no v5), with
+``--policy-frequency 1`` (the actor every update, as ours), ``init_frames`` random steps, then
+``learn_frames`` learning steps; its updates/s come from the arrival times of its ``SPS:`` lines
+(one per 100 updates; median interval).
+
+Every job runs once per ``--rounds`` round, in a freshly shuffled order, so load drifts hit
+all; the summary gives each job's median over rounds and, per variant of ours, the median (and
+range) of the per-round ratios to CleanRL and to the round's best sota setting.
+
+``--eval`` adds the evaluation benchmark: seconds per ``logger.eval_episodes=10`` evaluation of
+an untrained actor on HalfCheetah-v5 (:func:`torchrl_select.training.evaluate` on the run's
+eval env; 1000-step episodes), against a plain Gymnasium loop of 10,000 ``env.step`` calls with
+``action_space.sample()`` actions; interleaved ``--eval-rounds`` times, median of the ratios.
 
     python benchmarks/bench_training.py --sota /tmp/sota/sota-implementations/ddpg/ddpg.py
+    python benchmarks/bench_training.py --variants threads=1 num_envs=4 --rounds 5 \\
+        --sota /tmp/sota/sota-implementations/ddpg/ddpg.py \\
+        --cleanrl /tmp/cleanrl/ddpg_continuous_action.py --eval
 """
 
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import os
+import random
 import re
 import statistics
 import subprocess
@@ -38,6 +58,13 @@ OURS_VARIANTS = {
     "threads=1": ["threads=1"],
     "threads=2": ["threads=2"],
     "threads=1,compile": ["threads=1", "compile=true"],
+    # collector.num_envs: K envs stepped together (frames_per_batch 1000 is a multiple of each)
+    "num_envs=2": ["threads=1", "collector.num_envs=2"],
+    "num_envs=4": ["threads=1", "collector.num_envs=4"],
+    "num_envs=8": ["threads=1", "collector.num_envs=8"],
+    # the second core: TorchRL's prefetch samples the next batch in a worker thread
+    "prefetch": ["threads=1", "replay_buffer.prefetch=1"],
+    "num_envs=4,prefetch": ["threads=1", "collector.num_envs=4", "replay_buffer.prefetch=1"],
     # a GPU host (benchmarks/gpu_check.sh): networks on CUDA, the replay storage on the CPU
     "cuda": ["device=cuda", "threads=1"],
     "cuda,compile": ["device=cuda", "threads=1", "compile=true"],
@@ -56,6 +83,21 @@ SOTA_ARGS = [
     "collector.total_frames=30000",
     "collector.init_random_frames=10000",
 ]
+
+
+#: CleanRL's own pins (its requirements/requirements-mujoco.txt) for what
+#: ddpg_continuous_action.py imports; torch is this environment's version instead of its 2.4.1
+#: (the same torch on both sides, and PyPI's 2.4.1 for Linux is the multi-GB CUDA build).
+CLEANRL_PINS = [
+    "gymnasium==0.29.1",
+    "mujoco==2.3.3",
+    "numpy==1.24.4",
+    "tyro==0.5.10",
+    "tensorboard==2.11.2",
+    "psutil==5.9.5",
+    "imageio==2.28.1",  # gymnasium 0.29.1 imports it with any MuJoCo env
+]
+CLEANRL_SPS = re.compile(r"^SPS: ")
 
 
 def run_ours_once(overrides: list[str], init_frames: int, learn_frames: int) -> dict:
@@ -159,6 +201,131 @@ def run_sota(name: str, script: Path, env_vars: dict, extra: list[str]) -> dict:
     }
 
 
+def cleanrl_python(venv: Path) -> Path:
+    """The Python of CleanRL's venv, made on first use (``python -m venv``, then pip); a venv
+    whose install did not finish, or with other pins, is installed into again."""
+    import torch
+
+    pins = [*CLEANRL_PINS, f"torch=={torch.__version__.split('+')[0]}"]
+    python, record = venv / "bin" / "python", venv / "installed_pins.txt"
+    if record.is_file() and record.read_text().split() == pins:
+        return python
+    print(f"making CleanRL's venv {venv}: {' '.join(pins)}", flush=True)
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    out = subprocess.run(
+        [str(python), "-m", "pip", "install", "-q", *pins], capture_output=True, text=True
+    )
+    if out.returncode:
+        raise RuntimeError(
+            f"pip could not install CleanRL's pins into {venv}:\n{out.stderr[-3000:]}"
+        )
+    record.write_text("\n".join(pins) + "\n")
+    return python
+
+
+def cleanrl_utils_dir(script: Path) -> Path:
+    """The folder holding ``cleanrl_utils/`` (the script's own, or the repository root)."""
+    for folder in (script.parent, script.parent.parent):
+        if (folder / "cleanrl_utils" / "buffers.py").is_file():
+            return folder
+    raise SystemExit(
+        f"--cleanrl {script}: no cleanrl_utils/buffers.py beside it or one level up; the script "
+        "imports its ReplayBuffer from there (fetch it from the same CleanRL commit)."
+    )
+
+
+def run_cleanrl(script: Path, venv: Path, init_frames: int, learn_frames: int) -> dict:
+    """Runs CleanRL's DDPG (1 torch thread, CPU) and derives its learning-phase updates/s from
+    the arrival times of its ``SPS:`` lines, one per 100 steps (= 100 updates) while learning."""
+    python = cleanrl_python(venv)
+    cmd = [
+        str(python), str(script.resolve()),
+        "--env-id", "HalfCheetah-v4",
+        "--total-timesteps", str(init_frames + learn_frames),
+        "--learning-starts", str(init_frames),
+        "--policy-frequency", "1",
+        "--batch-size", "256",
+        "--no-cuda",
+    ]  # fmt: skip
+    env = {
+        **os.environ,
+        "OMP_NUM_THREADS": "1",
+        "PYTHONUNBUFFERED": "1",
+        "PYTHONPATH": str(cleanrl_utils_dir(script.resolve())),
+    }
+    stamps, tail = [], []
+    with tempfile.TemporaryDirectory() as tmp:  # its runs/ (TensorBoard) go there
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=tmp
+        )
+        for line in proc.stdout:
+            if CLEANRL_SPS.match(line):
+                stamps.append(time.perf_counter())
+            tail = [*tail[-40:], line]
+        wall = time.perf_counter() - t0
+    if proc.wait() or len(stamps) < 2:
+        raise RuntimeError(f"cleanrl failed (rc {proc.returncode}):\n{''.join(tail)[-3000:]}")
+    intervals = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
+    return {
+        "updates_per_s": 100 / statistics.median(intervals),
+        "updates_per_s_mean": 100 * len(intervals) / sum(intervals),
+        "intervals": len(intervals),
+        "wall_s": wall,
+    }
+
+
+def bench_eval(rounds: int, episodes: int = 10) -> dict:
+    """Seconds per ``episodes``-episode evaluation (ours) and per ``1000 * episodes`` plain
+    Gymnasium steps, interleaved; the ratio's median over rounds."""
+    import gymnasium as gym
+    import torch
+    from hydra import compose, initialize_config_dir
+
+    import torchrl_select.training as training
+
+    overrides = [f"logger.eval_episodes={episodes}", "logger.backend=none", "threads=1"]
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    parts, _ = training.setup(cfg)
+    raw = gym.make(cfg.env.name)
+    raw.reset(seed=0)
+    raw.action_space.seed(0)
+
+    def ours() -> None:
+        training.evaluate(parts.eval_env, parts.actor, episodes, cfg.env.max_episode_steps)
+
+    def plain() -> None:
+        for _ in range(cfg.env.max_episode_steps * episodes):
+            _, _, terminated, truncated, _ = raw.step(raw.action_space.sample())
+            if terminated or truncated:
+                raw.reset()
+
+    times: dict[str, list[float]] = {"ours": [], "plain": []}
+    jobs = {"ours": ours, "plain": plain}
+    ours(), plain()  # warm up
+    for _ in range(rounds):
+        for name in random.sample(list(jobs), 2):
+            t0 = time.perf_counter()
+            jobs[name]()
+            times[name].append(time.perf_counter() - t0)
+    training.close(parts)
+    ratios = [a / b for a, b in zip(times["ours"], times["plain"], strict=True)]
+    return {
+        "ours_s": statistics.median(times["ours"]),
+        "plain_s": statistics.median(times["plain"]),
+        "ratio": statistics.median(ratios),
+        "ratio_range": (min(ratios), max(ratios)),
+        "threads": torch.get_num_threads(),
+    }
+
+
+def _ratio_line(label: str, ratios: list[float]) -> str:
+    low, high = min(ratios), max(ratios)
+    median = statistics.median(ratios)
+    return f"{label}: {median:.2f}x (rounds: {low:.2f}-{high:.2f}, n={len(ratios)})"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--init-frames", type=int, default=10_000)
@@ -168,6 +335,15 @@ def main() -> None:
     parser.add_argument(
         "--sota-variants", nargs="*", default=["1 thread + compile"], choices=list(SOTA_VARIANTS)
     )
+    parser.add_argument(
+        "--cleanrl", type=Path, default=None, help="CleanRL's ddpg_continuous_action.py"
+    )
+    parser.add_argument(
+        "--cleanrl-venv", type=Path, default=Path("/tmp/cleanrl_venv"), help="its venv (made once)"
+    )
+    parser.add_argument("--rounds", type=int, default=1, help="interleaved rounds of every job")
+    parser.add_argument("--eval", action="store_true", help="also time a 10-episode evaluation")
+    parser.add_argument("--eval-rounds", type=int, default=11)
     parser.add_argument("--one", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one is not None:
@@ -175,34 +351,77 @@ def main() -> None:
         print("RESULT " + json.dumps(result), flush=True)
         return
 
-    ours_jobs = [("ours", v) for v in args.variants]
-    sota_jobs = [("sota", v) for v in args.sota_variants] if args.sota is not None else []
-    jobs = [j for pair in itertools.zip_longest(ours_jobs, sota_jobs) for j in pair if j]
-    results = {}
-    for who, variant in jobs:
-        t = time.strftime("%H:%M:%S")
-        print(f"[{t}] running {who}: {variant}", flush=True)
-        if who == "ours":
-            results[(who, variant)] = run_ours(variant, OURS_VARIANTS[variant], args)
-        else:
-            env_vars, extra = SOTA_VARIANTS[variant]
-            results[(who, variant)] = run_sota(variant, args.sota, env_vars, extra)
-        print(f"    {json.dumps(results[(who, variant)])}", flush=True)
-
-    print("\nupdates/s over the learning phase (collection included), HalfCheetah-v5, batch 256")
-    for (who, variant), r in results.items():
-        extra = (
-            f"bare {r['bare_updates_per_s']:.1f}/s, ratio {r['ratio_to_bare']:.2f}, "
-            f"frames/s {r['frames_per_s']:.1f}, split {r['split_s']}"
-            if who == "ours"
-            else f"update {r['update_ms']} ms, sample {r['sample_ms']} ms"
-        )
-        print(f"  {who:4s} {variant:22s} {r['updates_per_s']:7.1f}   {extra}")
-    best_sota = max((r["updates_per_s"] for (w, _), r in results.items() if w == "sota"), default=0)
-    if best_sota:
-        for (who, variant), r in results.items():
+    jobs = [("ours", v) for v in args.variants]
+    jobs += [("sota", v) for v in args.sota_variants] if args.sota is not None else []
+    jobs += [("cleanrl", "1 thread")] if args.cleanrl is not None else []
+    rounds: list[dict] = []
+    for number in range(args.rounds):
+        order = jobs if number == 0 and args.rounds == 1 else random.sample(jobs, len(jobs))
+        results = {}
+        for who, variant in order:
+            t = time.strftime("%H:%M:%S")
+            print(f"[{t}] round {number + 1}/{args.rounds}, running {who}: {variant}", flush=True)
             if who == "ours":
-                print(f"  ours [{variant}] / best sota: {r['updates_per_s'] / best_sota:.2f}x")
+                results[(who, variant)] = run_ours(variant, OURS_VARIANTS[variant], args)
+            elif who == "sota":
+                env_vars, extra = SOTA_VARIANTS[variant]
+                results[(who, variant)] = run_sota(variant, args.sota, env_vars, extra)
+            else:
+                results[(who, variant)] = run_cleanrl(
+                    args.cleanrl, args.cleanrl_venv, args.init_frames, args.learn_frames
+                )
+            print(f"    {json.dumps(results[(who, variant)])}", flush=True)
+        rounds.append(results)
+    eval_result = bench_eval(args.eval_rounds) if args.eval else None
+    summarise(jobs, rounds, eval_result)
+
+
+def summarise(jobs: list[tuple[str, str]], rounds: list[dict], eval_result: dict | None) -> None:
+    """Prints each job's median over rounds and the medians of the per-round ratios."""
+    print(
+        f"\nupdates/s over the learning phase (collection included), HalfCheetah, batch 256; "
+        f"median over {len(rounds)} round(s)"
+    )
+    for job in jobs:
+        runs = [r[job] for r in rounds]
+        rate = statistics.median(r["updates_per_s"] for r in runs)
+        last = runs[-1]
+        who, variant = job
+        if who == "ours":
+            bare = statistics.median(r["bare_updates_per_s"] for r in runs)
+            extra = (
+                f"bare {bare:.1f}/s, ratio {rate / bare:.2f}, "
+                f"frames/s {last['frames_per_s']:.1f}, split {last['split_s']}"
+            )
+        elif who == "sota":
+            extra = f"update {last['update_ms']} ms, sample {last['sample_ms']} ms"
+        else:
+            extra = f"mean {last['updates_per_s_mean']:.1f}, {last['intervals']} intervals"
+        print(f"  {who:4s} {variant:22s} {rate:7.1f}   {extra}")
+    for who, variant in jobs:
+        if who != "ours":
+            continue
+        ours = [r[(who, variant)]["updates_per_s"] for r in rounds]
+        if any(w == "cleanrl" for w, _ in jobs):
+            theirs = [r[("cleanrl", "1 thread")]["updates_per_s"] for r in rounds]
+            print("  " + _ratio_line(f"ours [{variant}] / cleanrl", _div(ours, theirs)))
+        if any(w == "sota" for w, _ in jobs):
+            best = [
+                max(v["updates_per_s"] for (w, _), v in r.items() if w == "sota") for r in rounds
+            ]
+            print("  " + _ratio_line(f"ours [{variant}] / best sota", _div(ours, best)))
+    if eval_result is not None:
+        e = eval_result
+        low, high = e["ratio_range"]
+        print(
+            f"\nevaluation, HalfCheetah-v5, 10 episodes: ours {e['ours_s']:.3f} s, plain gymnasium "
+            f"10,000 steps {e['plain_s']:.3f} s; ours / plain {e['ratio']:.2f}x "
+            f"(rounds: {low:.2f}-{high:.2f}; target <= 1.5x)"
+        )
+
+
+def _div(a: list[float], b: list[float]) -> list[float]:
+    return [x / y for x, y in zip(a, b, strict=True)]
 
 
 if __name__ == "__main__":

@@ -57,6 +57,13 @@ def test_bench_samplers_prints_every_sampler_with_random_as_the_unit():
             ["raw gymnasium", "GymEnv", "+ transforms", "Collector, random",
              "Collector, policy", "during learning"],
         ),
+        (
+            "bench_collection.py",
+            ["--rounds", "1", "--frames", "20", "--num-envs", "2", "env=pendulum",
+             "replay_buffer.size=1000", "optim.batch_size=8"],
+            ["GymEnv (1 env)", "GymEnv(num_envs=2) (async)", "GymWrapper(SyncVectorEnv x2)",
+             "SerialEnv(2)", "ParallelEnv(2)", "Collector, policy, num_envs=2"],
+        ),
         ("bench_checkpoint_hash.py", ["--size", "2000", "--rounds", "1"], None),
     ],
 )  # fmt: skip
@@ -74,3 +81,13 @@ def test_bench_training_prints_the_updates_per_second_of_each_variant():
     out = _bench("bench_training.py", "--init-frames", "1000", "--learn-frames", "0")  # 1 iteration
     (row,) = [line.split() for line in out.splitlines() if line.startswith("  ours threads=1 ")]
     assert float(row[2]) > 0 and "bare" in row[3], row
+
+
+@pytest.mark.slow
+def test_bench_num_envs_learning_prints_a_curve_per_k():
+    tiny = ["collector.total_frames=400", "collector.init_random_frames=200",
+            "logger.eval_iter=200", "logger.eval_episodes=2", "optim.batch_size=16"]  # fmt: skip
+    out = _bench("bench_num_envs_learning.py", *tiny, "--num-envs", "1", "2", "--seeds", "0")
+    rows = _rows(out)
+    assert [row[0] for row in rows] == ["200", "400", "1", "2"], out  # frames, then K
+    assert all(float(cell) < 0 for row in rows[:2] for cell in row[1:]), out  # Pendulum returns
