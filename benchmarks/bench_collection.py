@@ -125,8 +125,11 @@ def rows(cfg: DictConfig, updates: int) -> dict[str, Callable[[int], None]]:
     }
 
 
-def batched_rows(cfg: DictConfig, k: int) -> dict[str, Callable[[int], None]]:
-    """TorchRL's ways of stepping ``k`` envs together, each seeded with ``cfg.seed``."""
+def batched_rows(
+    cfg: DictConfig, k: int, opened: list[Callable[[], None]]
+) -> dict[str, Callable[[int], None]]:
+    """TorchRL's ways of stepping ``k`` envs together, each seeded with ``cfg.seed``; their
+    ``close`` calls go to ``opened`` (worker processes left open keep the script from exiting)."""
     name = cfg.env.name
     make = functools.partial(gym.make, name, disable_env_checker=True)
     disabled = gym.vector.AutoresetMode.DISABLED
@@ -140,11 +143,13 @@ def batched_rows(cfg: DictConfig, k: int) -> dict[str, Callable[[int], None]]:
         f"ParallelEnv({k})": ParallelEnv(k, functools.partial(GymEnv, name)),
     }
     for env in envs.values():
+        opened.append(env.close)
         env.set_seed(cfg.seed)
     out = {label: batched_steps(env) for label, env in envs.items()}
     batched_cfg = cfg.copy()
     batched_cfg.collector.num_envs = k
     parts, _ = training.setup(batched_cfg)
+    opened.append(lambda: training.close(parts))
     out[f"Collector, policy, num_envs={k}"] = collector_blocks(iter(parts.collector))
     return out
 
@@ -205,8 +210,16 @@ def main() -> None:
     torch.set_num_threads(cfg.threads)
     if args.num_envs > 1 and args.frames % args.num_envs:
         parser.error(f"--frames ({args.frames}) must be a multiple of --num-envs ({args.num_envs})")
-    blocks = rows(cfg, args.updates) if args.num_envs == 1 else batched_rows(cfg, args.num_envs)
-    results = bench(blocks, args.rounds, args.frames, CLOCKS[args.clock])
+    opened: list[Callable[[], None]] = []
+    try:
+        if args.num_envs == 1:
+            blocks = rows(cfg, args.updates)
+        else:
+            blocks = batched_rows(cfg, args.num_envs, opened)
+        results = bench(blocks, args.rounds, args.frames, CLOCKS[args.clock])
+    finally:
+        for close in opened:
+            close()
     print(
         f"{cfg.env.name}, torch {torch.__version__}, {cfg.threads} thread(s), {args.rounds} "
         f"rounds x {args.frames} frames, {args.updates} updates between learning blocks, "
