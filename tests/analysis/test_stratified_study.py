@@ -17,8 +17,11 @@ from test_analysis import write_run
 
 import torchrl_select.training  # noqa: F401  (registers the config schema)
 from torchrl_select.analysis.results import write_results
-from torchrl_select.analysis.stratified import stratified_rank_test
-from torchrl_select.analysis.stratified_study import StratifiedDesign, stratified_section
+from torchrl_select.analysis.stratified import (
+    StratifiedDesign,
+    stratified_rank_test,
+    stratified_section,
+)
 
 STUDY = ROOT / "docs" / "runs" / "sota_study"
 DESIGN = StratifiedDesign.load(STUDY / "design.yaml")

@@ -1,11 +1,10 @@
-"""Analysis of runs: :mod:`.model` (data), :mod:`.runs` (reading), :mod:`.stats`, :mod:`.sweep`
-(computing), :mod:`.report` (a sweep's files), :mod:`.results` (RESULTS.md), :mod:`.confirm`
-(a pre-registered study) and :mod:`.stopping` (what its stop at an interim look can tell)."""
+"""Analysis of runs: :mod:`.runs` (reading), :mod:`.stats`, :mod:`.sweep` (computing),
+:mod:`.report` (a sweep's files), :mod:`.results` (RESULTS.md), :mod:`.confirm` and
+:mod:`.stratified` (pre-registered studies), :mod:`.cli` (the command line)."""
 
-from .model import Analysis, Comparison, Group, GroupSummary, Run, Settings
 from .report import write_sweep
-from .runs import group_runs, load_runs, migrate
-from .sweep import NoUsableRunsError, analyse, compare
+from .runs import Group, Run, group_runs, load_runs, migrate
+from .sweep import Analysis, Comparison, GroupSummary, NoUsableRunsError, Settings, analyse, compare
 
 __all__ = ["Analysis", "Comparison", "Group", "GroupSummary", "NoUsableRunsError", "Run",
            "Settings", "analyse", "compare", "group_runs", "load_runs", "migrate",

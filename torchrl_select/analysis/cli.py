@@ -1,30 +1,18 @@
-"""``python -m torchrl_select.analysis {sweep,export,results,migrate}``; the old spellings
-(``... DIR``, ``python -m torchrl_select.analysis.export`` and ``.results``) still work. Command
-modules import :mod:`.command`, never this one: imports run one way."""
+"""``python -m torchrl_select.analysis {sweep,export,results,migrate}`` (``... DIR`` is ``sweep
+DIR``). The old ``python -m torchrl_select.analysis.export`` and ``.results`` hand over to it."""
 
 import argparse
 import os
 import sys
 from collections.abc import Sequence
 
-from . import export, results
-from .command import run
-from .model import count_skipped
+from .export import export_runs
 from .report import write_sweep
-from .runs import migrate
-from .sweep import analyse
+from .results import write_results
+from .runs import count_skipped, migrate
+from .sweep import NoUsableRunsError, analyse
 
 CONSOLE_SCRIPT = "torchrl-select-analysis"  # pyproject.toml's [project.scripts]
-
-
-def _sweep_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("runs_dir", help="a Hydra multirun directory, or any directory of runs")
-    parser.add_argument("--out", help="output directory (default: RUNS_DIR/analysis)")
-    parser.add_argument("--threshold", type=float, help="return to reach (default: the env's)")
-    parser.add_argument("--curve-reps", type=int, default=2_000, help="replicates of the bands")
-    parser.add_argument("--confidence", type=float, default=0.95, help="interval size (0.95)")
-    parser.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
-    parser.add_argument("--seed", type=int, default=0, help="bootstrap seed (0)")
 
 
 def _sweep(args: argparse.Namespace) -> list[str]:
@@ -36,42 +24,64 @@ def _sweep(args: argparse.Namespace) -> list[str]:
     return [f"{done}; wrote {summary}", *(f"  skipped {s.path}: {s.reason}" for s in skipped)]
 
 
+def _export(args: argparse.Namespace) -> list[str]:
+    copied, unfinished = export_runs(args.source, args.target)
+    left_out = (f"  not finished, left out: {run}" for run in unfinished)
+    return [f"copied {len(copied)} finished run(s) to {args.target}", *left_out]
+
+
 def _migrate(args: argparse.Namespace) -> list[str]:
     written = migrate(args.runs_dir)
     return [f"wrote {len(written)} run.json file(s)", *(f"  {path}" for path in written)]
 
 
-#: Each command: ``(help, add its arguments, run it)``.
+REPS = "--reps", dict(type=int, default=10_000, help="bootstrap replicates")
+SEED = "--seed", dict(type=int, default=0, help="bootstrap seed (0)")
+#: Each command: ``(help, its arguments, run it)``.
 COMMANDS = {
-    "sweep": ("analyse a Hydra sweep, or any tree of runs", _sweep_arguments, _sweep),
-    "export": (export.HELP, export.add_arguments, export.command),
-    "results": (results.HELP, results.add_arguments, results.command),
-    "migrate": (
-        "write run.json where a run has none",
-        lambda p: p.add_argument("runs_dir", help="a directory of runs, e.g. docs"),
-        _migrate,
-    ),  # fmt: skip
-}
-
-
-def _program_name() -> str:
-    """How the user called us: the console script, or ``python -m`` (argv[0] is then a path)."""
-    script = os.path.basename(sys.argv[0])
-    return script if script == CONSOLE_SCRIPT else "python -m torchrl_select.analysis"
+    "sweep": ("analyse a Hydra sweep, or any tree of runs", [
+        ("runs_dir", dict(help="a Hydra multirun directory, or any directory of runs")),
+        ("--out", dict(help="output directory (default: RUNS_DIR/analysis)")),
+        ("--threshold", dict(type=float, help="return to reach (default: the env's)")),
+        ("--curve-reps", dict(type=int, default=2_000, help="replicates of the bands")),
+        ("--confidence", dict(type=float, default=0.95, help="interval size (0.95)")), REPS, SEED,
+    ], _sweep),
+    "export": ("copy the small files of finished runs", [
+        ("source", dict(help="a Hydra sweep directory")),
+        ("target", dict(help="where the small files go (e.g. docs/runs/<study>)")),
+    ], _export),
+    "results": ("docs/runs/<study>/ -> docs/RESULTS.md", [
+        ("--runs", dict(default="docs/runs", help="one directory per study")),
+        ("--out", dict(default="docs", help="where RESULTS.md and results/ go")), REPS, SEED,
+    ], lambda a: [f"wrote {write_results(a.runs, a.out, reps=a.reps, seed=a.seed)}"]),
+    "migrate": ("write run.json where a run has none", [
+        ("runs_dir", dict(help="a directory of runs, e.g. docs")),
+    ], _migrate),
+}  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The parser of every subcommand (``sweep DIR`` is also ``DIR``: see :func:`main`)."""
-    parser = argparse.ArgumentParser(prog=_program_name())
-    commands = parser.add_subparsers(dest="command", required=True)
-    for name, (text, add_arguments, _) in COMMANDS.items():
-        add_arguments(commands.add_parser(name, help=text))
+    """The parser of every subcommand, named as the user called us (console script or ``-m``)."""
+    script = os.path.basename(sys.argv[0])
+    prog = script if script == CONSOLE_SCRIPT else "python -m torchrl_select.analysis"
+    commands = (parser := argparse.ArgumentParser(prog=prog)).add_subparsers(
+        dest="command", required=True)  # fmt: skip
+    for name, (text, arguments, _) in COMMANDS.items():
+        sub = commands.add_parser(name, help=text)
+        for flag, options in arguments:
+            sub.add_argument(flag, **options)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Runs the command line; returns the exit status."""
+    """Runs the command line; returns the exit status, 1 with one line on a clear error."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and not argv[0].startswith("-") and argv[0] not in COMMANDS:
         argv.insert(0, "sweep")  # the old spelling: python -m torchrl_select.analysis DIR
-    return run(build_parser(), lambda args: COMMANDS[args.command][2](args), argv)
+    args = build_parser().parse_args(argv)
+    try:
+        print("\n".join(COMMANDS[args.command][2](args)))
+    except (FileNotFoundError, NoUsableRunsError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    return 0

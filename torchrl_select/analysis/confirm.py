@@ -19,10 +19,9 @@ from scipy import stats
 
 from . import stats as ours
 from . import stopping
-from .model import Group, Run, Settings
 from .report import markdown_table, plot_learning_curves, read_template
-from .runs import load_runs
-from .sweep import summarise_group
+from .runs import Group, Run, load_runs
+from .sweep import Settings, summarise_group
 
 PREREGISTRATION = "PREREGISTRATION.md"
 DESIGN = "design.yaml"

@@ -2,14 +2,13 @@
 files (:data:`torchrl_select.rundir.EXPORTED`, never checkpoints) and ``multirun.yaml``;
 regular files only (a symbolic link is skipped with a warning naming it)."""
 
-import argparse
 import json
+import runpy
 import sys
 from pathlib import Path
 
 from torchrl_select import rundir
 
-from .command import main_of
 from .runs import migrate, walk_runs
 
 
@@ -43,19 +42,6 @@ def export_runs(source: Path | str, target: Path | str) -> tuple[list[Path], lis
     return copied, unfinished
 
 
-HELP = "copy the small files of finished runs"
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("source", help="a Hydra sweep directory")
-    parser.add_argument("target", help="where the small files go (e.g. docs/runs/<study>)")
-
-
-def command(args: argparse.Namespace) -> list[str]:
-    copied, unfinished = export_runs(args.source, args.target)
-    left_out = (f"  not finished, left out: {run}" for run in unfinished)
-    return [f"copied {len(copied)} finished run(s) to {args.target}", *left_out]
-
-
 if __name__ == "__main__":  # the old spelling: python -m torchrl_select.analysis.export SRC DST
-    sys.exit(main_of("python -m torchrl_select.analysis.export", add_arguments, command))
+    sys.argv.insert(1, "export")
+    runpy.run_module("torchrl_select.analysis", run_name="__main__")

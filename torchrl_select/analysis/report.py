@@ -12,7 +12,8 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
-from .model import Analysis, Comparison, GroupSummary, count_skipped
+from .runs import count_skipped
+from .sweep import Analysis, Comparison, GroupSummary
 
 FEW_SEEDS = 5  # fewer seeds an arm: a bootstrap interval looks tighter than it is
 SMALL_REWARD = 0.5  # the report's Fig. 6: "rewards smaller than 0.5 are filtered out"

@@ -1,10 +1,10 @@
 """``docs/RESULTS.md``: each pre-registered study's section (:mod:`.confirm`), then every other
 study analysed and the report's :data:`CLAIMS` tested, in the words of ``template.md``."""
 
-import argparse
 import json
 import math
 import os
+import runpy
 import sys
 from collections import Counter
 from dataclasses import dataclass
@@ -14,13 +14,11 @@ from typing import NamedTuple
 import numpy as np
 import yaml
 
-from .command import main_of
 from .confirm import PREREGISTRATION, confirmatory_section
-from .model import Analysis, Comparison
 from .report import format_poi, markdown_table, read_template, write_sweep
 from .runs import group_runs, load_runs
-from .stratified_study import is_stratified, stratified_section
-from .sweep import NoUsableRunsError, analyse, compare
+from .stratified import is_stratified, stratified_section
+from .sweep import Analysis, Comparison, NoUsableRunsError, analyse, compare
 
 SCORES = {"auc": "area under the curve", "final": "return", "batch_median": "median batch |reward|"}
 RENDERS = (("strip", "rendered frames"), ("stages", "the policy during training"))
@@ -194,19 +192,6 @@ def write_results(
     return Path(out) / "RESULTS.md"
 
 
-HELP = "docs/runs/<study>/ -> docs/RESULTS.md"
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--runs", default="docs/runs", help="one directory per study")
-    parser.add_argument("--out", default="docs", help="where RESULTS.md and results/ go")
-    parser.add_argument("--reps", type=int, default=10_000, help="bootstrap replicates")
-    parser.add_argument("--seed", type=int, default=0, help="bootstrap seed (0)")
-
-
-def command(args: argparse.Namespace) -> list[str]:
-    return [f"wrote {write_results(args.runs, args.out, reps=args.reps, seed=args.seed)}"]
-
-
 if __name__ == "__main__":  # the old spelling: python -m torchrl_select.analysis.results
-    sys.exit(main_of("python -m torchrl_select.analysis.results", add_arguments, command))
+    sys.argv.insert(1, "results")
+    runpy.run_module("torchrl_select.analysis", run_name="__main__")

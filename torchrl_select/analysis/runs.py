@@ -5,6 +5,8 @@ import json
 import math
 import os
 import re
+from collections import Counter
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -13,10 +15,64 @@ import yaml
 
 from torchrl_select import rundir
 
-from .model import Group, Run, SkippedRun
-
 THRESHOLDS = {"Pendulum-v1": -200.0}  # return thresholds Gymnasium does not register
 DIGITS = re.compile(r"(\d+)")  # run directories sort as numbers: 2 before 10
+
+
+@dataclass
+class Run:
+    """One usable run: its record (``run.json``), its eval curve, its batch |reward|."""
+
+    path: Path
+    record: dict[str, Any]
+    finished: dict[str, Any]
+    frames: np.ndarray  # eval frames, increasing
+    returns: np.ndarray
+    batch_rewards: np.ndarray | None = None  # (n_batches, batch_size)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def info(self) -> dict[str, Any]:  # algorithm, env, arm, sampler, seed, total_frames, ...
+        return self.record["run"]
+
+    @property
+    def seed(self) -> int | None:
+        return self.info.get("seed")
+
+    @property
+    def key(self) -> tuple[str, str, str]:  # the runs of one key are seeds of one configuration
+        return str(self.info["algorithm"]), str(self.info["env"]), str(self.info["arm"])
+
+
+@dataclass
+class SkippedRun:
+    path: Path
+    reason: str  # why it was not used, naming the file
+    kind: str = "unreadable"  # what the skip count groups it under: "unfinished", ...
+
+
+@dataclass
+class Group:
+    """The seeds of one ``(algorithm, env, arm)``, labelled in words: ``DDPG · top-k T=2``."""
+
+    key: tuple[str, str, str]
+    runs: list[Run]
+    label: str
+
+    @property
+    def is_uniform(self) -> bool:
+        return self.key[2] == "uniform"
+
+
+def count_skipped(skipped: list[SkippedRun]) -> str:
+    """How many runs were skipped, and why.
+
+    Examples:
+        >>> count_skipped([SkippedRun(Path("a"), "no finished.json", "unfinished")] * 2)
+        '2 skipped (2 unfinished)'
+    """
+    kinds = ", ".join(f"{n} {k}" for k, n in Counter(s.kind for s in skipped).items())
+    return f"{len(skipped)} skipped" + (f" ({kinds})" if kinds else "")
 
 
 class RunSkipped(Exception):
@@ -97,10 +153,6 @@ def _shown(path: Path) -> Path:
     return Path(str(path).encode(errors="surrogateescape").decode(errors="backslashreplace"))
 
 
-def _natural(path: Path) -> list:
-    return [int(t) if t.isdigit() else t for t in DIGITS.split(str(path))]
-
-
 def walk_runs(root: Path | str) -> tuple[list[Path], list[SkippedRun]]:
     """``(run directories at or below root, 2 before 10; directories that cannot be used)``: a
     run holds ``run.json`` or ``.hydra/``. Symbolic links are not followed."""
@@ -117,7 +169,8 @@ def walk_runs(root: Path | str) -> tuple[list[Path], list[SkippedRun]]:
                 skipped.append(SkippedRun(shown, "directory name is not UTF-8", "name not UTF-8"))
             else:
                 found.append(Path(top))
-    return sorted(found, key=_natural), sorted(skipped, key=lambda s: _natural(s.path))
+    natural = lambda p: [int(t) if t.isdigit() else t for t in DIGITS.split(str(p))]  # noqa: E731
+    return sorted(found, key=natural), sorted(skipped, key=lambda s: natural(s.path))
 
 
 def record_of(run_dir: Path) -> tuple[dict[str, Any], bool]:

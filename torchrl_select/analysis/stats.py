@@ -1,6 +1,7 @@
 """Statistics across seeds on ``scipy.stats`` (rliable's definitions, one task). Two seeds a side
 that separate completely give P(A > B) = 1 in every bootstrap, but rank-test p = 1/6."""
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -59,8 +60,8 @@ def probability_of_improvement(x: Scores, y: Scores, axis: int = -1) -> np.ndarr
 
 
 def _counted_share(i: np.ndarray, j: np.ndarray, axis: int = -1) -> np.ndarray:
-    """:func:`probability_of_improvement` of resamples given as codes (positions among the
-    sorted pooled scores), U counted per resample: the same numbers, without sorting."""
+    """P(X > Y) of resamples given as codes (positions among the sorted pooled scores), U counted
+    per resample: the same numbers as :func:`probability_of_improvement`, without sorting."""
     n, m, k = i.shape[-1], j.shape[-1], int(max(i.max(), j.max())) + 1
     rows, j2 = i.reshape(-1, n), j.reshape(-1, m)
     counts = np.bincount((j2 + k * np.arange(len(j2))[:, None]).ravel(), minlength=k * len(j2))
@@ -119,6 +120,31 @@ def probability_of_improvement_test(
     p = [stats.mannwhitneyu(x, y, alternative=side, method=method).pvalue
          for side in ("greater", "less")]  # fmt: skip
     return RankTest(float(p[0]), float(p[1]), label)
+
+
+@functools.cache
+def u_counts(n: int, m: int) -> np.ndarray:
+    """How many of the C(n+m, n) labellings give U = 0, 1, ..., n·m (no ties)."""
+    if n == 0 or m == 0:
+        return np.ones(1)
+    # The largest value is in A (it beats all m of B: U shifts by m) or in B (no shift).
+    counts = np.zeros(n * m + 1)
+    counts[m:] += u_counts(n - 1, m)
+    counts[: n * (m - 1) + 1] += u_counts(n, m - 1)
+    return counts
+
+
+def null_distribution(sizes: Sequence[tuple[int, int]]) -> np.ndarray:
+    """P(ΣU = k) for k = 0 ... Σ n·m when no score ties: the convolution of the cells' U laws.
+
+    Examples:
+        >>> null_distribution([(1, 1), (1, 1)]).tolist()
+        [0.25, 0.5, 0.25]
+    """
+    law = np.ones(1)
+    for n, m in sizes:
+        law = np.convolve(law, u_counts(n, m) / u_counts(n, m).sum())
+    return law
 
 
 def align_curves(curves: Sequence[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, ...]:

@@ -14,7 +14,7 @@ import numpy as np
 from scipy import stats
 
 from .report import markdown_table
-from .stratified import u_counts
+from .stats import u_counts
 
 REPLICATES = 200_000  # simulated trials per true effect (about 1,000 stop when there is none)
 SEED = 20261221

@@ -3,17 +3,72 @@ compared; *auc*, the mean return over them; *batch_median*, the median batch |re
 
 import hashlib
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from . import stats
-from .model import Analysis, Comparison, Group, GroupSummary, Settings, SkippedRun
-from .runs import default_threshold, group_runs, load_runs
+from .runs import Group, SkippedRun, default_threshold, group_runs, load_runs
+
+Interval = tuple[float, float, float]  # (estimate, low, high)
 
 
 class NoUsableRunsError(RuntimeError):
     """Raised when a directory holds no usable run."""
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Bootstrap replicates (tables, curve bands), interval size, and the generators' seed."""
+
+    reps: int = 10_000
+    curve_reps: int = 2_000
+    confidence: float = 0.95
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Arm A against arm B on one per-seed score (:func:`compare`)."""
+
+    metric: str  # "final", "auc" or "batch_median"
+    n: tuple[int, int]
+    frames: tuple[int, int] | None  # the frames compared, for curve scores
+    poi: Interval | None  # P(A > B) + P(A = B) / 2 and its bootstrap interval
+    test: stats.RankTest | None  # the rank test of P(A > B) = 0.5, with 2 or more seeds a side
+    same_seed_wins: tuple[int, int] | None  # (seeds where A beat B, seeds both ran once)
+
+
+@dataclass(eq=False)
+class GroupSummary:
+    """The numbers of one group (:func:`summarise_group`)."""
+
+    group: Group
+    frames: np.ndarray
+    matrix: np.ndarray  # (n_seeds, len(frames)) eval returns on the group's frame grid
+    curve: tuple[np.ndarray, np.ndarray, np.ndarray]  # the IQM and its band at ``frames``
+    final: Interval
+    auc: Interval
+    threshold: float | None
+    frames_to_threshold: int | None  # where the IQM curve first reaches the threshold
+    seeds_reached: int  # how many seeds' own curves reach it
+    reference: "GroupSummary | None" = None  # the uniform group of its algorithm and env
+    improvement: Comparison | None = None  # its final return against the reference's
+
+    @property
+    def n_seeds(self) -> int:
+        return self.matrix.shape[0]
+
+
+@dataclass
+class Analysis:
+    """What :func:`analyse` computed from the runs below ``root``, and how."""
+
+    root: Path
+    summaries: list[GroupSummary]
+    skipped: list[SkippedRun]
+    settings: Settings
 
 
 def named_rng(seed: int, *names: str) -> np.random.Generator:
