@@ -1,5 +1,6 @@
-"""The analysis package has no import circle (imports inside functions count too): the command
-modules run by themselves (``python -m torchrl_select.analysis.export``) without :mod:`.cli`."""
+"""The analysis package has no import circle (imports inside functions count too): only the entry
+point imports :mod:`.cli`; the old ``python -m torchrl_select.analysis.export`` and ``.results``
+run the package's entry point (``runpy``, at run time), so their modules import no CLI."""
 
 import ast
 from pathlib import Path

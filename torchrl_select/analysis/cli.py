@@ -15,7 +15,17 @@ from .sweep import NoUsableRunsError, analyse
 CONSOLE_SCRIPT = "torchrl-select-analysis"  # pyproject.toml's [project.scripts]
 
 
-def _sweep(args: argparse.Namespace) -> list[str]:
+def _run(args: argparse.Namespace) -> list[str]:
+    """The lines that ``args.command`` prints."""
+    if args.command == "export":
+        copied, unfinished = export_runs(args.source, args.target)
+        left_out = (f"  not finished, left out: {run}" for run in unfinished)
+        return [f"copied {len(copied)} finished run(s) to {args.target}", *left_out]
+    if args.command == "results":
+        return [f"wrote {write_results(args.runs, args.out, reps=args.reps, seed=args.seed)}"]
+    if args.command == "migrate":
+        written = migrate(args.runs_dir)
+        return [f"wrote {len(written)} run.json file(s)", *(f"  {path}" for path in written)]
     keys = ("threshold", "reps", "curve_reps", "confidence", "seed")
     analysis = analyse(args.runs_dir, **{k: getattr(args, k) for k in keys})
     summary = write_sweep(analysis, args.out or analysis.root / "analysis")["summary.md"]
@@ -24,20 +34,9 @@ def _sweep(args: argparse.Namespace) -> list[str]:
     return [f"{done}; wrote {summary}", *(f"  skipped {s.path}: {s.reason}" for s in skipped)]
 
 
-def _export(args: argparse.Namespace) -> list[str]:
-    copied, unfinished = export_runs(args.source, args.target)
-    left_out = (f"  not finished, left out: {run}" for run in unfinished)
-    return [f"copied {len(copied)} finished run(s) to {args.target}", *left_out]
-
-
-def _migrate(args: argparse.Namespace) -> list[str]:
-    written = migrate(args.runs_dir)
-    return [f"wrote {len(written)} run.json file(s)", *(f"  {path}" for path in written)]
-
-
 REPS = "--reps", dict(type=int, default=10_000, help="bootstrap replicates")
 SEED = "--seed", dict(type=int, default=0, help="bootstrap seed (0)")
-#: Each command: ``(help, its arguments, run it)``.
+#: Each command: ``(help, its arguments)``; :func:`_run` runs it.
 COMMANDS = {
     "sweep": ("analyse a Hydra sweep, or any tree of runs", [
         ("runs_dir", dict(help="a Hydra multirun directory, or any directory of runs")),
@@ -45,18 +44,18 @@ COMMANDS = {
         ("--threshold", dict(type=float, help="return to reach (default: the env's)")),
         ("--curve-reps", dict(type=int, default=2_000, help="replicates of the bands")),
         ("--confidence", dict(type=float, default=0.95, help="interval size (0.95)")), REPS, SEED,
-    ], _sweep),
+    ]),
     "export": ("copy the small files of finished runs", [
         ("source", dict(help="a Hydra sweep directory")),
         ("target", dict(help="where the small files go (e.g. docs/runs/<study>)")),
-    ], _export),
+    ]),
     "results": ("docs/runs/<study>/ -> docs/RESULTS.md", [
         ("--runs", dict(default="docs/runs", help="one directory per study")),
         ("--out", dict(default="docs", help="where RESULTS.md and results/ go")), REPS, SEED,
-    ], lambda a: [f"wrote {write_results(a.runs, a.out, reps=a.reps, seed=a.seed)}"]),
+    ]),
     "migrate": ("write run.json where a run has none", [
         ("runs_dir", dict(help="a directory of runs, e.g. docs")),
-    ], _migrate),
+    ]),
 }  # fmt: skip
 
 
@@ -66,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     prog = script if script == CONSOLE_SCRIPT else "python -m torchrl_select.analysis"
     commands = (parser := argparse.ArgumentParser(prog=prog)).add_subparsers(
         dest="command", required=True)  # fmt: skip
-    for name, (text, arguments, _) in COMMANDS.items():
+    for name, (text, arguments) in COMMANDS.items():
         sub = commands.add_parser(name, help=text)
         for flag, options in arguments:
             sub.add_argument(flag, **options)
@@ -80,7 +79,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         argv.insert(0, "sweep")  # the old spelling: python -m torchrl_select.analysis DIR
     args = build_parser().parse_args(argv)
     try:
-        print("\n".join(COMMANDS[args.command][2](args)))
+        print("\n".join(_run(args)))
     except (FileNotFoundError, NoUsableRunsError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1

@@ -1,13 +1,7 @@
 """The pre-registered analysis of a study holding ``PREREGISTRATION.md`` (figures in
 ``design.yaml``): :func:`confirmatory_section` shows no more than the stage its runs reached
 (progress, the interim look, a stop and what it can tell, the final test). What every
-pre-registered study shares is here; :mod:`.stratified_study` adds the study across cells.
-
-Examples:
-    >>> design = Design(seeds=tuple(range(100, 134)), interim_seeds=17)
-    >>> design.stage({"uniform": set(range(100, 110)), "topk2": set(range(100, 111))})
-    10
-"""
+pre-registered study shares is here; :mod:`.stratified` adds the study across cells."""
 
 import dataclasses
 from collections.abc import Callable, Hashable
@@ -23,8 +17,7 @@ from .report import markdown_table, plot_learning_curves, read_template
 from .runs import Group, Run, load_runs
 from .sweep import Settings, summarise_group
 
-PREREGISTRATION = "PREREGISTRATION.md"
-DESIGN = "design.yaml"
+PREREGISTRATION, DESIGN = "PREREGISTRATION.md", "design.yaml"
 SCORES = (("area under the curve (primary)", "area"), ("return at the budget", "return"))
 INTERIM = ("**stopped for efficacy**.", "not stopped for efficacy; the futility rule (mean "
            "difference ≤ 0, non-binding) was met.", "not stopped for efficacy; the futility rule "
@@ -81,9 +74,12 @@ class Design(StudyDesign):
         return done.index(False) if False in done else len(done)
 
 
-def study_runs(study_dir: Path, design: StudyDesign) -> tuple[dict[Hashable, dict[int, Run]], int]:
-    """``({design key: {seed: run}}, how many runs are unusable)`` of the design's seeds."""
-    loaded, skipped = load_runs(study_dir)
+def study_runs(
+    study_dir: Path, design: StudyDesign, loaded: tuple | None = None
+) -> tuple[dict[Hashable, dict[int, Run]], int]:
+    """``({design key: {seed: run}}, how many runs are unusable)`` of the design's seeds, from
+    ``loaded`` (:func:`~.runs.load_runs` of ``study_dir``, read here if not given)."""
+    loaded, skipped = loaded or load_runs(study_dir)
     runs: dict[Hashable, dict[int, Run]] = {key: {} for key in design.keys}
     for run in loaded:
         if (key := design.key_of(run)) in runs and run.seed in design.seeds:
@@ -158,8 +154,7 @@ class Comparison:
 def compare(a: np.ndarray, b: np.ndarray, *, reps: int = 10_000, seed: int = 0) -> Comparison:
     """The pre-registered figures of A (``a``) against B (``b``), one score per seed."""
     a, b = np.asarray(a, float), np.asarray(b, float)
-    welch = stats.ttest_ind(a, b, equal_var=False)
-    ci = welch.confidence_interval(0.95)
+    ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
     welch_p = stats.ttest_ind(a, b, equal_var=False, alternative="greater").pvalue
     poi, low, high = ours.probability_of_improvement_ci(a, b, reps=reps, rng=seed)
     rank = ours.probability_of_improvement_test(a, b, rng=0)
@@ -176,14 +171,10 @@ def simulate_design(
     rng = np.random.default_rng(rng)
     b = rng.normal(0.0, 1.0, size=(replicates, n))
     a = rng.normal(np.hypot(spread_ratio, 1.0) * stats.norm.ppf(poi), spread_ratio, b.shape)
-    half = n // 2
-
-    def p(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return stats.mannwhitneyu(x, y, alternative="greater", method="exact", axis=1).pvalue
-
-    interim = p(a[:, :half], b[:, :half]) < design.interim_p
+    p = lambda x, y: stats.mannwhitneyu(x, y, alternative="greater", method="exact", axis=1).pvalue  # noqa: E731
+    interim = p(a[:, : n // 2], b[:, : n // 2]) < design.interim_p
     final = p(a, b) <= design.final_alpha
-    futile = a[:, :half].mean(1) - b[:, :half].mean(1) <= 0
+    futile = a[:, : n // 2].mean(1) - b[:, : n // 2].mean(1) <= 0
     return {"reject": float(np.mean(interim | final)), "stop_at_interim": float(np.mean(interim)),
             "reject_if_futility_binding": float(np.mean(interim | (final & ~futile)))}  # fmt: skip
 
@@ -213,27 +204,11 @@ def interim_areas(study_dir: Path | str) -> tuple[np.ndarray, np.ndarray]:
     return scores[design.higher]["area"], scores[design.lower]["area"]
 
 
-def _stop(a: np.ndarray, b: np.ndarray, design: Design) -> dict[str, str]:
-    """The words of a stop at the interim look: its margin and the simulated inflation."""
-    m = stopping.margin(a, b, design.interim_p)
-    rows = stopping.inflation(a, b, level=design.interim_p, assumed_poi=design.assumed_poi)
-    edge = (": the study stopped at the smallest U that could stop it" if m.u <= m.u_stop
-            else f"; the observed U lies {m.u - m.u_stop:g} above it")  # fmt: skip
-    return {"u": f"{m.u:g}", "pairs": str(m.pairs), "u_stop": str(m.u_stop),
-            "p_stop": f"{m.p_stop:.5f}", "u_below": str(m.u_stop - 1),
-            "p_below": f"{m.p_below:.5f}", "edge": edge, "poi_stop": f"{m.u_stop / m.pairs:.3f}",
-            "sd_higher": f"{np.std(a, ddof=1):.0f}", "sd_lower": f"{np.std(b, ddof=1):.0f}",
-            "replicates": f"{stopping.REPLICATES:,}",
-            "inflation": stopping.inflation_table(rows)}  # fmt: skip
-
-
 def _table(scores: dict, design: Design, reps: int, seed: int) -> str:
-    a, b = (scores[arm] for arm in design.arms)
-    rows = []
+    (a, b), rows = (scores[arm] for arm in design.arms), []
     for name, key in SCORES:
         c = compare(a[key], b[key], reps=reps, seed=seed)
-        poi, difference = c.effect
-        rows.append([name, f"{np.median(a[key]):.0f} / {np.median(b[key]):.0f}", difference, poi,
+        rows.append([name, f"{np.median(a[key]):.0f} / {np.median(b[key]):.0f}", *c.effect[::-1],
                      f"{format_p(c.rank_p)} ({c.rank_method})", format_p(c.welch_p)])  # fmt: skip
     fa, fb = a["frames_to"], b["frames_to"]
     fastest = -fa, -fb  # fewer frames is better; +inf (never reached) ties below all
@@ -253,12 +228,13 @@ def _table(scores: dict, design: Design, reps: int, seed: int) -> str:
 
 
 def confirmatory_section(
-    study_dir: Path | str, out: Path | str, *, reps: int = 10_000, seed: int = 0
-) -> list[str]:
+    study_dir: Path | str, out: Path | str, *, reps: int = 10_000, seed: int = 0,
+    loaded: tuple | None = None,
+) -> list[str]:  # fmt: skip
     """The section's lines at its runs' stage, in the ``confirm-*`` words of out/../template.md."""
     study_dir, out = Path(study_dir), Path(out)
     design = Design.load(study_dir / DESIGN)
-    runs, n_skipped = study_runs(study_dir, design)
+    runs, n_skipped = study_runs(study_dir, design, loaded)
     k = design.stage({arm: set(r) for arm, r in runs.items()})
     say = sayer(study_dir, out, "confirm", design, n_skipped, k=k,
                 interim_last=design.seeds[design.interim_seeds - 1],
@@ -288,7 +264,17 @@ def confirmatory_section(
                  claim=claim if holds else f"The pre-registered test does not show that {claim}",
                  needed=f"< {design.interim_p}" if stopped else f"≤ {design.final_alpha}",
                  other_way=OTHER_WAY if not holds and c.mean_difference < 0 else "")  # fmt: skip
-    if stopped:
-        lines += say("stop", **_stop(*early, design))
+    if stopped:  # the stop's margin and the simulated inflation
+        m = stopping.margin(*early, design.interim_p)
+        rows = stopping.inflation(*early, level=design.interim_p, assumed_poi=design.assumed_poi)
+        edge = (": the study stopped at the smallest U that could stop it" if m.u <= m.u_stop
+                else f"; the observed U lies {m.u - m.u_stop:g} above it")  # fmt: skip
+        lines += say("stop", u=f"{m.u:g}", pairs=str(m.pairs), u_stop=str(m.u_stop),
+                     p_stop=f"{m.p_stop:.5f}", u_below=str(m.u_stop - 1),
+                     p_below=f"{m.p_below:.5f}", edge=edge, poi_stop=f"{m.u_stop / m.pairs:.3f}",
+                     sd_higher=f"{np.std(early[0], ddof=1):.0f}",
+                     sd_lower=f"{np.std(early[1], ddof=1):.0f}",
+                     replicates=f"{stopping.REPLICATES:,}",
+                     inflation=stopping.inflation_table(rows))  # fmt: skip
     return lines + say("final", "reruns", table=_table(scores, design, reps, seed),
                        power=f"{power:.2f}")  # fmt: skip

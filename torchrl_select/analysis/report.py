@@ -4,6 +4,7 @@ pyplot's, so a notebook's backend is left alone."""
 
 import os
 import re
+from collections import Counter
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from string import Template
@@ -78,67 +79,48 @@ def read_template(path: Path) -> dict[str, Template]:
     return {"page": Template(page), **{name: Template(text[:-1]) for name, text in snippets}}
 
 
-def _cells(s: GroupSummary) -> list[str]:
-    threshold = ["none (pass --threshold)", "n/a", "n/a"]
-    if s.threshold is not None:
-        frame = "not reached" if s.frames_to_threshold is None else f"{s.frames_to_threshold:,}"
-        threshold = [f"{s.threshold:g}", frame, f"{s.seeds_reached}/{s.n_seeds}"]
-    c, poi = s.improvement, "reference"
-    if not s.group.is_uniform:
-        poi = "n/a (no uniform group of this algorithm and env)"
-        if c is not None and c.poi is not None:
-            at = f" at {c.frames[1]:,} frames" if c.frames[1] != s.frames[-1] else ""
-            poi = format_poi(c) + at
-    return [s.group.label, str(s.n_seeds), f"{int(s.frames[-1]):,}", format_ci(s.final, s.n_seeds),
-            format_ci(s.auc, s.n_seeds), *threshold, poi]  # fmt: skip
-
-
 def group_table(summaries: list[GroupSummary], confidence: float) -> str:
     """The results table, one row per group."""
+    rows = []
+    for s in summaries:
+        threshold = ["none (pass --threshold)", "n/a", "n/a"]
+        if s.threshold is not None:
+            frame = "not reached" if s.frames_to_threshold is None else f"{s.frames_to_threshold:,}"
+            threshold = [f"{s.threshold:g}", frame, f"{s.seeds_reached}/{s.n_seeds}"]
+        c, poi = s.improvement, "reference"
+        if not s.group.is_uniform:
+            poi = "n/a (no uniform group of this algorithm and env)"
+            if c is not None and c.poi is not None:
+                at = f" at {c.frames[1]:,} frames" if c.frames[1] != s.frames[-1] else ""
+                poi = format_poi(c) + at
+        cis = format_ci(s.final, s.n_seeds), format_ci(s.auc, s.n_seeds), *threshold, poi
+        rows.append([s.group.label, str(s.n_seeds), f"{int(s.frames[-1]):,}", *cis])
     pct = f"{confidence:.0%}"
     header = ["group", "seeds", "last frame", f"final return IQM [{pct} CI]",
               f"AUC / frames IQM [{pct} CI]", "threshold", "frames to threshold (IQM curve)",
               "seeds reaching it", f"P(improvement over uniform) [{pct} CI]"]  # fmt: skip
-    return markdown_table(header, [_cells(s) for s in summaries])
-
-
-def _batches(summaries: list[GroupSummary]) -> list[tuple]:
-    """``(colour, summary, pooled finite |reward|, batches)`` of each group with records."""
-    out = []
-    for index, s in enumerate(summaries):
-        if batches := [r.batch_rewards for r in s.group.runs if r.batch_rewards is not None]:
-            values = np.abs(np.concatenate([b.reshape(-1) for b in batches]))
-            if np.isfinite(values).any():
-                out.append((index, s, values[np.isfinite(values)], sum(map(len, batches))))
-    return out
-
-
-def _warnings(summaries: list[GroupSummary]) -> str:
-    """What a reader must know: few seeds, repeated seeds, runs of unequal budgets pooled."""
-    lines = []
-    for s in summaries:
-        warn, seeds = [], [r.seed for r in s.group.runs]
-        if s.n_seeds < FEW_SEEDS:
-            warn.append(f"has only {s.n_seeds} seed(s), fewer than {FEW_SEEDS}: its intervals are "
-                        "not reliable")  # fmt: skip
-        if repeated := sorted({str(x) for x in seeds if seeds.count(x) > 1}):
-            warn.append(f"pools runs with the same seed ({', '.join(repeated)}); they count as "
-                        "separate seeds above")  # fmt: skip
-        for field in ("total_frames", "eval_episodes"):
-            if len(values := sorted({str(r.info.get(field)) for r in s.group.runs})) > 1:
-                warn.append(f"pools runs of different {field} ({', '.join(values)})")
-        lines += [f"Warning: group **{s.group.label}** {w}.\n\n" for w in warn]
-    return "".join(lines)
+    return markdown_table(header, rows)
 
 
 def _summary_md(analysis: Analysis, table: str, batches: list[tuple]) -> str:
     root, summaries, opts = analysis.root, analysis.summaries, analysis.settings
     where = lambda path: f"`{os.path.relpath(path, root)}`"  # noqa: E731
-    groups = []
+    groups, warnings = [], []  # warnings: few seeds, repeated seeds, unequal budgets pooled
     for s in summaries:
         algorithm, env, arm = s.group.key
         groups.append(f"- **{s.group.label}** (algorithm {algorithm}, env {env}, arm {arm}):")
         groups += [f"  - {where(r.path)} (seed {r.seed})" for r in s.group.runs]
+        warn, seeds = [], Counter(str(r.seed) for r in s.group.runs)
+        if s.n_seeds < FEW_SEEDS:
+            warn.append(f"has only {s.n_seeds} seed(s), fewer than {FEW_SEEDS}: its intervals are "
+                        "not reliable")  # fmt: skip
+        if repeated := sorted(x for x, n in seeds.items() if n > 1):
+            warn.append(f"pools runs with the same seed ({', '.join(repeated)}); they count as "
+                        "separate seeds above")  # fmt: skip
+        for field in ("total_frames", "eval_episodes"):
+            if len(values := sorted({str(r.info.get(field)) for r in s.group.runs})) > 1:
+                warn.append(f"pools runs of different {field} ({', '.join(values)})")
+        warnings += [f"Warning: group **{s.group.label}** {w}.\n\n" for w in warn]
     if notes := [(r, n) for s in summaries for r in s.group.runs for n in r.notes]:
         groups += ["", "Notes on used runs:", "", *(f"- {where(r.path)}: {n}" for r, n in notes)]
     rows = [[s.group.label, str(n), str(v.size), f"{v.mean():.3f}", f"{np.median(v):.3f}",
@@ -148,7 +130,7 @@ def _summary_md(analysis: Analysis, table: str, batches: list[tuple]) -> str:
         root=root, n_runs=sum(s.n_seeds for s in summaries), n_groups=len(summaries),
         n_skipped=count_skipped(analysis.skipped), pct=f"{opts.confidence:.0%}", seed=opts.seed,
         curve_reps=f"{opts.curve_reps:,}", reps=f"{opts.reps:,}", table=table,
-        warnings=_warnings(summaries), groups="\n".join(groups) + "\n",
+        warnings="".join(warnings), groups="\n".join(groups) + "\n",
         batches=BATCHES + markdown_table(BATCH_HEADER, rows) + "\n\n" if batches else "",
         skipped="\n".join(f"- {where(s.path)}: {s.reason}" for s in analysis.skipped) or "None.",
     )  # fmt: skip
@@ -197,27 +179,29 @@ def plot_learning_curves(
     return _plot(path, panels, draw, "collected frames", "eval return (IQM across seeds)")
 
 
-def _plot_batches(batches: list[tuple], path: Path, bins: int = 40) -> Path:
-    """Densities of each group's batch |reward| over shared bins (the report's Fig. 6)."""
-    edges = np.histogram_bin_edges(np.concatenate([v for _, _, v, _ in batches]), bins)
-
-    def draw(ax, shown: list[tuple]) -> None:
-        for i, s, values, n in shown:
-            label, colour = f"{s.group.label} ({n} batches)", colormaps["tab10"](i % 10)
-            ax.hist(values, edges, density=True, histtype="step", lw=1.6, color=colour, label=label)
-
-    title = f"{algorithms(b[1] for b in batches)}: batch |reward|, evaluations and seeds pooled"
-    xlabel = "|reward| of a sampled training transition"
-    return _plot(path, {title: batches}, draw, xlabel, "density")
-
-
 def write_sweep(analysis: Analysis, out: Path | str) -> dict[str, Path]:
     """Draws and writes ``analysis`` into ``out``; returns the files written, by name."""
     out, summaries, confidence = Path(out), analysis.summaries, analysis.settings.confidence
     out.mkdir(parents=True, exist_ok=True)
     files = [plot_learning_curves(summaries, out / "learning_curves.png", confidence)]
-    if batches := _batches(summaries):
-        files.append(_plot_batches(batches, out / "batch_reward_hist.png"))
+    batches = []  # (colour, summary, pooled finite |reward|, batches) of each group with records
+    for index, s in enumerate(summaries):
+        if records := [r.batch_rewards for r in s.group.runs if r.batch_rewards is not None]:
+            values = np.abs(np.concatenate([b.reshape(-1) for b in records]))
+            if np.isfinite(values).any():
+                batches.append((index, s, values[np.isfinite(values)], sum(map(len, records))))
+    if batches:  # densities over shared bins (the report's Fig. 6)
+        edges = np.histogram_bin_edges(np.concatenate([v for _, _, v, _ in batches]), 40)
+
+        def draw(ax, shown: list[tuple]) -> None:
+            for i, s, values, n in shown:
+                label, colour = f"{s.group.label} ({n} batches)", colormaps["tab10"](i % 10)
+                ax.hist(values, edges, density=True, histtype="step", lw=1.6, color=colour,
+                        label=label)  # fmt: skip
+
+        title = f"{algorithms(b[1] for b in batches)}: batch |reward|, evaluations and seeds pooled"
+        xlabel, hist = "|reward| of a sampled training transition", out / "batch_reward_hist.png"
+        files.append(_plot(hist, {title: batches}, draw, xlabel, "density"))
     table = group_table(summaries, confidence)
     (out / "table.md").write_text(table + "\n")
     (out / "summary.md").write_text(_summary_md(analysis, table, batches))

@@ -61,10 +61,7 @@ class ClaimTest(NamedTuple):
 def verdict(claim: Claim, c: Comparison, level: float = 0.05) -> tuple[float | None, str]:
     """``(p, verdict)``: *holds*/*reversed* (*differs*) when P(A > B)'s interval excludes 0.5
     and the rank test rejects 0.5; *too few seeds* when no outcome of so few could pass."""
-
-    def rejects(p: float) -> bool:
-        return p <= level * (1 + 1e-9)  # 1/20 must pass at 0.05 despite rounding
-
+    rejects = lambda p: p <= level * (1 + 1e-9)  # noqa: E731 (1/20 passes at 0.05, rounded)
     if c.poi is None or c.test is None:
         return None, "too few seeds"
     equal = claim.expect == "equal"
@@ -161,8 +158,9 @@ def write_results(
     for study in sorted(p for p in runs.iterdir() if (p / "multirun.yaml").is_file()):
         if (study / PREREGISTRATION).is_file():  # its own pre-registered analysis, only
             section = stratified_section if is_stratified(study) else confirmatory_section
-            blocks["confirmatory"] += section(study, results / study.name, reps=reps, seed=seed)
-            loaded, skipped = load_runs(study)
+            loaded, skipped = found = load_runs(study)
+            blocks["confirmatory"] += section(study, results / study.name, reps=reps, seed=seed,
+                                              loaded=found)  # fmt: skip
             studies[study.name] = study, group_runs(loaded), skipped
             continue
         try:

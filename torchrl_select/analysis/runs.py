@@ -1,5 +1,5 @@
-"""Reading run directories (layout: :mod:`torchrl_select.rundir`) and grouping them. A run
-without ``finished.json`` or a whole, finite eval curve is skipped with its reason."""
+"""Reading run directories (layout: :mod:`torchrl_select.rundir`) and grouping them. A run that
+cannot be used is skipped with a one-line reason naming its file (:class:`SkippedRun`)."""
 
 import json
 import math
@@ -45,13 +45,6 @@ class Run:
 
 
 @dataclass
-class SkippedRun:
-    path: Path
-    reason: str  # why it was not used, naming the file
-    kind: str = "unreadable"  # what the skip count groups it under: "unfinished", ...
-
-
-@dataclass
 class Group:
     """The seeds of one ``(algorithm, env, arm)``, labelled in words: ``DDPG · top-k T=2``."""
 
@@ -64,23 +57,23 @@ class Group:
         return self.key[2] == "uniform"
 
 
+class SkippedRun(Exception):
+    """Why the run at ``path`` is not used (naming the file); the skip count groups by ``kind``."""
+
+    def __init__(self, reason: str, kind: str = "unreadable", path: Path | None = None) -> None:
+        super().__init__(reason)
+        self.reason, self.kind, self.path = reason, kind, path
+
+
 def count_skipped(skipped: list[SkippedRun]) -> str:
     """How many runs were skipped, and why.
 
     Examples:
-        >>> count_skipped([SkippedRun(Path("a"), "no finished.json", "unfinished")] * 2)
+        >>> count_skipped([SkippedRun("no finished.json", "unfinished", Path("a"))] * 2)
         '2 skipped (2 unfinished)'
     """
     kinds = ", ".join(f"{n} {k}" for k, n in Counter(s.kind for s in skipped).items())
     return f"{len(skipped)} skipped" + (f" ({kinds})" if kinds else "")
-
-
-class RunSkipped(Exception):
-    """The reason a run cannot be used; ``kind`` is what the skip count groups it under."""
-
-    def __init__(self, reason: str, kind: str = "unreadable") -> None:
-        super().__init__(reason)
-        self.kind = kind
 
 
 class NoAliasLoader(yaml.SafeLoader):
@@ -94,14 +87,14 @@ class NoAliasLoader(yaml.SafeLoader):
 
 
 def read_text(path: Path, name: str) -> str:
-    """``path`` as UTF-8 text; :class:`RunSkipped` naming ``name`` when it cannot be read."""
+    """``path`` as UTF-8 text; :class:`SkippedRun` naming ``name`` when it cannot be read."""
     try:
         return path.read_bytes().decode()
     except UnicodeDecodeError as err:
         byte = err.object[err.start]
-        raise RunSkipped(f"{name} is not UTF-8 (byte {byte:#04x} at offset {err.start})") from None
+        raise SkippedRun(f"{name} is not UTF-8 (byte {byte:#04x} at offset {err.start})") from None
     except OSError as err:
-        raise RunSkipped(f"{name} unreadable: {err.strerror or err}") from None
+        raise SkippedRun(f"{name} unreadable: {err.strerror or err}") from None
 
 
 def read_lines(path: Path, name: str, notes: list[str]) -> list[str]:
@@ -113,13 +106,13 @@ def read_lines(path: Path, name: str, notes: list[str]) -> list[str]:
 
 
 def _parse(run_dir: Path, name: str, load: Any = json.loads, text: str | None = None) -> Any:
-    """``load`` of the run's file ``name``; :class:`RunSkipped` naming it for any failure."""
+    """``load`` of the run's file ``name``; :class:`SkippedRun` naming it for any failure."""
     try:
         return load(read_text(run_dir / name, name) if text is None else text)
     except RecursionError:
-        raise RunSkipped(f"{name} unreadable: nested too deeply") from None
+        raise SkippedRun(f"{name} unreadable: nested too deeply") from None
     except (ValueError, yaml.YAMLError) as err:
-        raise RunSkipped(f"{name} unreadable: {str(err).splitlines()[0]}") from None
+        raise SkippedRun(f"{name} unreadable: {str(err).splitlines()[0]}") from None
 
 
 def default_threshold(env_id: str) -> float | None:
@@ -148,27 +141,24 @@ def arm_label(arm: str) -> str:
     return f"{base} ({extra.replace(',', ', ')})" if extra else base
 
 
-def _shown(path: Path) -> Path:
-    """``path`` with the bytes of a non-UTF-8 name escaped (``\\xff``), printable anywhere."""
-    return Path(str(path).encode(errors="surrogateescape").decode(errors="backslashreplace"))
-
-
 def walk_runs(root: Path | str) -> tuple[list[Path], list[SkippedRun]]:
     """``(run directories at or below root, 2 before 10; directories that cannot be used)``: a
     run holds ``run.json`` or ``.hydra/``. Symbolic links are not followed."""
     found, skipped = [], []
+    shown = lambda p: Path(os.fsencode(p).decode(errors="backslashreplace"))  # noqa: E731 (\xff)
 
     def unreadable(err: OSError) -> None:
         why = f"directory unreadable: {err.strerror or err} (runs below it are not counted)"
-        skipped.append(SkippedRun(_shown(Path(err.filename)), why, "unreadable directory"))
+        skipped.append(SkippedRun(why, "unreadable directory", shown(err.filename)))
 
     for top, dirs, files in os.walk(root, onerror=unreadable):
         if rundir.HYDRA in dirs or rundir.RUN_RECORD in files:
             dirs[:] = [d for d in dirs if d not in (rundir.HYDRA, rundir.METRICS, "checkpoints")]
-            if (shown := _shown(Path(top))) != Path(top):
-                skipped.append(SkippedRun(shown, "directory name is not UTF-8", "name not UTF-8"))
-            else:
+            if shown(top) == Path(top):
                 found.append(Path(top))
+            else:
+                why = "directory name is not UTF-8"
+                skipped.append(SkippedRun(why, "name not UTF-8", shown(top)))
     natural = lambda p: [int(t) if t.isdigit() else t for t in DIGITS.split(str(p))]  # noqa: E731
     return sorted(found, key=natural), sorted(skipped, key=lambda s: natural(s.path))
 
@@ -178,11 +168,11 @@ def record_of(run_dir: Path) -> tuple[dict[str, Any], bool]:
     if (run_dir / rundir.RUN_RECORD).is_file():
         record = _parse(run_dir, rundir.RUN_RECORD)
         if not isinstance(record, dict) or not isinstance(record.get("run"), dict):
-            raise RunSkipped(f"{rundir.RUN_RECORD} has no 'run' object")
+            raise SkippedRun(f"{rundir.RUN_RECORD} has no 'run' object")
         return record, True
     load = lambda text: yaml.load(text, Loader=NoAliasLoader)  # noqa: E731 (aliases refused)
     if not isinstance(config := _parse(run_dir, rundir.HYDRA_CONFIG, load) or {}, dict):
-        raise RunSkipped(f"{rundir.HYDRA_CONFIG} is not a mapping")
+        raise SkippedRun(f"{rundir.HYDRA_CONFIG} is not a mapping")
     attempts, code = run_dir / rundir.ATTEMPTS, None
     if attempts.is_file() and (first := read_lines(attempts, rundir.ATTEMPTS, [])):
         start = _parse(run_dir, rundir.ATTEMPTS, text=first[0])
@@ -197,7 +187,7 @@ def migrate(root: Path | str) -> list[Path]:
     for run_dir in walk_runs(root)[0]:
         try:
             record, recorded = record_of(run_dir)
-        except RunSkipped:
+        except SkippedRun:
             continue
         if not recorded:
             written.append(rundir.write_record(run_dir, record))
@@ -208,54 +198,49 @@ def read_eval_curve(path: Path, notes: list[str] | None = None) -> tuple[np.ndar
     """``(frames, returns)`` of a ``step,value`` CSV; a step logged twice keeps its last value."""
     name, points, bad = rundir.EVAL_RETURN, {}, "bad eval curve"  # bad: the skip's kind
     if not path.is_file():
-        raise RunSkipped(f"missing {name}", bad)
+        raise SkippedRun(f"missing {name}", bad)
     for lineno, line in enumerate(read_lines(path, name, [] if notes is None else notes), 1):
         try:
             step_text, value_text = line.split(",")
             step, value = int(float(step_text)), float(value_text)
         except (ValueError, OverflowError):  # OverflowError: a step of inf
-            raise RunSkipped(f"malformed line {lineno} of {name}: {line.strip()!r}", bad) from None
+            raise SkippedRun(f"malformed line {lineno} of {name}: {line.strip()!r}", bad) from None
         if not math.isfinite(value):
-            raise RunSkipped(f"non-finite eval return {value} at frame {step}", bad)
+            raise SkippedRun(f"non-finite eval return {value} at frame {step}", bad)
         points[step] = value
     if not points:
-        raise RunSkipped(f"empty {name}", bad)
+        raise SkippedRun(f"empty {name}", bad)
     frames = np.array(sorted(points))
     return frames, np.array([points[f] for f in frames])
 
 
-def _batch_rewards(run: Run) -> None:
-    """Reads ``batch_rewards.csv`` into ``run.batch_rewards``, or says in a note why not."""
-    path, name = run.path / rundir.BATCH_REWARDS, rundir.BATCH_REWARDS
-    if not path.is_file():
-        return run.notes.append(f"no {name}: not in the batch-reward histogram")
-    try:  # a header, then rows of equal length: frame, one |value| each
-        header, *rows = read_lines(path, name, run.notes)
-        key = rundir.batch_record_key(header.strip().split(","))
-        values = np.array([row.split(",") for row in rows], dtype=float)[:, 1:]
-    except RunSkipped as err:
-        return run.notes.append(f"{err}: not in the batch-reward histogram")
-    except (IndexError, ValueError):
-        return run.notes.append(f"malformed {name}: not in the batch-reward histogram")
-    if key == rundir.REWARD:
-        run.batch_rewards = values
-    else:  # a sampler that selects on another key records that key
-        run.notes.append(f"{name} records |{key}|, not the reward: not in the histogram")
-
-
 def load_run(run_dir: Path | str) -> Run:
-    """One run directory; :class:`RunSkipped` with the reason when it cannot be used."""
-    run_dir, name = Path(run_dir), rundir.FINISHED
+    """One run directory (its batch |reward| where readable); :class:`SkippedRun` if unusable."""
+    run_dir, name, batches = Path(run_dir), rundir.FINISHED, rundir.BATCH_REWARDS
     if not (run_dir / name).is_file():
-        raise RunSkipped(f"no {name} (unfinished or crashed)", "unfinished")
+        raise SkippedRun(f"no {name} (unfinished or crashed)", "unfinished")
     if not isinstance(finished := _parse(run_dir, name), dict):
-        raise RunSkipped(f"{name} is not an object: {finished!r:.40}")
+        raise SkippedRun(f"{name} is not an object: {finished!r:.40}")
     record, recorded = record_of(run_dir)
     curve = read_eval_curve(run_dir / rundir.EVAL_RETURN, notes := [])
     run = Run(run_dir, record, finished, *curve, notes=notes)
     if not recorded:
-        run.notes.append(f"no {rundir.RUN_RECORD}: described from {rundir.HYDRA_CONFIG}")
-    _batch_rewards(run)
+        notes.append(f"no {rundir.RUN_RECORD}: described from {rundir.HYDRA_CONFIG}")
+    if not (run_dir / batches).is_file():
+        return notes.append(f"no {batches}: not in the batch-reward histogram") or run
+    try:  # a header, then rows of equal length: frame, one |value| each
+        header, *rows = read_lines(run_dir / batches, batches, notes)
+        key = rundir.batch_record_key(header.strip().split(","))
+        values = np.array([row.split(",") for row in rows], dtype=float)[:, 1:]
+    except SkippedRun as err:
+        notes.append(f"{err}: not in the batch-reward histogram")
+    except (IndexError, ValueError):
+        notes.append(f"malformed {batches}: not in the batch-reward histogram")
+    else:
+        if key == rundir.REWARD:
+            run.batch_rewards = values
+        else:  # a sampler that selects on another key records that key
+            notes.append(f"{batches} records |{key}|, not the reward: not in the histogram")
     return run
 
 
@@ -266,8 +251,9 @@ def load_runs(root: Path | str) -> tuple[list[Run], list[SkippedRun]]:
     for run_dir in found:
         try:
             runs.append(load_run(run_dir))
-        except RunSkipped as err:
-            skipped.append(SkippedRun(run_dir, str(err), err.kind))
+        except SkippedRun as err:
+            err.path = run_dir
+            skipped.append(err)
     return runs, skipped
 
 

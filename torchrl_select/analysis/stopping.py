@@ -1,12 +1,6 @@
 """What a study stopped for efficacy at its interim look can tell: that there is an effect, not
 its size (only samples that lead by enough stop it). :func:`margin` says how close the stop was,
-:func:`simulate_stopped` what stopped trials report for a range of true effects.
-
-Examples:
-    >>> tail = u_tail(17, 17)
-    >>> smallest_stopping_u(17, 17, 0.0056), round(float(tail[218]), 5), round(float(tail[217]), 5)
-    (218, 0.00529, 0.00588)
-"""
+:func:`simulate_stopped` what stopped trials report for a range of true effects."""
 
 import dataclasses
 

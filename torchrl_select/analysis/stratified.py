@@ -99,14 +99,7 @@ def pooled_poi_ci(
     cells: Sequence[Cell], *, reps: int = 10_000, confidence: float = 0.95,
     rng: np.random.Generator | int | None = 0,
 ) -> tuple[float, float]:  # fmt: skip
-    """Percentile interval of the pooled P(A > B), resampling seeds within each cell and arm.
-
-    Examples:
-        >>> cells = [(np.arange(5.0) + 1, np.arange(5.0))] * 3
-        >>> low, high = pooled_poi_ci(cells, reps=2000)
-        >>> 0.3 < low < 0.6 < high <= 1.0
-        True
-    """
+    """Percentile interval of the pooled P(A > B), resampling seeds within each cell and arm."""
     cells, rng = _check(cells), np.random.default_rng(rng)
     wins, pairs = np.zeros(reps), 0
     for a, b in cells:
@@ -158,69 +151,26 @@ def is_stratified(study_dir: Path | str) -> bool:
 
 def _scores(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...], metric: str) -> list:
     """Per cell, (A's scores, B's scores) in seed order: ``area`` or ``return`` at the budget."""
-
-    def score(run: Run) -> float:
-        if metric == "area":
-            return area(run, design.area_frames)
-        return float(np.interp(design.budget, run.frames, run.returns))
-
+    score = lambda r: (area(r, design.area_frames) if metric == "area"  # noqa: E731
+                       else float(np.interp(design.budget, r.frames, r.returns)))  # fmt: skip
     return [tuple(np.array([score(runs[(*cell, arm)][s]) for s in seeds]) for arm in design.arms)
             for cell in design.cells]  # fmt: skip
 
 
-def _cell_table(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...], reps: int,
-                seed: int) -> str:  # fmt: skip
-    rows = []
-    areas, finals = (_scores(runs, design, seeds, m) for m in ("area", "return"))
-    for (algorithm, env), (a, b), (fa, fb) in zip(design.cells, areas, finals, strict=True):
-        rows.append([f"{algorithm.upper()}, {env}", f"{len(a)}, {len(b)}",
-                     *compare(a, b, reps=reps, seed=seed).effect,
-                     f"{fa.mean():.0f} / {fb.mean():.0f}",
-                     compare(fa, fb, reps=reps, seed=seed).effect[1]])  # fmt: skip
-    header = ["cell", "seeds (A, B)", "P(A > B) on area [95% CI]",
-              "mean difference in area [95% CI, Welch]",
-              f"mean return at {design.budget:,}: {design.higher} / {design.lower}",
-              "difference in return [95% CI, Welch]"]  # fmt: skip
-    return markdown_table(header, rows)
-
-
-def _baseline_table(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...],
-                    published: Path) -> str:  # fmt: skip
-    """Our uniform arms beside published curves at the same frame counts (mean ± SD)."""
-    rows = []
-    for line in published.read_text().splitlines()[1:]:
-        env, source, frames, mean, sd, n = line.split(",")
-        rows.append([env, f"{source}, {n} seeds", frames, f"{float(mean):.0f} ± {float(sd):.0f}"])
-    for algorithm, env in design.cells:
-        members = [runs[(algorithm, env, design.lower)][s] for s in seeds]
-        at = {f"{f}": [float(np.interp(f, r.frames, r.returns)) for r in members]
-              for f in (50_000, design.budget)}  # fmt: skip
-        at[f"area {design.area_frames[0]}-{design.area_frames[1]}"] = [
-            area(r, design.area_frames) for r in members]  # fmt: skip
-        for frames, values in at.items():
-            source = f"ours, {algorithm.upper()} {design.lower}, {len(values)} seeds"
-            spread = f"{np.mean(values):.0f} ± {np.std(values, ddof=1):.0f}"
-            rows.append([env, source, frames, spread])
-    rows.sort(key=lambda row: (row[0], row[2], row[1]))
-    return markdown_table(["env", "source", "frames", "eval return, mean ± SD"], rows)
-
-
 def stratified_section(
-    study_dir: Path | str, out: Path | str, *, reps: int = 10_000, seed: int = 0
-) -> list[str]:
+    study_dir: Path | str, out: Path | str, *, reps: int = 10_000, seed: int = 0,
+    loaded: tuple | None = None,
+) -> list[str]:  # fmt: skip
     """The section's lines at its runs' stage, in the ``cells-*`` words of out/../template.md."""
     study_dir, out = Path(study_dir), Path(out)
     design = StratifiedDesign.load(study_dir / DESIGN)
-    runs, n_skipped = study_runs(study_dir, design)
+    runs, n_skipped = study_runs(study_dir, design, loaded)
     first = design.seeds[: design.futility_seeds]
     say = sayer(study_dir, out, "cells", design, n_skipped, futility_last=first[-1],
                 algorithms=" and ".join(a.upper() for a in design.algorithms),
                 environments=", ".join(design.environments), n_cells=len(design.cells),
                 n_done=sum(map(len, runs.values())), n_all=design.n_jobs)  # fmt: skip
-
-    def complete(seeds: tuple[int, ...]) -> bool:
-        return all(all(s in per_seed for s in seeds) for per_seed in runs.values())
-
+    complete = lambda seeds: all(s in per_seed for per_seed in runs.values() for s in seeds)  # noqa: E731
     if not complete(first):
         return say("header", "before-futility", "reruns")
     look = stratified_rank_test(_scores(runs, design, first, "area"))
@@ -230,16 +180,42 @@ def stratified_section(
     if not futile and not complete(design.seeds):
         return lines + say("before-final", "reruns")
     tested = first if futile else design.seeds
-    cells = _scores(runs, design, tested, "area")
+    cells, finals = (_scores(runs, design, tested, m) for m in ("area", "return"))
     result = stratified_rank_test(cells)
     low, high = pooled_poi_ci(cells, reps=reps, rng=seed)
     helps = "helps" if result.poi > 0.5 else "hurts"
     verdict = helps if result.p_two_sided <= design.alpha else "no difference detected"
     plot_groups([Group(key, [runs[key][s] for s in tested], f"{key[0].upper()} · {key[2]}")
                  for key in design.keys], None, out)  # fmt: skip
-    published = study_dir / PUBLISHED
-    baselines = _baseline_table(runs, design, tested, published) if published.is_file() else ""
+    rows = [[f"{algorithm.upper()}, {env}", f"{len(a)}, {len(b)}",
+             *compare(a, b, reps=reps, seed=seed).effect, f"{fa.mean():.0f} / {fb.mean():.0f}",
+             compare(fa, fb, reps=reps, seed=seed).effect[1]]
+            for (algorithm, env), (a, b), (fa, fb) in zip(design.cells, cells, finals, strict=True)
+            ]  # fmt: skip
+    table = markdown_table(["cell", "seeds (A, B)", "P(A > B) on area [95% CI]",
+                            "mean difference in area [95% CI, Welch]",
+                            f"mean return at {design.budget:,}: {design.higher} / {design.lower}",
+                            "difference in return [95% CI, Welch]"], rows)  # fmt: skip
+    baselines = ""
+    if (published := study_dir / PUBLISHED).is_file():  # our uniform arms beside published curves
+        rows = []
+        for line in published.read_text().splitlines()[1:]:
+            env, source, frames, mean, sd, n = line.split(",")
+            spread = f"{float(mean):.0f} ± {float(sd):.0f}"
+            rows.append([env, f"{source}, {n} seeds", frames, spread])
+        for algorithm, env in design.cells:
+            members = [runs[(algorithm, env, design.lower)][s] for s in tested]
+            at = {f"{f}": [float(np.interp(f, r.frames, r.returns)) for r in members]
+                  for f in (50_000, design.budget)}  # fmt: skip
+            at[f"area {design.area_frames[0]}-{design.area_frames[1]}"] = [
+                area(r, design.area_frames) for r in members]  # fmt: skip
+            ours = f"ours, {algorithm.upper()} {design.lower}"
+            for frames, v in at.items():
+                spread = f"{np.mean(v):.0f} ± {np.std(v, ddof=1):.0f}"
+                rows.append([env, f"{ours}, {len(v)} seeds", frames, spread])
+        rows.sort(key=lambda row: (row[0], row[2], row[1]))
+        baselines = markdown_table(["env", "source", "frames", "eval return, mean ± SD"], rows)
     return lines + say("verdict", "final", "reruns", baselines=baselines, verdict=verdict,
                        n=len(tested), p=format_p(result.p_two_sided, 0.001), method=result.method,
                        poi=f"{result.poi:.2f}", poi_low=f"{low:.2f}", poi_high=f"{high:.2f}",
-                       table=_cell_table(runs, design, tested, reps, seed))  # fmt: skip
+                       table=table)  # fmt: skip

@@ -106,18 +106,6 @@ def _per_seed(s: GroupSummary, metric: str, grid: np.ndarray | None) -> list[tup
     return [(r.seed, float(v)) for r, v in zip(s.group.runs, scores, strict=True)]
 
 
-def _same_seed_wins(a: list[tuple], b: list[tuple]) -> tuple[int, int]:
-    """(seeds where A beat B, seeds run once in each arm): a seed fixes the starting weights."""
-
-    def once(scores: list[tuple]) -> dict:
-        counts = Counter(seed for seed, _ in scores)
-        return {seed: v for seed, v in scores if seed is not None and counts[seed] == 1}
-
-    first, second = once(a), once(b)
-    shared = [seed for seed in first if seed in second]
-    return sum(first[seed] > second[seed] for seed in shared), len(shared)
-
-
 def compare(a: GroupSummary, b: GroupSummary, metric: str, settings: Settings) -> Comparison:
     """Arm A against arm B on per-seed ``metric`` scores (curves over the frames both cover),
     with a generator seeded from the names compared: the same numbers wherever they are shown."""
@@ -137,7 +125,12 @@ def compare(a: GroupSummary, b: GroupSummary, metric: str, settings: Settings) -
         poi = stats.probability_of_improvement_ci(x, y, **ci)
     if min(x.size, y.size) >= 2:
         test = stats.probability_of_improvement_test(x, y, rng=rng)
-    return Comparison(metric, (x.size, y.size), frames, poi, test, _same_seed_wins(*by_seed))
+    # same seed: the same starting weights; seeds run once in each arm, where A beat B
+    once = [{k: v for k, v in scores if k is not None and n[k] == 1}
+            for scores, n in ((s, Counter(k for k, _ in s)) for s in by_seed)]  # fmt: skip
+    shared = [k for k in once[0] if k in once[1]]
+    wins = sum(once[0][k] > once[1][k] for k in shared), len(shared)
+    return Comparison(metric, (x.size, y.size), frames, poi, test, wins)
 
 
 def analyse(
@@ -163,7 +156,7 @@ def analyse(
             summaries.append(summarise_group(group, level, settings))
         except ValueError as err:  # e.g. seeds whose eval frames do not overlap
             why, kind = f"group {group.label}: {err}", "no common frames"
-            skipped += [SkippedRun(r.path, why, kind) for r in group.runs]
+            skipped += [SkippedRun(why, kind, r.path) for r in group.runs]
     if not summaries:
         raise NoUsableRunsError(f"{root}: no group could be summarised: {skipped[-1].reason}")
     uniform = {s.group.key[:2]: s for s in summaries if s.group.is_uniform}
