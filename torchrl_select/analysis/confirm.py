@@ -204,29 +204,6 @@ def interim_areas(study_dir: Path | str) -> tuple[np.ndarray, np.ndarray]:
     return scores[design.higher]["area"], scores[design.lower]["area"]
 
 
-def _table(scores: dict, design: Design, reps: int, seed: int) -> str:
-    (a, b), rows = (scores[arm] for arm in design.arms), []
-    for name, key in SCORES:
-        c = compare(a[key], b[key], reps=reps, seed=seed)
-        rows.append([name, f"{np.median(a[key]):.0f} / {np.median(b[key]):.0f}", *c.effect[::-1],
-                     f"{format_p(c.rank_p)} ({c.rank_method})", format_p(c.welch_p)])  # fmt: skip
-    fa, fb = a["frames_to"], b["frames_to"]
-    fastest = -fa, -fb  # fewer frames is better; +inf (never reached) ties below all
-    rank = ours.probability_of_improvement_test(*fastest, rng=0)
-    rows.append([
-        f"frames to {design.threshold:g} (reached: {np.isfinite(fa).sum()}/{len(fa)}, "
-        f"{np.isfinite(fb).sum()}/{len(fb)})",
-        " / ".join(f"{np.median(f):,.0f}" if np.isfinite(np.median(f)) else "not reached"
-                   for f in (fa, fb)),
-        "- (censored)", f"{ours.probability_of_improvement(*fastest):.2f}",
-        f"{format_p(rank.p_greater)} ({rank.method})", "-",
-    ])  # fmt: skip
-    header = ["score", f"median {design.higher} / {design.lower}",
-              "mean difference [95% CI, Welch]", "P(A > B) [95% bootstrap CI]",
-              "rank test p (one-sided)", "Welch t p (one-sided)"]  # fmt: skip
-    return markdown_table(header, rows)
-
-
 def confirmatory_section(
     study_dir: Path | str, out: Path | str, *, reps: int = 10_000, seed: int = 0,
     loaded: tuple | None = None,
@@ -276,5 +253,23 @@ def confirmatory_section(
                      sd_lower=f"{np.std(early[1], ddof=1):.0f}",
                      replicates=f"{stopping.REPLICATES:,}",
                      inflation=stopping.inflation_table(rows))  # fmt: skip
-    return lines + say("final", "reruns", table=_table(scores, design, reps, seed),
-                       power=f"{power:.2f}")  # fmt: skip
+    (a, b), rows = (scores[arm] for arm in design.arms), []
+    for name, key in SCORES:
+        c = compare(a[key], b[key], reps=reps, seed=seed)
+        rows.append([name, f"{np.median(a[key]):.0f} / {np.median(b[key]):.0f}", *c.effect[::-1],
+                     f"{format_p(c.rank_p)} ({c.rank_method})", format_p(c.welch_p)])  # fmt: skip
+    fa, fb = a["frames_to"], b["frames_to"]
+    fastest = -fa, -fb  # fewer frames is better; +inf (never reached) ties below all
+    rank = ours.probability_of_improvement_test(*fastest, rng=0)
+    rows.append([
+        f"frames to {design.threshold:g} (reached: {np.isfinite(fa).sum()}/{len(fa)}, "
+        f"{np.isfinite(fb).sum()}/{len(fb)})",
+        " / ".join(f"{np.median(f):,.0f}" if np.isfinite(np.median(f)) else "not reached"
+                   for f in (fa, fb)),
+        "- (censored)", f"{ours.probability_of_improvement(*fastest):.2f}",
+        f"{format_p(rank.p_greater)} ({rank.method})", "-",
+    ])  # fmt: skip
+    table = markdown_table(["score", f"median {design.higher} / {design.lower}",
+                            "mean difference [95% CI, Welch]", "P(A > B) [95% bootstrap CI]",
+                            "rank test p (one-sided)", "Welch t p (one-sided)"], rows)  # fmt: skip
+    return lines + say("final", "reruns", table=table, power=f"{power:.2f}")

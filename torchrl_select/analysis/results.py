@@ -14,10 +14,10 @@ from typing import NamedTuple
 import numpy as np
 import yaml
 
-from .confirm import PREREGISTRATION, confirmatory_section
+from .confirm import DESIGN, PREREGISTRATION, confirmatory_section
 from .report import format_poi, markdown_table, read_template, write_sweep
 from .runs import group_runs, load_runs
-from .stratified import is_stratified, stratified_section
+from .stratified import stratified_section
 from .sweep import Analysis, Comparison, NoUsableRunsError, analyse, compare
 
 SCORES = {"auc": "area under the curve", "final": "return", "batch_median": "median batch |reward|"}
@@ -157,7 +157,8 @@ def write_results(
     studies = {}
     for study in sorted(p for p in runs.iterdir() if (p / "multirun.yaml").is_file()):
         if (study / PREREGISTRATION).is_file():  # its own pre-registered analysis, only
-            section = stratified_section if is_stratified(study) else confirmatory_section
+            design = (study / DESIGN).is_file() and yaml.safe_load((study / DESIGN).read_text())
+            section = stratified_section if "algorithms" in (design or {}) else confirmatory_section
             loaded, skipped = found = load_runs(study)
             blocks["confirmatory"] += section(study, results / study.name, reps=reps, seed=seed,
                                               loaded=found)  # fmt: skip

@@ -18,7 +18,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import yaml
 from scipy import stats
 
 from .confirm import DESIGN, StudyDesign, area, compare, format_p, plot_groups, sayer, study_runs
@@ -141,12 +140,6 @@ class StratifiedDesign(StudyDesign):
 
     def key_of(self, run: Run) -> tuple:
         return run.info.get("algorithm"), run.info.get("env"), run.info.get("arm")
-
-
-def is_stratified(study_dir: Path | str) -> bool:
-    """Whether ``study_dir``'s ``design.yaml`` describes a study across cells."""
-    path = Path(study_dir) / DESIGN
-    return path.is_file() and "algorithms" in (yaml.safe_load(path.read_text()) or {})
 
 
 def _scores(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...], metric: str) -> list:
