@@ -9,9 +9,9 @@ frames, then ``learn_frames`` frames of the learning phase, and prints
 * frames/s over the same phase and the time split (collect / extend / sample / update);
 * the bare-update rate: the same ``Learner.update`` on 300 pre-sampled batches, same process.
 
-With ``--sota PATH/TO/sota-implementations/ddpg/ddpg.py`` it also runs TorchRL's script as the
-issue prescribes (``env.name=HalfCheetah-v5 logger.backend= collector.total_frames=30000
-collector.init_random_frames=10000``) under each ``--sota-variants`` setting and derives its
+With ``--sota PATH/TO/sota-implementations/ddpg/ddpg.py`` it also runs TorchRL's script
+(``env.name=HalfCheetah-v5 logger.backend=``, ``init_frames`` random frames, then
+``learn_frames`` learning frames, as ours) under each ``--sota-variants`` setting and derives its
 updates/s from the timestamps of the per-iteration ``timeit`` prints (median over learning
 iterations; 1000 updates per iteration).
 
@@ -77,12 +77,8 @@ SOTA_VARIANTS = {
     "as shipped": ({}, []),  # on a GPU host: the networks on CUDA, as the script picks them
     "as shipped + compile": ({}, ["compile.compile=True"]),
 }
-SOTA_ARGS = [
-    "env.name=HalfCheetah-v5",
-    "logger.backend=",
-    "collector.total_frames=30000",
-    "collector.init_random_frames=10000",
-]
+SOTA_ARGS = ["env.name=HalfCheetah-v5", "logger.backend="]
+SOTA_BATCH = 1000  #: the script's collector.frames_per_batch: one timeit print per batch
 
 
 #: CleanRL's own pins (its requirements/requirements-mujoco.txt) for what
@@ -171,10 +167,22 @@ _SAMPLE = re.compile(r"rb - sample took\s+([\d.]+) msec")
 _COLLECT = re.compile(r"collecting took\s+([\d.]+) msec")
 
 
-def run_sota(name: str, script: Path, env_vars: dict, extra: list[str]) -> dict:
-    """Runs TorchRL's sota DDPG script and derives updates/s from its timeit prints."""
+def run_sota(
+    name: str, script: Path, env_vars: dict, extra: list[str], init_frames: int, learn_frames: int
+) -> dict:
+    """Runs TorchRL's sota DDPG script for ``init_frames`` random and ``learn_frames`` learning
+    frames (multiples of its 1000-frame batches) and derives updates/s from its timeit prints."""
+    if init_frames % SOTA_BATCH or learn_frames % SOTA_BATCH or init_frames < 2 * SOTA_BATCH:
+        raise SystemExit(
+            f"--sota needs --init-frames (at least {2 * SOTA_BATCH}) and --learn-frames in "
+            f"multiples of its {SOTA_BATCH}-frame batches; got {init_frames} and {learn_frames}"
+        )
+    frames = [
+        f"collector.total_frames={init_frames + learn_frames}",
+        f"collector.init_random_frames={init_frames}",
+    ]
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, str(script), *SOTA_ARGS, *extra, f"hydra.run.dir={tmp}"]
+        cmd = [sys.executable, str(script), *SOTA_ARGS, *frames, *extra, f"hydra.run.dir={tmp}"]
         t0 = time.perf_counter()
         out = subprocess.run(
             cmd, capture_output=True, text=True, env={**os.environ, **env_vars}, cwd=script.parent
@@ -184,10 +192,11 @@ def run_sota(name: str, script: Path, env_vars: dict, extra: list[str]) -> dict:
     if out.returncode:
         raise RuntimeError(f"sota [{name}] failed:\n{text[-3000:]}")
     stamps = [datetime.strptime(m.group(1), "%Y-%m-%d %H:%M:%S,%f") for m in _STAMP.finditer(text)]
-    # Print k (k = 1..29) happens at the start of iteration k; iteration k learns when
-    # (k + 1) * 1000 >= 10000, i.e. k >= 9: intervals 9..28 are the learning iterations.
+    # Print k (k = 1, 2, ...) happens at the start of iteration k; iteration k learns when
+    # (k + 1) * 1000 >= init_frames, so the intervals from print init_frames / 1000 - 1 on
+    # (index init_frames / 1000 - 2) are the learning iterations.
     intervals = [(b - a).total_seconds() for a, b in zip(stamps, stamps[1:], strict=False)]
-    learning = intervals[8:]
+    learning = intervals[init_frames // SOTA_BATCH - 2 :]
     updates = [float(x) for x in _UPDATE.findall(text)]
     samples = [float(x) for x in _SAMPLE.findall(text)]
     collects = [float(x) for x in _COLLECT.findall(text)]
@@ -196,7 +205,9 @@ def run_sota(name: str, script: Path, env_vars: dict, extra: list[str]) -> dict:
         "updates_per_s_incl_eval": 1000 * len(learning) / sum(learning),
         "update_ms": statistics.median(updates) if updates else None,
         "sample_ms": statistics.median(samples) if samples else None,
-        "collect_s_per_1000": statistics.median(collects[9:]) / 1000 if collects else None,
+        "collect_s_per_1000": statistics.median(collects[init_frames // SOTA_BATCH - 1 :]) / 1000
+        if collects
+        else None,
         "wall_s": wall,
     }
 
@@ -365,7 +376,9 @@ def main() -> None:
                 results[(who, variant)] = run_ours(variant, OURS_VARIANTS[variant], args)
             elif who == "sota":
                 env_vars, extra = SOTA_VARIANTS[variant]
-                results[(who, variant)] = run_sota(variant, args.sota, env_vars, extra)
+                results[(who, variant)] = run_sota(
+                    variant, args.sota, env_vars, extra, args.init_frames, args.learn_frames
+                )
             else:
                 results[(who, variant)] = run_cleanrl(
                     args.cleanrl, args.cleanrl_venv, args.init_frames, args.learn_frames
