@@ -2,30 +2,25 @@
 
 from __future__ import annotations
 
+import errno
 import logging
-import shutil
-from collections import namedtuple
 from pathlib import Path
 
-import pytest
-import torch
 from _tiny import SMALL
 from _tiny import compose as _compose
 from _tiny import metrics as _metrics
+from torchrl.checkpoint import Checkpoint
 
 import torchrl_select.training as training
-import torchrl_select.training.resume as diskspace
 from torchrl_select.training.resume import (
-    CheckpointSpaceError,
     SealedRotation,
     checkpoint_dir,
     clear_stale,
     data_checkpoint,
+    find_resume,
     latest_checkpoint,
     verify,
 )
-
-Usage = namedtuple("Usage", "total used free")
 
 
 def _size(path: Path) -> int:
@@ -59,66 +54,44 @@ def test_a_resume_from_a_partly_filled_buffer_matches_the_uninterrupted_run(tmp_
     assert (run / "batch_rewards.csv").read_text() == (twin / "batch_rewards.csv").read_text()
 
 
-def test_a_full_disk_skips_the_save_says_why_and_keeps_the_previous_checkpoint(
+def test_a_full_disk_skips_the_save_says_where_and_keeps_the_last_good_checkpoint(
     tmp_path, monkeypatch, caplog
 ):
     run_dir = tmp_path / "run"
     training.train(_compose([*SMALL, "checkpoint_every=200"]), run_dir)
+    (run_dir / "finished.json").unlink()
     kept = latest_checkpoint(run_dir)
-    monkeypatch.setattr(diskspace.shutil, "disk_usage", lambda _: Usage(10**9, 10**9, 1000))
-    with caplog.at_level(logging.ERROR):
-        progress = training.train(
-            _compose(
-                [*SMALL, "checkpoint_every=200", f"resume={run_dir}", "collector.total_frames=800"]
-            ),
-            run_dir,  # fmt: skip
-        )
-    messages = [r.getMessage() for r in caplog.records if r.levelno >= logging.ERROR]
-    print(messages[0])
-    assert progress.frames == 800 and (run_dir / "finished.json").is_file()  # training went on
-    assert "not written: No room for a checkpoint in" in messages[0]
-    assert "MiB free. The previous checkpoints are kept" in messages[0]
-    assert latest_checkpoint(run_dir) == kept  # and it verifies
-    assert not [p for p in checkpoint_dir(run_dir).glob(".*") if p.is_dir()]  # nothing staged
-
-
-def test_a_small_disk_with_room_for_the_checkpoints_takes_them(tmp_path, monkeypatch):
-    # 5 MiB free, checkpoints of about 0.5 MiB: the check compares the last one's real size
-    # (an estimate with a fixed 16 MiB margin refused every save here).
-    monkeypatch.setattr(diskspace.shutil, "disk_usage", lambda _: Usage(10**9, 10**9, 5 << 20))
-    training.train(_compose([*SMALL, "checkpoint_every=200"]), tmp_path)
-    names = [p.name for p in checkpoint_dir(tmp_path).glob("checkpoint-*")]
-    assert sorted(names) == ["checkpoint-000000000200", "checkpoint-000000000400"]
-    assert _size(latest_checkpoint(tmp_path)) < 5 << 20
-
-
-def test_an_enospc_while_writing_leaves_no_staging_directory(tmp_path, monkeypatch):
-    rotation = SealedRotation(tmp_path, keep_last=2)
-    checkpoint = data_checkpoint(weights=torch.nn.Linear(10, 10))
-    rotation.save(checkpoint, step=1)
-    real_save = type(checkpoint).save
 
     def full(self, destination, *args, **kwargs):  # the disk fills halfway through the write
         stage = Path(destination).parent / f".{Path(destination).name}.stage-deadbeef"
         stage.mkdir(parents=True)
         (stage / "half.memmap").write_bytes(b"x")
-        raise OSError(28, "No space left on device")
+        raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(type(checkpoint), "save", full)
-    with pytest.raises(CheckpointSpaceError, match="Disk full while saving"):
-        rotation.save(checkpoint, step=2)
-    monkeypatch.setattr(type(checkpoint), "save", real_save)
-    assert [p.name for p in tmp_path.iterdir()] == ["checkpoint-000000000001"]
+    monkeypatch.setattr(Checkpoint, "save", full)
+    more = [*SMALL, "checkpoint_every=200", f"resume={run_dir}", "collector.total_frames=800"]
+    with caplog.at_level(logging.ERROR):
+        progress = training.train(_compose(more), run_dir)
+    monkeypatch.undo()
+    (message, *_) = [r.getMessage() for r in caplog.records if r.levelno >= logging.ERROR]
+    print(message)
+    assert progress.frames == 800 and (run_dir / "finished.json").is_file()  # training went on
+    assert "\n" not in message and f"no space left in {str(checkpoint_dir(run_dir))!r}" in message
+    assert not [p for p in checkpoint_dir(run_dir).glob(".*") if p.is_dir()]  # nothing staged
+    (run_dir / "finished.json").unlink()
+    assert find_resume(run_dir).checkpoint == kept  # the last good one verifies and resumes
+    resumed = training.train(_compose([*more, "collector.total_frames=600"]), run_dir)
+    assert resumed.frames == 600
 
 
-def test_stale_staging_is_cleared_and_an_orphan_backup_put_back(tmp_path):
-    good = tmp_path / "checkpoint-000000000005"
-    SealedRotation(tmp_path, keep_last=2).save(data_checkpoint(n={"a": 1}), step=5)
-    shutil.copytree(good, tmp_path / ".checkpoint-000000000005.backup-1")  # replaced: drop it
+def test_stale_staging_is_cleared_and_a_torn_checkpoint_of_the_same_step_replaced(tmp_path):
+    rotation = SealedRotation(tmp_path, keep_last=2)
+    good = rotation.save(data_checkpoint(n={"a": 1}), step=5)
     (tmp_path / ".checkpoint-000000000007.stage-2").mkdir()  # a cut-off write
-    shutil.copytree(good, tmp_path / ".checkpoint-000000000006.backup-3")  # its replacement lost
-    handled = clear_stale(tmp_path)
-    assert len(handled) == 3
-    assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "checkpoint-000000000005", "checkpoint-000000000006"
-    ]  # fmt: skip
+    (tmp_path / ".checkpoint-000000000003.delete-4").mkdir()  # a cut-off prune
+    assert len(clear_stale(tmp_path)) == 2
+    assert [p.name for p in tmp_path.iterdir()] == [good.name]
+    (good / "manifest.json").write_text('{"format": "torchrl.checkpoint", "compo')  # torn
+    assert rotation.latest() is None
+    assert rotation.save(data_checkpoint(n={"a": 2}), step=5) == good
+    assert verify(good) is None and rotation.checkpoints() == (good,)

@@ -31,7 +31,7 @@ SCHEMA_NAME = "torchrl_select_train_schema"
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb", "none", "")
 STORAGES = ("lazy_tensor", "lazy_memmap")
 BACKEND_MODULES = {"tensorboard": "tensorboard", "wandb": "wandb"}
-AUTO_RESUME = "auto"  #: ``resume=auto`` (training/resume.py, which holds the same constant)
+AUTO_RESUME = "auto"  #: ``resume=auto``: continue this run directory if it holds a checkpoint
 EVAL_SEED_OFFSET = 10_000  # the evaluation env's seed is seed + this
 #: NumPy (Gymnasium's env generators, the global RNG state) takes seeds below 2**32.
 MAX_SEED = 2**32 - 1 - EVAL_SEED_OFFSET

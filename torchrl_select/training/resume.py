@@ -1,17 +1,11 @@
 """Checkpoints and the exact resume: save, rotate, and find-and-verify *once*.
 
-**A run directory is data, never code.** A resume verifies the run's newest checkpoint once
-(:func:`find_resume`, a :class:`ResumePoint` handed down to all that reads it), rebuilds the
-config from this install's ``conf/`` and the override list ``run.json`` records, parsed as data
-(:func:`resume_config`), and compares it with the checkpoint's config value by value. Nothing
-the directory alone names is resolved, instantiated or imported, and checkpoints hold JSON and
-tensor memmaps only (read with ``allow_pickle=False``). The seal (:func:`seal`: each file's
-size and SHA-256, and the run's id) catches what that rule cannot: damage, and mixing runs.
-One process writes a run at a time (:class:`RunLock`).
-
-A checkpoint taken where an episode has just ended is resumed step for step
-(:class:`EnvStates` replays the reset); one taken mid-episode starts a fresh episode, with a
-warning.
+A run directory is data, never code. :func:`find_resume` verifies the newest checkpoint once
+(a :class:`ResumePoint`, handed down); :func:`resume_config` rebuilds the config from this
+install's ``conf/`` and the choices ``run.json`` records, parsed as data, and compares it value
+by value with the checkpoint's. Checkpoints hold JSON and tensor memmaps only; their seal
+(:func:`seal`) catches damage and mixing runs. One process writes a run at a time
+(:class:`RunLock`).
 """
 
 from __future__ import annotations
@@ -54,7 +48,6 @@ from torchrl_select.training.records import Progress
 
 log = logging.getLogger(__name__)
 
-AUTO_RESUME = "auto"  #: ``resume=auto``: continue this run directory if it holds a checkpoint
 KEEP_LAST = 2  #: checkpoints kept by the rotation: the newest and one spare
 INTEGRITY_FILE = "integrity.json"
 INTEGRITY_FORMAT = "torchrl_select.integrity"
@@ -76,10 +69,6 @@ RESUME_MAY_CHANGE = (
 
 class ResumeError(ConfigError):
     """A run that cannot be resumed as asked; the message (one line) says why and what to do."""
-
-
-class CheckpointSpaceError(OSError):
-    """The disk has too little free space for the next checkpoint (``errno.ENOSPC``)."""
 
 
 def checkpoint_dir(run_dir: str | Path) -> Path:
@@ -593,7 +582,6 @@ def data_checkpoint(**components: Any) -> Checkpoint:
 
 
 _INCOMPLETE = (".stage-", ".archive-", ".delete-")  # cut-off saves and prunes (TorchRL's, ours)
-_BACKUP = ".backup-"
 
 
 class SealedRotation(CheckpointRotation):
@@ -601,8 +589,7 @@ class SealedRotation(CheckpointRotation):
 
     A checkpoint is saved (TorchRL's atomic save) under a hidden staging name, sealed there and
     renamed into place: every ``checkpoint-<step>`` holds its seal, so TorchRL's pruning keeps
-    ``keep_last`` sealed ones. Before a save, the disk must have room for a checkpoint the size
-    of the newest one.
+    ``keep_last`` sealed ones, and a save cut off (a kill, a full disk) publishes nothing.
 
     Examples:
         >>> import tempfile
@@ -617,65 +604,37 @@ class SealedRotation(CheckpointRotation):
         self.run_id = run_id
 
     def save(self, checkpoint: Checkpoint, *, step: int, **kwargs: Any) -> Path:
-        """Saves, seals and publishes a checkpoint at ``step``, then prunes.
-
-        Raises:
-            CheckpointSpaceError: the disk lacks room for it (checked before writing, or hit
-                while writing); what the attempt staged is removed, older checkpoints stay.
-        """
+        """Saves, seals and publishes a checkpoint at ``step``, then prunes; on an ``OSError``
+        (``ENOSPC``: a full disk) what it staged is removed, the older checkpoints stay."""
         self.directory.mkdir(parents=True, exist_ok=True)
         clear_stale(self.directory)
-        latest = self.latest()
-        needed = sum(p.stat().st_size for p in latest.rglob("*") if p.is_file()) if latest else 0
-        free = shutil.disk_usage(self.directory).free
-        if free < needed:
-            raise CheckpointSpaceError(
-                errno.ENOSPC,
-                f"No room for a checkpoint in {str(self.directory)!r}: the last one took "
-                f"{needed / 2**20:,.1f} MiB, the disk has {free / 2**20:,.1f} MiB free. The "
-                "previous checkpoints are kept; free some space (or point the run elsewhere) "
-                "and the next save will be written",
-            )
         path = self.directory / f"{self.prefix}-{step:012d}"
         stage = path.with_name(f".{path.name}.stage-sealed")
         try:
             checkpoint.save(stage, **kwargs)
             seal(stage, self.run_id)
-            backup = path.with_name(f".{path.name}{_BACKUP}replaced")
-            if path.exists():  # the same step again; a cut-off swap leaves the backup to restore
-                os.replace(path, backup)
+            if path.exists():  # the same step again: one whose torn manifest hid it from latest()
+                shutil.rmtree(path)
             os.replace(stage, path)
-            shutil.rmtree(backup, ignore_errors=True)
-        except OSError as err:
+        except OSError:
             clear_stale(self.directory)
-            if err.errno == errno.ENOSPC and not isinstance(err, CheckpointSpaceError):
-                raise CheckpointSpaceError(errno.ENOSPC, f"Disk full while saving: {err}") from err
             raise
         self.prune()
         return path
 
 
 def clear_stale(directory: str | Path) -> list[Path]:
-    """Removes what cut-off saves left in a rotation directory (a ``.backup-`` whose
-    replacement never arrived is put back); returns the paths handled."""
-    directory, handled = Path(directory), []
-    for path in sorted(directory.glob(".*")) if directory.is_dir() else ():
-        name = path.name
-        if not path.is_dir() or path.is_symlink():
-            continue
-        if any(marker in name for marker in _INCOMPLETE):
-            shutil.rmtree(path)
-        elif _BACKUP in name:
-            original = directory / name[1:].split(_BACKUP)[0]
-            if original.exists():
-                shutil.rmtree(path)
-            else:  # the replacement never arrived: the backup is the checkpoint
-                path.rename(original)
-        else:
-            continue
+    """Removes what cut-off saves and prunes left in a rotation directory; returns the paths."""
+    directory = Path(directory)
+    stale = [
+        path
+        for path in (sorted(directory.glob(".*")) if directory.is_dir() else ())
+        if path.is_dir() and not path.is_symlink() and any(m in path.name for m in _INCOMPLETE)
+    ]
+    for path in stale:
+        shutil.rmtree(path)
         log.warning("Checkpoints: cleared %s, left by a save that was cut off.", path)
-        handled.append(path)
-    return handled
+    return stale
 
 
 # --------------------------------------------------------------------------- the run
@@ -842,11 +801,18 @@ class RunCheckpoints:
 
     def save(self, progress: Progress, *, force: bool = False) -> Path | None:
         """Saves when ``checkpoint_every`` frames have passed, or now with ``force`` (unless this
-        frame is saved already). A save the disk has no room for is logged as an error and
-        skipped: training goes on, the next batch tries again, the previous checkpoints stay."""
+        frame is saved already). A save that fills the disk (``ENOSPC``) is logged as an error
+        and skipped: training goes on, the next batch tries again, the previous checkpoints stay."""
         self.progress.progress = progress
         try:
             return self.runner.save(progress.frames, force=force)
-        except CheckpointSpaceError as err:
-            log.error("Checkpoint at frame %d not written: %s.", progress.frames, err.strerror)
+        except OSError as err:
+            if err.errno != errno.ENOSPC:
+                raise
+            log.error(
+                "Checkpoint at frame %d not written: no space left in %r; the previous "
+                "checkpoints are kept, and the next batch tries again.",
+                progress.frames,
+                str(self.runner.rotation.directory),
+            )
             return None

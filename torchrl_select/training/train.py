@@ -31,7 +31,7 @@ from torchrl.record.loggers import Logger
 from tqdm import tqdm
 
 from torchrl_select import rundir
-from torchrl_select.training.config import check_buffer_fits, validate
+from torchrl_select.training.config import AUTO_RESUME, check_buffer_fits, validate
 from torchrl_select.training.parts import Parts, build, instantiate_groups, resolve_device
 from torchrl_select.training.records import (
     FINISHED_FILE,
@@ -45,7 +45,6 @@ from torchrl_select.training.records import (
     write_run_record,
 )
 from torchrl_select.training.resume import (
-    AUTO_RESUME,
     ResumePoint,
     RunCheckpoints,
     RunLock,
