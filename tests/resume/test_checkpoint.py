@@ -19,7 +19,7 @@ import pytest
 from _tiny import ENV, SCRIPT, SMALL, TINY, compose, metrics
 
 import torchrl_select.training as training
-from torchrl_select.training.records import write_finished
+from torchrl_select.training.records import log_attempt, write_finished
 from torchrl_select.training.resume import (
     RunLock,
     checkpoint_dir,
@@ -324,6 +324,31 @@ def test_finished_record_is_never_left_half_written(tmp_path, monkeypatch):
     path = write_finished(tmp_path, 1000, 10, 1.0)
     assert json.loads(path.read_text()) == {"frames": 1000, "updates": 10, "wall_time_s": 1.0}
     assert [p.name for p in tmp_path.iterdir()] == ["finished.json"]
+
+
+def test_attempts_are_written_atomically_and_an_unreadable_log_named_with_the_fix(
+    tmp_path, monkeypatch
+):
+    log_attempt(tmp_path, "start", 0)
+    before = (tmp_path / "attempts.jsonl").read_bytes()
+
+    def disk_full(fd):
+        raise OSError(28, "disk full")
+
+    monkeypatch.setattr(os, "fsync", disk_full)
+    with pytest.raises(OSError, match="disk full"):
+        log_attempt(tmp_path, "stopped", 200, signal="SIGTERM")
+    monkeypatch.undo()
+    assert (tmp_path / "attempts.jsonl").read_bytes() == before  # the old file, whole
+    assert [p.name for p in tmp_path.iterdir()] == ["attempts.jsonl"]  # no temporary left
+    log_attempt(tmp_path, "resume", 0)
+    lines = (tmp_path / "attempts.jsonl").read_text().splitlines()
+    assert [json.loads(line)["event"] for line in lines] == ["start", "resume"]
+    (tmp_path / "attempts.jsonl").write_text(lines[0] + "\n" + lines[1][:20])  # torn by hand
+    with pytest.raises(ValueError, match="attempts.jsonl' is unreadable") as err:
+        log_attempt(tmp_path, "finished", 400)
+    print(err.value)
+    assert "move it aside" in str(err.value) and "\n" not in str(err.value)
 
 
 def test_mid_episode_checkpoint_resumes_with_a_new_episode_and_says_so(tmp_path, caplog):

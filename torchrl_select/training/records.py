@@ -24,12 +24,9 @@ from torchrl.record.loggers import Logger, get_logger
 from torchrl_select import rundir
 from torchrl_select._keys import normalize_key
 from torchrl_select.rundir import code_commit
+from torchrl_select.training.config import ConfigError
 
 FINISHED_FILE = rundir.FINISHED
-
-
-#: Backends whose TorchRL logger can be rebuilt from a checkpoint (``get_logger(state_dict=)``).
-RESUMABLE_BACKENDS = ("csv", "tensorboard", "wandb")
 
 
 def make_logger(
@@ -51,12 +48,7 @@ def make_logger(
         return None
     state = point.component("logger") if point is not None else None
     frame = point.frame if point is not None else 0
-    if state is not None:
-        if backend not in RESUMABLE_BACKENDS:
-            raise ValueError(
-                f"Config key 'logger.backend={backend}' cannot resume a run: TorchRL rebuilds "
-                f"only {list(RESUMABLE_BACKENDS)} loggers from a checkpoint."
-            )
+    if state is not None:  # config.LOGGER_BACKENDS holds only backends TorchRL can rebuild
         if backend == "wandb" and not state.get("local", {}).get("id"):
             raise ValueError(
                 f"Config key 'logger.backend={backend}': the checkpoint {str(point.checkpoint)!r} "
@@ -185,8 +177,12 @@ def write_finished(run_dir: str | Path, frames: int, updates: int, wall_time_s: 
 
 
 def log_attempt(run_dir: str | Path, event: str, frame: int, **details: object) -> Path:
-    """Appends one line to ``attempts.jsonl``: ``event`` (``start``, ``resume``, ``stopped``,
-    ``finished``) at ``frame``, with the UTC time, host, process id and code commit.
+    """Adds one line to ``attempts.jsonl``, atomically (the file is read, then written whole):
+    ``event`` (``start``, ``resume``, ``stopped``, ``finished``) at ``frame``, with the UTC time,
+    host, process id and code commit.
+
+    Raises:
+        ConfigError: the file is unreadable (one line naming it and the fix).
 
     Examples:
         >>> import json, tempfile
@@ -195,7 +191,17 @@ def log_attempt(run_dir: str | Path, event: str, frame: int, **details: object) 
         ['code', 'event', 'frame', 'host', 'pid', 'time']
     """
     path = Path(run_dir) / rundir.ATTEMPTS
-    line = {
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines() if path.is_file() else []
+        for line in lines:
+            json.loads(line)
+    except (OSError, ValueError) as err:
+        why = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise ConfigError(
+            f"{str(path)!r} is unreadable ({why}); it is written whole or not at all, so it was "
+            "damaged outside the run: restore it from a copy of the run, or move it aside."
+        ) from None
+    entry = {
         "time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "event": event,
         "frame": frame,
@@ -204,9 +210,7 @@ def log_attempt(run_dir: str | Path, event: str, frame: int, **details: object) 
         "code": code_commit(),
         **details,
     }
-    with path.open("a") as f:
-        f.write(json.dumps(line) + "\n")
-    return path
+    return rundir.write_atomic(path, "".join(f"{x}\n" for x in [*lines, json.dumps(entry)]))
 
 
 # --------------------------------------------------------------------------- progress
