@@ -22,6 +22,7 @@ import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import torch
@@ -51,7 +52,6 @@ log = logging.getLogger(__name__)
 KEEP_LAST = 2  #: checkpoints kept by the rotation: the newest and one spare
 INTEGRITY_FILE = "integrity.json"
 INTEGRITY_FORMAT = "torchrl_select.integrity"
-HASH = "sha256"
 DATA_SUFFIXES = (".json", ".memmap")  #: the only files a checkpoint of this package holds
 #: Adapters whose payloads this package reads; any other component is refused before loading.
 KNOWN_ADAPTERS = ("torchrl.json", "torchrl.state_dict", "torchrl_select.replay_buffer")
@@ -76,11 +76,14 @@ def checkpoint_dir(run_dir: str | Path) -> Path:
     return Path(run_dir) / rundir.CHECKPOINTS
 
 
-def _unreadable(path: Path, err: Exception) -> str:
-    why = str(err).splitlines()[0] if str(err) else type(err).__name__
-    return (
-        f"Config key 'resume': {str(path)!r} is unreadable ({why}); restore it from a copy of "
-        "the run, or start the run afresh in another directory."
+def _first_line(err: Exception) -> str:
+    return str(err).splitlines()[0] if str(err) else type(err).__name__
+
+
+def _unreadable(path: Path, err: Exception) -> ResumeError:
+    return ResumeError(
+        f"Config key 'resume': {str(path)!r} is unreadable ({_first_line(err)}); restore it from "
+        "a copy of the run, or start the run afresh in another directory."
     )
 
 
@@ -89,14 +92,9 @@ def _unreadable(path: Path, err: Exception) -> str:
 
 @dataclass(frozen=True)
 class ResumePoint:
-    """Where a resume continues: found and verified once (:func:`find_resume`), then handed down.
-
-    Attributes:
-        run_dir: the run directory being continued.
-        checkpoint: its newest checkpoint, verified.
-        frame: the collected frame the checkpoint was taken at.
-        run_id: the run's id (``run.json`` and the seal); ``None`` for runs from before ids.
-    """
+    """Where a resume continues, found and verified once (:func:`find_resume`): the run
+    directory, its newest checkpoint, the frame it was taken at, and the run's id (``None``
+    for runs from before ids)."""
 
     run_dir: Path
     checkpoint: Path
@@ -108,29 +106,21 @@ class ResumePoint:
         try:
             return read_component(self.checkpoint, name)
         except (CheckpointError, KeyError, OSError, ValueError) as err:
-            raise ResumeError(_unreadable(self.checkpoint, err)) from None
+            raise _unreadable(self.checkpoint, err) from None
 
 
 def run_record(run_dir: str | Path) -> dict[str, Any]:
-    """The run's ``run.json`` as data (``{}`` if none): its ``id`` and its ``choices`` (the
-    primary config and command-line overrides; ``None`` for a run configured in code)."""
+    """The run's ``run.json`` as data (``{}`` if none): its ``id`` and ``choices``."""
     try:
         return rundir.read_record(run_dir) or {}
     except ValueError as err:
-        raise ResumeError(_unreadable(Path(run_dir) / rundir.RUN_RECORD, err)) from None
+        raise _unreadable(Path(run_dir) / rundir.RUN_RECORD, err) from None
 
 
 def find_resume(run_dir: str | Path, *, required: bool = True) -> ResumePoint | None:
     """The :class:`ResumePoint` of ``run_dir``: its newest checkpoint, verified (:func:`verify`)
-    and shown to be the run's own; without a checkpoint, ``None`` unless ``required``.
-
-    Raises:
-        ResumeError: no such directory, no checkpoint (when ``required``), or the newest one
-            fails verification or belongs to another run.
-    """
+    and shown to be the run's own; without a checkpoint, ``None`` unless ``required``."""
     run_dir, directory = Path(run_dir), checkpoint_dir(run_dir)
-    if not run_dir.is_dir():
-        raise ResumeError(f"Config key 'resume': run directory {str(run_dir)!r} does not exist.")
     path = CheckpointRotation(directory, keep_last=KEEP_LAST).latest()
     if path is None:
         if not required:
@@ -172,7 +162,7 @@ def finished_frames(run_dir: str | Path) -> int | None:
 
 
 def _digest(path: Path) -> str:
-    digest = hashlib.new(HASH)
+    digest = hashlib.sha256()
     with path.open("rb") as file:
         while chunk := file.read(1 << 20):
             digest.update(chunk)
@@ -200,18 +190,18 @@ def seal(checkpoint: str | Path, run_id: str | None = None) -> Path:
         (['components/0000-progress/value.json', 'manifest.json'], 'r1')
     """
     checkpoint = Path(checkpoint)
-    files = {n: {"size": p.stat().st_size, HASH: _digest(p)} for n, p in _files(checkpoint).items()}
-    record = {"format": INTEGRITY_FORMAT, "version": 1, "hash": HASH, "run": run_id}
+    files = {
+        n: {"size": p.stat().st_size, "sha256": _digest(p)} for n, p in _files(checkpoint).items()
+    }
+    record = {"format": INTEGRITY_FORMAT, "version": 1, "hash": "sha256", "run": run_id}
     text = json.dumps({**record, "files": files}, indent=1, sort_keys=True) + "\n"
     return rundir.write_atomic(checkpoint / INTEGRITY_FILE, text)
 
 
 def verify(checkpoint: str | Path) -> str | None:
     """The run id ``checkpoint`` was sealed for, once its adapters are ones this package reads
-    and each file has the size and SHA-256 its seal lists. No payload is read.
-
-    The seal catches damage and mixing runs, not someone who rewrites it too: what keeps a
-    crafted checkpoint from running code is that nothing in it is read as code.
+    and each file has the size and SHA-256 its seal lists; no payload is read. (What keeps a
+    crafted checkpoint from running code is that nothing in it is read as code.)
 
     Raises:
         ResumeError: one line naming the checkpoint, what failed and what to do.
@@ -233,9 +223,9 @@ def verify(checkpoint: str | Path) -> str | None:
             )
     try:
         record = json.loads((checkpoint / INTEGRITY_FILE).read_text(encoding="utf-8"))
-        recorded = {name: (e["size"], e[HASH]) for name, e in record["files"].items()}
-        if (record["format"], record["hash"]) != (INTEGRITY_FORMAT, HASH):
-            raise ValueError(f"format {record['format']!r} with {record['hash']!r}")
+        recorded = {name: (e["size"], e["sha256"]) for name, e in record["files"].items()}
+        if record["format"] != INTEGRITY_FORMAT:
+            raise ValueError(f"format {record['format']!r}")
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as err:
         raise refuse(f"has no readable integrity record ({INTEGRITY_FILE}: {err!r}).") from None
     files = _files(checkpoint)
@@ -247,42 +237,38 @@ def verify(checkpoint: str | Path) -> str | None:
             raise refuse(f"is damaged: {name!r} has {size} bytes, its record says {expected}.")
     for name, file in files.items():
         if _digest(file) != recorded[name][1]:
-            raise refuse(f"is damaged: the {HASH} of {name!r} differs from its record.")
+            raise refuse(f"is damaged: the sha256 of {name!r} differs from its record.")
     return record.get("run")
 
 
 class RunLock:
-    """One writer per run directory: an OS lock (``fcntl.flock``) on the directory itself,
-    which the kernel releases when the process ends (``kill -9`` included). Entering raises
-    :class:`ResumeError` when another process holds it, naming its PID."""
+    """One writer per run directory: an OS lock (``fcntl.flock``) on the directory, which the
+    kernel releases when the process ends (``kill -9`` included). Entering raises
+    :class:`ResumeError` naming the holder's PID when another process holds it."""
 
     def __init__(self, run_dir: str | Path) -> None:
         self.run_dir = Path(run_dir)
-        self._fd: int | None = None
 
     def __enter__(self) -> RunLock:
         try:
-            fd = os.open(self.run_dir, os.O_RDONLY)
+            self._fd = os.open(self.run_dir, os.O_RDONLY)
         except FileNotFoundError:
             raise ResumeError(
                 f"Config key 'resume': run directory {str(self.run_dir)!r} does not exist."
             ) from None
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            os.close(fd)
+            os.close(self._fd)
             raise ResumeError(
                 f"Run directory {str(self.run_dir)!r} is in use by process "
                 f"{_holder(self.run_dir)}: one process writes a run at a time; wait for it to "
                 "end, or stop it."
             ) from None
-        self._fd = fd
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self._fd is not None:
-            os.close(self._fd)  # closing the last descriptor releases the lock
-            self._fd = None
+        os.close(self._fd)  # closing the last descriptor releases the lock
 
 
 def _holder(path: Path) -> str:
@@ -319,15 +305,10 @@ def _plain(value: Any) -> bool:
 def _rebuilt_overrides(
     config_name: Any, recorded: Any, typed: list[str], source: Path
 ) -> list[str]:
-    """The recorded overrides, each checked to be data, with the ``typed`` ones on top.
-
-    A typed override (trusted: the user typed it) replaces the recorded one of its key. Of the
-    others, a group choice must name an option file of this install's ``conf/``, and a
-    ``key=value`` must not set a ``_``-key (``_target_``) nor hold an interpolation.
-
-    Raises:
-        ResumeError: naming the first recorded override that is not data.
-    """
+    """The recorded overrides, each checked to be data, with the ``typed`` ones (trusted: the
+    user typed them) on top, replacing the recorded one of their key. A recorded group choice
+    must name an option file of this install's ``conf/``, and a ``key=value`` must not set a
+    ``_``-key (``_target_``) nor hold an interpolation."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
 
@@ -346,7 +327,7 @@ def _rebuilt_overrides(
     try:
         parsed = parser.parse_overrides(recorded)
     except HydraException as err:
-        raise refuse(f"overrides Hydra cannot parse ({str(err).splitlines()[0]})") from None
+        raise refuse(f"overrides Hydra cannot parse ({_first_line(err)})") from None
     restated = {(o.key_or_group, o.package) for o in parser.parse_overrides(typed)}
     groups = {p.name for p in CONF_DIR.iterdir() if p.is_dir()}
     kept = []
@@ -382,20 +363,14 @@ def resume_config(
     overrides: Sequence[str] | None = None,
     config_name: str = "config",
 ) -> DictConfig:
-    """The config a resume runs (``resume`` set to the run directory), built from this
-    install's ``conf/`` and checked to be the run's.
+    """The config a resume runs (``resume`` set to the run directory), checked to be the run's.
 
-    With command-line ``overrides`` (``config_name`` and the overrides default to Hydra's
-    under the app), the config is composed from the run's recorded choices, each checked to be
-    data, with those on top; without (a config built in code), it is ``cfg``. Either is
-    compared value by value with the checkpoint's config, which is never resolved: only
-    :data:`RESUME_MAY_CHANGE` may differ, else a :class:`ResumeError` names each key.
+    With the command line's ``overrides`` (of ``config_name``), it is composed from this
+    install's ``conf/`` and the run's recorded choices, each checked to be data, with those on
+    top; without (a config built in code), it is ``cfg``. Either is compared value by value with
+    the checkpoint's config, never resolved: a difference outside :data:`RESUME_MAY_CHANGE` is a
+    :class:`ResumeError` naming each key.
     """
-    from hydra.core.hydra_config import HydraConfig
-
-    if overrides is None and HydraConfig.initialized():
-        overrides = list(HydraConfig.get().overrides.task)
-        config_name = HydraConfig.get().job.config_name
     if overrides is None:
         request = cfg.copy()
     else:
@@ -408,7 +383,7 @@ def resume_config(
     request.resume = str(point.run_dir)
     saved = point.component("config")
     if not isinstance(saved, dict):
-        raise ResumeError(_unreadable(point.checkpoint, ValueError("its config is not a dict")))
+        raise _unreadable(point.checkpoint, ValueError("its config is not a dict"))
     a, b = _flat(saved), _flat(OmegaConf.to_container(request, resolve=False))
     diffs = [
         f"{key}: {a.get(key, '<absent>')!r} in the checkpoint, {b.get(key, '<absent>')!r} asked"
@@ -425,12 +400,9 @@ def resume_config(
 
 
 def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
-    if isinstance(node, dict):
-        out: dict[str, Any] = {}
-        for key, value in node.items():
-            out.update(_flat(value, f"{prefix}{key}."))
-        return out
-    return {prefix[:-1]: node}
+    if not isinstance(node, dict):
+        return {prefix[:-1]: node}
+    return {k: v for key, value in node.items() for k, v in _flat(value, f"{prefix}{key}.").items()}
 
 
 # --------------------------------------------------------------------------- data only
@@ -438,16 +410,9 @@ def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
 
 def read_state(path: Path, map_location: Any = None) -> Any:
     """The state dict TorchRL's state-dict adapter stored below ``path`` (``state/`` memmaps
-    and ``state.json``), read as data: tensors with ``allow_pickle=False``, copied out."""
-    directory = path / StateDictCheckpointAdapter.state_directory
-    schema_file = path / StateDictCheckpointAdapter.schema_filename
-    if not directory.is_dir() or not schema_file.is_file():
-        raise CheckpointError(
-            f"Checkpoint component {str(path)!r} has no state-dict payload "
-            f"('{directory.name}/' and '{schema_file.name}')."
-        )
-    tensors = TensorDict.load_memmap(directory, allow_pickle=False)
-    schema = json.loads(schema_file.read_text(encoding="utf-8"))
+    and ``state.json``), read as data: tensors with ``allow_pickle=False``."""
+    tensors = TensorDict.load_memmap(path / "state", allow_pickle=False)
+    schema = json.loads((path / "state.json").read_text(encoding="utf-8"))
     return _decode_state_dict_value(schema, tensors, map_location)
 
 
@@ -459,53 +424,27 @@ def read_component(checkpoint: str | Path, name: str) -> Any:
         return None
     if record["adapter"] == JSONCheckpointAdapter.adapter_id:  # TorchRL reads JSON as data
         return Checkpoint.read_component(checkpoint, name)
-    if record["adapter"] != SafeStateDictAdapter.adapter_id:
-        raise CheckpointError(
-            f"Checkpoint component {name!r} uses adapter {record['adapter']!r}, not a state dict."
-        )
     return read_state(Path(checkpoint) / record["path"])
 
 
 class SafeStateDictAdapter(StateDictCheckpointAdapter):
     """TorchRL's state-dict adapter (its files, id and version), loading with :func:`read_state`:
-    a ``state.pt`` (``torch.save``) or any other payload is refused, never unpickled."""
-
-    def __init__(self) -> None:
-        super().__init__(payload_format="directory")
+    a ``state.pt`` (``torch.save``) or any other payload is never read."""
 
     def load(self, component: Any, path: Path, *, map_location: Any, **kwargs: Any) -> None:
-        """Restores ``component`` with ``load_state_dict`` from the data below ``path``."""
-        component.load_state_dict(
-            read_state(path, map_location), *kwargs["args"], **kwargs["kwargs"]
-        )
-
-
-class _StateView:
-    """Hands a ready state dict to TorchRL's state-dict writer."""
-
-    def __init__(self, state: Any) -> None:
-        self.state = state
-
-    def state_dict(self) -> Any:
-        return self.state
+        component.load_state_dict(read_state(path, map_location))
 
 
 class ReplayBufferAdapter(SafeStateDictAdapter):
     """A replay buffer as data: ``ReplayBuffer.state_dict()`` (storage, sampler, writer,
-    generator, counters and prefetched batches, taken under the buffer's locks) in TorchRL's
-    state-dict payload, with only the filled rows of the storage, so it grows with the data.
-
-    Restoring allocates an empty lazy storage from the first saved row (a memmap storage in its
-    own ``scratch_dir``), then calls ``ReplayBuffer.load_state_dict``.
-    """
+    generator, counters and prefetched batches) with only the storage's filled rows, so a
+    checkpoint grows with the data, not with the capacity. Restoring allocates an empty lazy
+    storage from the first saved row (a memmap storage in its own ``scratch_dir``)."""
 
     adapter_id = "torchrl_select.replay_buffer"
     format_version = 1
 
     def save(self, component: Any, path: Path, *, args: tuple, kwargs: Mapping) -> Any:
-        """Writes ``component.state_dict()`` below ``path``, prefetched batches as tensors."""
-        if args or kwargs:
-            raise TypeError("The replay-buffer checkpoint adapter takes no save options.")
         state = component.state_dict()
         state["_storage"] = _filled_rows(component.storage, state["_storage"])
         prefetch = state.get("_prefetch_state")
@@ -513,12 +452,9 @@ class ReplayBufferAdapter(SafeStateDictAdapter):
             prefetch["queue"] = [
                 {"batch": batch.state_dict(), "info": info} for batch, info in prefetch["queue"]
             ]
-        return super().save(_StateView(state), path, args=(), kwargs={})
+        return super().save(SimpleNamespace(state_dict=lambda: state), path, args=(), kwargs={})
 
     def load(self, component: Any, path: Path, *, map_location: Any, **kwargs: Any) -> None:
-        """Restores the buffer ``component`` from the data below ``path``."""
-        if kwargs["args"] or kwargs["kwargs"]:
-            raise TypeError("The replay-buffer checkpoint adapter takes no load options.")
         state = read_state(path, map_location)
         prefetch = state.get("_prefetch_state")
         if prefetch is not None:
@@ -536,10 +472,9 @@ def _filled_rows(storage: Any, saved: dict[str, Any]) -> dict[str, Any]:
     rows = getattr(storage, "_storage", None)
     if not saved.get("initialized") or not isinstance(rows, TensorDictBase) or storage.ndim != 1:
         return saved
-    filled = len(storage)
-    if filled >= rows.shape[0]:
+    if len(storage) >= rows.shape[0]:
         return saved
-    plain = rows[:filled].apply(lambda t: t.as_subclass(torch.Tensor))  # views, no copy
+    plain = rows[: len(storage)].apply(lambda t: t.as_subclass(torch.Tensor))  # views, no copy
     return {**saved, "_storage": plain.state_dict()}
 
 
@@ -548,16 +483,10 @@ def _fill_storage(storage: Any, saved: Mapping[str, Any]) -> Mapping[str, Any]:
     the storage state for ``ReplayBuffer.load_state_dict`` (whole, or the storage's own rows)."""
     if not saved["initialized"]:
         return saved
-    if not isinstance(saved["_storage"], Mapping):
-        raise CheckpointError(
-            "The replay buffer's checkpoint holds a tensor storage; this adapter restores "
-            "TensorDict storages only."
-        )
     rows = TensorDict().load_state_dict(saved["_storage"], strict=False)  # views, no copy
     if not storage.initialized:
         storage._init(rows[0])  # what TorchRL's TensorStorageCheckpointer.loads does: private
-    capacity = storage._storage.shape[0]
-    if storage.ndim != 1 or rows.shape[0] >= capacity:
+    if storage.ndim != 1 or rows.shape[0] >= storage._storage.shape[0]:
         return saved
     storage._storage[: rows.shape[0]] = rows
     own = storage._storage.apply(lambda t: t.as_subclass(torch.Tensor))
@@ -566,9 +495,8 @@ def _fill_storage(storage: Any, saved: Mapping[str, Any]) -> Mapping[str, Any]:
 
 def data_checkpoint(**components: Any) -> Checkpoint:
     """A :class:`~torchrl.checkpoint.Checkpoint` of ``components`` that holds data only: JSON
-    values (the config) through TorchRL's JSON adapter, replay buffers through
-    :class:`ReplayBufferAdapter`, all else through :class:`SafeStateDictAdapter`; none can fall
-    back to TorchRL's pickling ``dump``/``load`` adapter."""
+    values through TorchRL's JSON adapter, replay buffers through :class:`ReplayBufferAdapter`,
+    all else through :class:`SafeStateDictAdapter`; none falls back to TorchRL's pickling one."""
     checkpoint = Checkpoint()
     checkpoint.register_adapter(object, SafeStateDictAdapter())
     checkpoint.register_adapter(ReplayBuffer, ReplayBufferAdapter())  # looked up first
@@ -585,11 +513,10 @@ _INCOMPLETE = (".stage-", ".archive-", ".delete-")  # cut-off saves and prunes (
 
 
 class SealedRotation(CheckpointRotation):
-    """TorchRL's checkpoint rotation, each checkpoint sealed (:func:`seal`) before it is published.
-
-    A checkpoint is saved (TorchRL's atomic save) under a hidden staging name, sealed there and
-    renamed into place: every ``checkpoint-<step>`` holds its seal, so TorchRL's pruning keeps
-    ``keep_last`` sealed ones, and a save cut off (a kill, a full disk) publishes nothing.
+    """TorchRL's checkpoint rotation, each checkpoint sealed (:func:`seal`) before it is published:
+    saved (TorchRL's atomic save) under a hidden staging name, sealed there and renamed into
+    place, so TorchRL's pruning keeps ``keep_last`` sealed ones, and a save cut off (a kill, a
+    full disk) publishes nothing.
 
     Examples:
         >>> import tempfile
@@ -642,18 +569,18 @@ def clear_stale(directory: str | Path) -> list[Path]:
 
 class EnvStates:
     """The ``envs`` checkpoint component: the Gymnasium generators of the train and eval envs,
-    and where the training env is in its episode (its
-    :class:`~torchrl_select.training.parts.ResetSnapshot`)."""
+    and where the training env is in its episode (its ``ResetSnapshot``). A checkpoint taken
+    where every episode had just ended resumes step for step (the reset is replayed); one taken
+    mid-episode starts fresh episodes."""
 
     def __init__(self, parts: Any) -> None:
-        snapshot = reset_snapshot(parts.env)
-        if snapshot is None:
+        self.snapshot = reset_snapshot(parts.env)
+        if self.snapshot is None:
             raise ValueError(
                 "The training env has no ResetSnapshot transform, which checkpoints need to "
                 "resume exactly: build it with make_env(..., resumable=True)."
             )
         self.parts = parts
-        self.snapshot = snapshot
         self.saved: dict | None = None
 
     def state_dict(self) -> dict[str, Any]:
@@ -668,15 +595,14 @@ class EnvStates:
         self.saved = state  # applied by :meth:`apply`, after every other component
 
     def apply(self) -> bool:
-        """Restores the generators and resets the collector; ``True`` if the resume is exact:
-        every training env was at an episode boundary."""
+        """Restores the generators and resets the collector; ``True`` if the resume is exact."""
         state = self.saved
         for generator, saved in zip(
             gym_generators(self.parts.eval_env), state["eval"], strict=True
         ):
             generator.bit_generator.state = saved
-        steps, before = state["train_steps_since_reset"], state["train_before_reset"]
-        exact = not any(steps) and None not in before
+        before = state["train_before_reset"]
+        exact = not any(state["train_steps_since_reset"]) and None not in before
         train = gym_generators(self.parts.env)
         for generator, saved in zip(train, before if exact else state["train"], strict=True):
             generator.bit_generator.state = saved
@@ -699,11 +625,10 @@ class _ProgressState:
 
 def truncate_metrics(run_dir: str | Path, frame: int) -> int:
     """Drops the rows logged after ``frame`` from ``metrics/scalars/**/*.csv`` and
-    ``batch_rewards.csv``, and a last row cut off mid-write (no newline), which the next row
-    would be glued to; returns how many went. TorchRL's CSV logger appends: without this, a
-    resumed run would log the frames between its checkpoint and the interruption twice."""
-    run_dir = Path(run_dir)
-    dropped = 0
+    ``batch_rewards.csv`` (TorchRL's CSV logger appends: a resumed run would log them twice),
+    and a last row cut off mid-write (no newline), which the next row would be glued to;
+    returns how many went."""
+    run_dir, dropped = Path(run_dir), 0
     files = [(p, False) for p in sorted((run_dir / rundir.SCALARS).rglob("*.csv"))]
     for path, has_header in [*files, (run_dir / rundir.BATCH_REWARDS, True)]:
         if not path.is_file():
@@ -724,8 +649,7 @@ def _step(line: str) -> int:
 class RunCheckpoints:
     """What a run saves (its ``parts``, ``logger`` and config) every ``checkpoint_every``
     frames to ``<run_dir>/checkpoints``, sealed with ``run_id``, and how a resume from
-    ``point`` (:func:`find_resume`; ``None``: a fresh run) puts it back. Constructing it
-    changes nothing in ``parts``."""
+    ``point`` (``None``: a fresh run) puts it back. Constructing it changes nothing in ``parts``."""
 
     def __init__(
         self,
@@ -736,10 +660,8 @@ class RunCheckpoints:
         point: ResumePoint | None = None,
         run_id: str | None = None,
     ) -> None:
-        self.run_dir = Path(run_dir)
-        self.envs = EnvStates(parts)
-        self.progress = _ProgressState()
-        self.point = point
+        self.run_dir, self.point = Path(run_dir), point
+        self.envs, self.progress = EnvStates(parts), _ProgressState()
         saved_cfg = OmegaConf.to_container(cfg, resolve=False)
         saved_cfg["resume"] = None
         components: dict[str, Any] = {"config": saved_cfg}
@@ -766,9 +688,8 @@ class RunCheckpoints:
             optional=("logger",),  # a run with logger.backend=none saves none
             resume_path=point.checkpoint if point is not None else None,  # verified
         )
-        if self.runner.rotation is not None:
-            directory = self.runner.rotation.directory
-            self.runner.rotation = SealedRotation(directory, keep_last=KEEP_LAST, run_id=run_id)
+        directory = self.runner.rotation.directory  # the resumed checkpoint's folder
+        self.runner.rotation = SealedRotation(directory, keep_last=KEEP_LAST, run_id=run_id)
 
     def restore(self) -> Progress | None:
         """Restores every component from the resume point (``None`` for a fresh run), drops the
@@ -783,10 +704,9 @@ class RunCheckpoints:
         try:
             self.runner.restore()
         except (CheckpointError, KeyError, RuntimeError, OSError, ValueError) as err:
-            why = str(err).splitlines()[0] if str(err) else type(err).__name__
             raise ResumeError(
                 f"Config key 'resume': checkpoint {str(path)!r} cannot be restored (corrupt, "
-                f"or written by other code or config): {why}"
+                f"or written by other code or config): {_first_line(err)}"
             ) from err
         if not self.envs.apply():
             log.warning(
