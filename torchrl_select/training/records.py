@@ -32,28 +32,16 @@ FINISHED_FILE = rundir.FINISHED
 def make_logger(
     logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig, point: Any = None
 ) -> Logger | None:
-    """TorchRL logger for ``logger.backend`` (``csv``, ``tensorboard``, ``wandb``; ``none``:
-    ``None``), writing to ``run_dir``.
-
-    A resume (``point``, a :class:`~torchrl_select.training.resume.ResumePoint`) rebuilds it
-    from the checkpoint's saved state (TorchRL's ``get_logger(..., state_dict=...)``): W&B
-    continues the saved run id, TensorBoard writes into the same directory and hides the steps
-    logged after the checkpoint, the CSV logger keeps its counters.
-
-    Raises:
-        ValueError: the backend needs a missing package, or cannot continue the saved state.
+    """TorchRL logger for ``logger.backend`` (``none``: ``None``), writing to ``run_dir``; a
+    ``ValueError`` if it needs a missing package. A resume (``point``, a ``ResumePoint``) rebuilds
+    it from the checkpoint's saved state (``get_logger(..., state_dict=...)``): W&B continues the
+    saved run id, TensorBoard hides the steps logged after the checkpoint, CSV keeps its counters.
     """
     backend = logger_cfg.backend
     if backend in (None, "", "none"):
         return None
     state = point.component("logger") if point is not None else None
-    frame = point.frame if point is not None else 0
     if state is not None:  # config.LOGGER_BACKENDS holds only backends TorchRL can rebuild
-        if backend == "wandb" and not state.get("local", {}).get("id"):
-            raise ValueError(
-                f"Config key 'logger.backend={backend}': the checkpoint {str(point.checkpoint)!r} "
-                "holds no W&B run id to continue."
-            )
         # Where the logger writes follows the run directory, not the saved absolute path:
         # a run directory may have moved, and TensorBoard saves its writer's own directory.
         state = {**state, "log_dir": str(run_dir), "exp_name": rundir.METRICS}
@@ -74,23 +62,18 @@ def make_logger(
     except ImportError as err:
         raise ValueError(f"Config key 'logger.backend={backend}' needs a package: {err}") from err
     if backend == "tensorboard" and state is not None:
-        _purge_tensorboard_after(logger, frame)
+        # What SummaryWriter(purge_step=frame + 1) does (TorchRL's writer has none): on a
+        # SessionLog.START event TensorBoard drops the later steps read before it.
+        from tensorboard.compat.proto.event_pb2 import Event, SessionLog
+
+        start = Event(step=point.frame + 1, session_log=SessionLog(status=SessionLog.START))
+        logger.experiment.file_writer.add_event(start)
     return logger
-
-
-def _purge_tensorboard_after(logger: Logger, frame: int) -> None:
-    """What ``SummaryWriter(purge_step=frame + 1)`` does (TorchRL's writer has none): a
-    ``SessionLog.START`` event, on which TensorBoard drops the later steps read before it."""
-    from tensorboard.compat.proto.event_pb2 import Event, SessionLog
-
-    start = Event(step=frame + 1, session_log=SessionLog(status=SessionLog.START))
-    logger.experiment.file_writer.add_event(start)
 
 
 class BatchRewardWriter:
     """Appends rows of ``frame`` and one batch's ``|key|`` values (``batch_size`` of them) to
-    ``batch_rewards.csv``, whose header names the key
-    (:func:`torchrl_select.rundir.batch_record_header`); ``append`` keeps an existing file."""
+    ``batch_rewards.csv``, whose header names the key; ``append`` keeps an existing file."""
 
     def __init__(
         self,
@@ -105,9 +88,8 @@ class BatchRewardWriter:
         self.key = normalize_key(key)
         if append and self.path.is_file():
             return
-        header = rundir.batch_record_header(self.key, batch_size)
         with self.path.open("w", newline="") as f:
-            csv.writer(f).writerow(header)
+            csv.writer(f).writerow(rundir.batch_record_header(self.key, batch_size))
 
     def write(self, frame: int, rewards: torch.Tensor) -> None:
         """Writes one row: ``frame`` and the N absolute values of ``rewards`` (any shape)."""
@@ -119,7 +101,7 @@ class BatchRewardWriter:
             csv.writer(f).writerow([frame, *(f"{v:.6g}" for v in values)])
 
     def write_batches(self, frame: int, batches: Sequence[TensorDictBase]) -> None:
-        """Writes one row per sampled batch: ``frame`` and the batch's ``key`` values."""
+        """Writes one row per sampled batch."""
         for batch in batches:
             self.write(frame, batch[self.key])
 
@@ -149,19 +131,9 @@ def write_run_record(
     choices: tuple[str, Sequence[str]] | None = None,
     run_id: str | None = None,
 ) -> Path:
-    """Writes ``run.json`` from the composed config; touches no random stream.
-
-    ``choices`` (the primary config and command-line overrides, what a resume rebuilds the
-    config from; ``None`` for a config built in code) and ``run_id`` (which each checkpoint
-    carries too; only a resume reads it) are recorded as they are.
-
-    Examples:
-        >>> import tempfile
-        >>> cfg = OmegaConf.create({"seed": 3, "sampler": {"_target_": "x.TopKRewardSampler"}})
-        >>> record = json.loads(write_run_record(tempfile.mkdtemp(), cfg).read_text())
-        >>> record["run"]["arm"], record["run"]["seed"], sorted(record)
-        ('topk2', 3, ['choices', 'id', 'machine', 'run', 'software', 'source'])
-    """
+    """Writes ``run.json`` from the composed config, with ``choices`` (the primary config and
+    command-line overrides a resume rebuilds the config from; ``None`` for a config built in
+    code) and ``run_id`` (which each checkpoint carries too); touches no random stream."""
     config = OmegaConf.to_container(cfg, resolve=True)
     record = {"run": rundir.describe(config), **rundir.this_machine(code_commit())}
     if choices is not None:
@@ -177,12 +149,9 @@ def write_finished(run_dir: str | Path, frames: int, updates: int, wall_time_s: 
 
 
 def log_attempt(run_dir: str | Path, event: str, frame: int, **details: object) -> Path:
-    """Adds one line to ``attempts.jsonl``, atomically (the file is read, then written whole):
-    ``event`` (``start``, ``resume``, ``stopped``, ``finished``) at ``frame``, with the UTC time,
-    host, process id and code commit.
-
-    Raises:
-        ConfigError: the file is unreadable (one line naming it and the fix).
+    """Adds a line to ``attempts.jsonl`` atomically (read, then written whole): ``event``
+    (``start``, ``resume``, ``stopped``, ``finished``) at ``frame``, with the UTC time, host,
+    process id and code commit; an unreadable file is a :class:`ConfigError` of one line.
 
     Examples:
         >>> import json, tempfile
@@ -218,15 +187,7 @@ def log_attempt(run_dir: str | Path, event: str, frame: int, **details: object) 
 
 @dataclass
 class Timings:
-    """Wall-clock measurements of the learning phase of this process (evaluation excluded).
-
-    Examples:
-        >>> timings = Timings()
-        >>> timings.add_iteration(2.0, frames=1000, updates=1000)
-        >>> timings.add_splits({"update": 1.5})
-        >>> timings.updates_per_s, timings.frames_per_s, timings.split
-        (500.0, 500.0, {'update': 1.5})
-    """
+    """Wall-clock measurements of the learning phase of this process (evaluation excluded)."""
 
     learn_time_s: float = 0.0  #: seconds of learning iterations (collection included)
     learn_frames: int = 0  #: frames collected in those iterations
@@ -235,7 +196,7 @@ class Timings:
     iteration_s: list[float] = field(default_factory=list)  #: per learning iteration
 
     def add_iteration(self, seconds: float, *, frames: int, updates: int) -> None:
-        """Adds one learning iteration (collect, store, learn): wall time, frames, updates."""
+        """Adds one learning iteration (collect, store, learn)."""
         self.iteration_s.append(seconds)
         self.learn_time_s += seconds
         self.learn_frames += frames
@@ -248,25 +209,17 @@ class Timings:
 
     @property
     def updates_per_s(self) -> float:
-        """Optimizer steps per wall-clock second of the learning phase, collection included."""
         return self.learn_updates / self.learn_time_s if self.learn_time_s else 0.0
 
     @property
     def frames_per_s(self) -> float:
-        """Collected frames per wall-clock second of the learning phase."""
         return self.learn_frames / self.learn_time_s if self.learn_time_s else 0.0
 
 
 @dataclass
 class Progress:
-    """Counters of a run; :meth:`state_dict` is what a checkpoint saves of the loop.
-
-    Examples:
-        >>> progress = Progress(frames=400, updates=200, evals=2)
-        >>> state = progress.state_dict()
-        >>> Progress.from_state_dict({**state, "learn_time_s": 3.0}) == progress
-        True
-    """
+    """Counters of a run; :meth:`state_dict` (the :attr:`CHECKPOINTED` fields, no timing, no
+    stop signal) is what a checkpoint saves of the loop."""
 
     frames: int = 0  #: frames collected
     updates: int = 0  #: optimizer steps made
@@ -276,7 +229,6 @@ class Progress:
     stopped_by: str | None = None  #: the signal that stopped the run after a checkpoint
     timings: Timings = field(default_factory=Timings, compare=False, repr=False)
 
-    #: the fields a checkpoint holds
     CHECKPOINTED = ("frames", "updates", "evals", "eval_frames", "eval_returns")
 
     @property
@@ -285,13 +237,9 @@ class Progress:
         return self.timings.updates_per_s
 
     def state_dict(self) -> dict[str, Any]:
-        """The counters in :attr:`CHECKPOINTED`; no timing, no stop signal."""
         return {name: getattr(self, name) for name in self.CHECKPOINTED}
 
-    @classmethod
-    def from_state_dict(cls, state: dict[str, Any]) -> Progress:
-        """The progress saved in ``state`` (its other keys are ignored)."""
-        missing = [name for name in cls.CHECKPOINTED if name not in state]
-        if missing:
-            raise ValueError(f"The saved progress lacks {missing} (it holds {sorted(state)}).")
-        return cls(**{name: state[name] for name in cls.CHECKPOINTED})
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Sets the counters saved in ``state`` (its other keys are ignored)."""
+        for name in self.CHECKPOINTED:
+            setattr(self, name, state[name])

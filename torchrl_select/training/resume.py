@@ -80,10 +80,13 @@ def _first_line(err: Exception) -> str:
     return str(err).splitlines()[0] if str(err) else type(err).__name__
 
 
-def _unreadable(path: Path, err: Exception) -> ResumeError:
+def _unreadable(
+    path: Path,
+    err: Exception,
+    fix: str = "restore it from a copy of the run, or start the run afresh in another directory",
+) -> ResumeError:
     return ResumeError(
-        f"Config key 'resume': {str(path)!r} is unreadable ({_first_line(err)}); restore it from "
-        "a copy of the run, or start the run afresh in another directory."
+        f"Config key 'resume': {str(path)!r} is unreadable ({_first_line(err)}); {fix}."
     )
 
 
@@ -102,9 +105,15 @@ class ResumePoint:
     run_id: str | None = None
 
     def component(self, name: str) -> Any:
-        """One component of the checkpoint, read as data (``None`` if it has none)."""
+        """One component of the checkpoint, read as data before its object exists (the config,
+        the logger's state); ``None`` if it has none."""
         try:
-            return read_component(self.checkpoint, name)
+            record = Checkpoint.manifest(self.checkpoint)["components"].get(name)
+            if record is None:
+                return None
+            if record["adapter"] == JSONCheckpointAdapter.adapter_id:  # TorchRL reads it as data
+                return Checkpoint.read_component(self.checkpoint, name)
+            return read_state(self.checkpoint / record["path"])
         except (CheckpointError, KeyError, OSError, ValueError) as err:
             raise _unreadable(self.checkpoint, err) from None
 
@@ -155,10 +164,8 @@ def finished_frames(run_dir: str | Path) -> int | None:
     try:
         return int(json.loads(path.read_text())["frames"])
     except (ValueError, KeyError, TypeError) as err:
-        raise ResumeError(
-            f"Config key 'resume': {str(path)!r} is unreadable ({err!r}); it is written last, "
-            "so the run's end was cut off: delete it and resume the run again."
-        ) from None
+        fix = "it is written last, so the run's end was cut off: delete it and resume the run again"
+        raise _unreadable(path, err, fix) from None
 
 
 def _digest(path: Path) -> str:
@@ -200,12 +207,8 @@ def seal(checkpoint: str | Path, run_id: str | None = None) -> Path:
 
 def verify(checkpoint: str | Path) -> str | None:
     """The run id ``checkpoint`` was sealed for, once its adapters are ones this package reads
-    and each file has the size and SHA-256 its seal lists; no payload is read. (What keeps a
-    crafted checkpoint from running code is that nothing in it is read as code.)
-
-    Raises:
-        ResumeError: one line naming the checkpoint, what failed and what to do.
-    """
+    and each file has the size and SHA-256 its seal lists (no payload is read); else a
+    :class:`ResumeError` of one line naming the checkpoint, what failed and what to do."""
     checkpoint = Path(checkpoint)
 
     def refuse(reason: str) -> ResumeError:
@@ -231,13 +234,10 @@ def verify(checkpoint: str | Path) -> str | None:
     files = _files(checkpoint)
     for name in sorted(files.keys() ^ recorded.keys()):
         raise refuse(f"{'holds' if name in files else 'lacks'} {name!r}, against its record.")
-    for name, file in files.items():  # sizes first: cheap, and they catch any truncation
-        size, expected = file.stat().st_size, recorded[name][0]
-        if size != expected:
-            raise refuse(f"is damaged: {name!r} has {size} bytes, its record says {expected}.")
     for name, file in files.items():
-        if _digest(file) != recorded[name][1]:
-            raise refuse(f"is damaged: the sha256 of {name!r} differs from its record.")
+        size, (expected, digest) = file.stat().st_size, recorded[name]
+        if size != expected or _digest(file) != digest:  # a truncated, zero-filled or torn file
+            raise refuse(f"is damaged: {name!r} ({size} bytes) differs from its record.")
     return record.get("run")
 
 
@@ -363,14 +363,11 @@ def resume_config(
     overrides: Sequence[str] | None = None,
     config_name: str = "config",
 ) -> DictConfig:
-    """The config a resume runs (``resume`` set to the run directory), checked to be the run's.
-
-    With the command line's ``overrides`` (of ``config_name``), it is composed from this
-    install's ``conf/`` and the run's recorded choices, each checked to be data, with those on
-    top; without (a config built in code), it is ``cfg``. Either is compared value by value with
-    the checkpoint's config, never resolved: a difference outside :data:`RESUME_MAY_CHANGE` is a
-    :class:`ResumeError` naming each key.
-    """
+    """The config a resume runs (``resume`` set to the run directory), checked to be the run's:
+    with the command line's ``overrides`` (of ``config_name``), composed from this install's
+    ``conf/`` and the run's recorded choices, each checked to be data, with those on top; without
+    (a config built in code), ``cfg``. It is compared value by value with the checkpoint's config,
+    never resolved: a difference outside :data:`RESUME_MAY_CHANGE` is a :class:`ResumeError`."""
     if overrides is None:
         request = cfg.copy()
     else:
@@ -414,17 +411,6 @@ def read_state(path: Path, map_location: Any = None) -> Any:
     tensors = TensorDict.load_memmap(path / "state", allow_pickle=False)
     schema = json.loads((path / "state.json").read_text(encoding="utf-8"))
     return _decode_state_dict_value(schema, tensors, map_location)
-
-
-def read_component(checkpoint: str | Path, name: str) -> Any:
-    """One component of a checkpoint, read as data before its object exists (the config, the
-    logger's state); ``None`` if the checkpoint has none."""
-    record = Checkpoint.manifest(checkpoint)["components"].get(name)
-    if record is None:
-        return None
-    if record["adapter"] == JSONCheckpointAdapter.adapter_id:  # TorchRL reads JSON as data
-        return Checkpoint.read_component(checkpoint, name)
-    return read_state(Path(checkpoint) / record["path"])
 
 
 class SafeStateDictAdapter(StateDictCheckpointAdapter):
@@ -513,26 +499,15 @@ _INCOMPLETE = (".stage-", ".archive-", ".delete-")  # cut-off saves and prunes (
 
 
 class SealedRotation(CheckpointRotation):
-    """TorchRL's checkpoint rotation, each checkpoint sealed (:func:`seal`) before it is published:
-    saved (TorchRL's atomic save) under a hidden staging name, sealed there and renamed into
-    place, so TorchRL's pruning keeps ``keep_last`` sealed ones, and a save cut off (a kill, a
-    full disk) publishes nothing.
+    """TorchRL's checkpoint rotation, each checkpoint saved (TorchRL's atomic save) under a
+    hidden staging name, sealed (:func:`seal`) there and renamed into place: TorchRL's pruning
+    keeps ``keep_last`` sealed ones, and a save cut off (a kill, a full disk) publishes nothing."""
 
-    Examples:
-        >>> import tempfile
-        >>> rotation = SealedRotation(tempfile.mkdtemp(), keep_last=1)
-        >>> saved = [rotation.save(Checkpoint(step={"n": n}), step=n) for n in (1, 2, 3)]
-        >>> [p.name for p in rotation.checkpoints()], verify(saved[-1])
-        (['checkpoint-000000000003'], None)
-    """
-
-    def __init__(self, directory: str | Path, *, keep_last: int, run_id: str | None = None) -> None:
-        super().__init__(directory, keep_last=keep_last)
-        self.run_id = run_id
+    run_id: str | None = None  #: the run each checkpoint is sealed for
 
     def save(self, checkpoint: Checkpoint, *, step: int, **kwargs: Any) -> Path:
         """Saves, seals and publishes a checkpoint at ``step``, then prunes; on an ``OSError``
-        (``ENOSPC``: a full disk) what it staged is removed, the older checkpoints stay."""
+        (a full disk) what it staged is removed."""
         self.directory.mkdir(parents=True, exist_ok=True)
         clear_stale(self.directory)
         path = self.directory / f"{self.prefix}-{step:012d}"
@@ -574,14 +549,12 @@ class EnvStates:
     mid-episode starts fresh episodes."""
 
     def __init__(self, parts: Any) -> None:
-        self.snapshot = reset_snapshot(parts.env)
+        self.parts, self.snapshot, self.saved = parts, reset_snapshot(parts.env), None
         if self.snapshot is None:
             raise ValueError(
-                "The training env has no ResetSnapshot transform, which checkpoints need to "
-                "resume exactly: build it with make_env(..., resumable=True)."
+                "Checkpoints need the training env's ResetSnapshot: build it with "
+                "make_env(..., resumable=True)."
             )
-        self.parts = parts
-        self.saved: dict | None = None
 
     def state_dict(self) -> dict[str, Any]:
         return {  # one entry per env (collector.num_envs, logger.eval_episodes)
@@ -596,31 +569,14 @@ class EnvStates:
 
     def apply(self) -> bool:
         """Restores the generators and resets the collector; ``True`` if the resume is exact."""
-        state = self.saved
-        for generator, saved in zip(
-            gym_generators(self.parts.eval_env), state["eval"], strict=True
-        ):
-            generator.bit_generator.state = saved
-        before = state["train_before_reset"]
+        state, before = self.saved, self.saved["train_before_reset"]
         exact = not any(state["train_steps_since_reset"]) and None not in before
-        train = gym_generators(self.parts.env)
-        for generator, saved in zip(train, before if exact else state["train"], strict=True):
-            generator.bit_generator.state = saved
+        train = before if exact else state["train"]
+        for env, states in ((self.parts.eval_env, state["eval"]), (self.parts.env, train)):
+            for generator, saved in zip(gym_generators(env), states, strict=True):
+                generator.bit_generator.state = saved
         self.parts.collector.reset()  # replays the resets (exact) or starts fresh episodes
         return exact
-
-
-class _ProgressState:
-    """The ``progress`` component: saves the Progress it is handed, keeps the one it loads."""
-
-    def __init__(self) -> None:
-        self.progress = Progress()
-
-    def state_dict(self) -> dict[str, Any]:
-        return self.progress.state_dict()
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.progress = Progress.from_state_dict(state)
 
 
 def truncate_metrics(run_dir: str | Path, frame: int) -> int:
@@ -661,24 +617,23 @@ class RunCheckpoints:
         run_id: str | None = None,
     ) -> None:
         self.run_dir, self.point = Path(run_dir), point
-        self.envs, self.progress = EnvStates(parts), _ProgressState()
-        saved_cfg = OmegaConf.to_container(cfg, resolve=False)
-        saved_cfg["resume"] = None
-        components: dict[str, Any] = {"config": saved_cfg}
-        for name, value in vars(parts.learner).items():  # every module and optimizer
-            if isinstance(value, nn.Module | Optimizer):
-                components[f"learner.{name}"] = value
-        components.update(
-            learner=parts.learner,  # its schedule (update count)
-            noise=parts.noise,
-            collector=parts.collector,
-            replay_buffer=parts.replay_buffer,
-            rng=GlobalRNGState(),
-            envs=self.envs,
-            progress=self.progress,
-        )
-        if logger is not None:
-            components["logger"] = logger
+        self.envs, self.progress = EnvStates(parts), Progress()  # the loop's, copied at a save
+        components: dict[str, Any] = {
+            "config": {**OmegaConf.to_container(cfg, resolve=False), "resume": None},
+            **{  # every module and optimizer of the learner
+                f"learner.{name}": value
+                for name, value in vars(parts.learner).items()
+                if isinstance(value, nn.Module | Optimizer)
+            },
+            "learner": parts.learner,  # its schedule (update count)
+            "noise": parts.noise,
+            "collector": parts.collector,
+            "replay_buffer": parts.replay_buffer,
+            "rng": GlobalRNGState(),
+            "envs": self.envs,
+            "progress": self.progress,
+            **({} if logger is None else {"logger": logger}),
+        }
         every = cfg.checkpoint_every
         self.runner = RunCheckpointer(
             data_checkpoint(**components),  # no component can hold code
@@ -688,16 +643,13 @@ class RunCheckpoints:
             optional=("logger",),  # a run with logger.backend=none saves none
             resume_path=point.checkpoint if point is not None else None,  # verified
         )
-        directory = self.runner.rotation.directory  # the resumed checkpoint's folder
-        self.runner.rotation = SealedRotation(directory, keep_last=KEEP_LAST, run_id=run_id)
+        self.runner.rotation = SealedRotation(self.runner.rotation.directory, keep_last=KEEP_LAST)
+        self.runner.rotation.run_id = run_id
 
     def restore(self) -> Progress | None:
-        """Restores every component from the resume point (``None`` for a fresh run), drops the
-        metric rows logged after it and the run's ``finished.json``.
-
-        Raises:
-            ResumeError: the checkpoint cannot be restored into this run's parts.
-        """
+        """Restores every component from the resume point (``None`` for a fresh run; a
+        :class:`ResumeError` if it does not fit this run's parts), drops the metric rows logged
+        after it and the run's ``finished.json``."""
         if self.point is None:
             return None
         path, frame = self.point.checkpoint, self.point.frame
@@ -717,13 +669,13 @@ class RunCheckpoints:
         dropped = truncate_metrics(self.run_dir, frame)
         (self.run_dir / rundir.FINISHED).unlink(missing_ok=True)
         log.info("Resumed %s at frame %d (%d metric rows after it dropped).", path, frame, dropped)
-        return self.progress.progress
+        return self.progress
 
     def save(self, progress: Progress, *, force: bool = False) -> Path | None:
         """Saves when ``checkpoint_every`` frames have passed, or now with ``force`` (unless this
         frame is saved already). A save that fills the disk (``ENOSPC``) is logged as an error
         and skipped: training goes on, the next batch tries again, the previous checkpoints stay."""
-        self.progress.progress = progress
+        self.progress.load_state_dict(progress.state_dict())
         try:
             return self.runner.save(progress.frames, force=force)
         except OSError as err:

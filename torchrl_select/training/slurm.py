@@ -1,5 +1,4 @@
-"""Runs under submitit (``hydra/launcher=slurm`` or ``submitit_local``): which signals stop a
-run, and how a job stopped by one ends.
+"""Runs under submitit (``hydra/launcher=slurm`` or ``submitit_local``).
 
 On submitit's preemption signal (``USR2``) the loop finishes its batch and checkpoints; then
 :func:`end_stopped_job` raises the signal again for submitit's handler to requeue the job, and
@@ -22,13 +21,7 @@ def under_submitit() -> bool:
 
 
 def preemption_signal() -> signal.Signals:
-    """The signal submitit sends before a time limit and on preemption: ``SIGUSR2``, or what
-    ``SUBMITIT_PREEMPT_SIGNAL`` names (submitit's ``JobEnvironment.USR_SIG``).
-
-    Examples:
-        >>> preemption_signal().name
-        'SIGUSR2'
-    """
+    """``SIGUSR2``, or what ``SUBMITIT_PREEMPT_SIGNAL`` names (``JobEnvironment.USR_SIG``)."""
     name = "USR2"
     if under_submitit():
         from submitit import JobEnvironment
@@ -44,26 +37,20 @@ def stop_signals() -> tuple[signal.Signals, ...]:
 
 
 def end_stopped_job(stopped_by: str, resume: str | None) -> None:
-    """Ends a submitit job that signal ``stopped_by`` stopped after its checkpoint.
-
-    Returns, except on the preemption signal with ``resume`` set (the requeued job runs the
-    same command line; without ``resume`` it would start over): then submitit's handler
-    requeues the job and exits (``SystemExit``), or raises ``UncompletedJobError`` past
-    ``max_num_timeout``.
-    """
+    """Ends a submitit job that signal ``stopped_by`` stopped after its checkpoint: returns,
+    except on the preemption signal with ``resume`` set, where submitit's handler requeues the
+    job and exits (or raises ``UncompletedJobError`` past ``max_num_timeout``)."""
     sig = preemption_signal()
     if stopped_by != sig.name:
         return
-    handler = signal.getsignal(sig)
     if not resume:
         why = "its command line has no resume=auto, so it would start over"
-    elif not callable(handler):
+    elif not callable(signal.getsignal(sig)):
         why = f"no submitit handler for {sig.name} is installed"
     else:
         print(f"submitit: handing {sig.name} to submitit to requeue this job.", file=sys.stderr)
         signal.raise_signal(sig)  # submitit's checkpoint_and_try_requeue: requeues and exits
         return
     print(
-        f"submitit: job not requeued: {why}; relaunch the sweep with resume=auto.",
-        file=sys.stderr,
+        f"submitit: job not requeued: {why}; relaunch the sweep with resume=auto.", file=sys.stderr
     )
