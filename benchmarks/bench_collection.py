@@ -9,7 +9,7 @@ round, figures the median over rounds:
   StepCounter, DoubleToFloat, RewardSum), same loop;
 * ``Collector, random``: the run's collector during its random frames;
 * ``Collector, policy``: the run's collector with its exploration policy (actor, noise);
-* ``during learning``: the training run's own collector (``training.setup``), with
+* ``during learning``: the training run's own collector (``train.setup``), with
   ``--updates`` learner updates on sampled batches between its blocks, as the loop does them
   (``utd_ratio`` 1: one update per frame). Only the collection is timed.
 
@@ -45,8 +45,8 @@ from omegaconf import DictConfig
 from torchrl.envs import EnvBase, ParallelEnv, SerialEnv
 from torchrl.envs.libs.gym import GymEnv, GymWrapper
 
-import torchrl_select.training as training
 from torchrl_select.training.parts import make_env
+from torchrl_select.training.train import close, setup
 
 ROOT = Path(__file__).resolve().parent.parent
 CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.thread_time}
@@ -92,7 +92,7 @@ def collector_blocks(batches: Iterator) -> Callable[[int], None]:
 
 def learning_blocks(cfg: DictConfig, updates: int) -> Callable[[int], None]:
     """The run's collector; after each batch, its extend and ``updates`` updates (untimed)."""
-    parts, device = training.setup(cfg)
+    parts, device = setup(cfg)
     batches = iter(parts.collector)
     for _ in range(2):  # something to sample from
         parts.replay_buffer.extend(next(batches).reshape(-1))
@@ -113,8 +113,8 @@ def learning_blocks(cfg: DictConfig, updates: int) -> Callable[[int], None]:
 def rows(cfg: DictConfig, updates: int) -> dict[str, Callable[[int], None]]:
     random_cfg = cfg.copy()
     random_cfg.collector.init_random_frames = cfg.collector.total_frames
-    random_parts, _ = training.setup(random_cfg)
-    policy_parts, _ = training.setup(cfg)
+    random_parts, _ = setup(random_cfg)
+    policy_parts, _ = setup(cfg)
     return {
         "raw gymnasium": raw_steps(cfg.env.name, cfg.seed),
         "GymEnv": env_steps(GymEnv(cfg.env.name)),
@@ -148,8 +148,8 @@ def batched_rows(
     out = {label: batched_steps(env) for label, env in envs.items()}
     batched_cfg = cfg.copy()
     batched_cfg.collector.num_envs = k
-    parts, _ = training.setup(batched_cfg)
-    opened.append(lambda: training.close(parts))
+    parts, _ = setup(batched_cfg)
+    opened.append(lambda: close(parts))
     out[f"Collector, policy, num_envs={k}"] = collector_blocks(iter(parts.collector))
     return out
 
@@ -218,8 +218,8 @@ def main() -> None:
             blocks = batched_rows(cfg, args.num_envs, opened)
         results = bench(blocks, args.rounds, args.frames, CLOCKS[args.clock])
     finally:
-        for close in opened:
-            close()
+        for shut in opened:
+            shut()
     print(
         f"{cfg.env.name}, torch {torch.__version__}, {cfg.threads} thread(s), {args.rounds} "
         f"rounds x {args.frames} frames, {args.updates} updates between learning blocks, "

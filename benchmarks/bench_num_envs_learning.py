@@ -22,7 +22,7 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
-import torchrl_select.training as training
+from torchrl_select.training.train import train
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -34,7 +34,7 @@ def eval_curve(k: int, seed: int, overrides: list[str]) -> dict[int, float]:
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("config", overrides=fixed + overrides)
     with tempfile.TemporaryDirectory() as tmp:
-        progress = training.train(cfg, tmp)
+        progress = train(cfg, tmp)
     return dict(zip(progress.eval_frames, progress.eval_returns, strict=True))
 
 

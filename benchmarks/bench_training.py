@@ -28,7 +28,7 @@ all; the summary gives each job's median over rounds and, per variant of ours, t
 range) of the per-round ratios to CleanRL and to the round's best sota setting.
 
 ``--eval`` adds the evaluation benchmark: seconds per ``logger.eval_episodes=10`` evaluation of
-an untrained actor on HalfCheetah-v5 (:func:`torchrl_select.training.evaluate` on the run's
+an untrained actor on HalfCheetah-v5 (:func:`torchrl_select.training.train.evaluate` on the run's
 eval env; 1000-step episodes), against a plain Gymnasium loop of 10,000 ``env.step`` calls with
 ``action_space.sample()`` actions; interleaved ``--eval-rounds`` times, median of the ratios.
 
@@ -101,7 +101,7 @@ def run_ours_once(overrides: list[str], init_frames: int, learn_frames: int) -> 
     import torch
     from hydra import compose, initialize_config_dir
 
-    import torchrl_select.training as training
+    from torchrl_select.training.train import close, run, setup
 
     fixed = [
         f"collector.total_frames={init_frames + learn_frames}",
@@ -115,9 +115,9 @@ def run_ours_once(overrides: list[str], init_frames: int, learn_frames: int) -> 
     ]
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("config", overrides=fixed + overrides)
-    parts, device = training.setup(cfg)
+    parts, device = setup(cfg)
     with tempfile.TemporaryDirectory() as tmp:
-        progress = training.run(cfg, parts, device, tmp)
+        progress = run(cfg, parts, device, tmp)
     batches = [parts.replay_buffer.sample().to(device) for _ in range(320)]
     for batch in batches[:20]:
         parts.learner.update(batch)
@@ -125,7 +125,7 @@ def run_ours_once(overrides: list[str], init_frames: int, learn_frames: int) -> 
     for batch in batches[20:]:
         parts.learner.update(batch)
     bare = (len(batches) - 20) / (time.perf_counter() - t0)
-    training.close(parts)
+    close(parts)
     timings = progress.timings  # this process's learning phase
     split = {k: round(v, 2) for k, v in sorted(timings.split.items()) if k != "eval"}
     per_iteration = timings.learn_updates / len(timings.iteration_s)
@@ -293,18 +293,18 @@ def bench_eval(rounds: int, episodes: int = 10) -> dict:
     import torch
     from hydra import compose, initialize_config_dir
 
-    import torchrl_select.training as training
+    from torchrl_select.training.train import close, evaluate, setup
 
     overrides = [f"logger.eval_episodes={episodes}", "logger.backend=none", "threads=1"]
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("config", overrides=overrides)
-    parts, _ = training.setup(cfg)
+    parts, _ = setup(cfg)
     raw = gym.make(cfg.env.name)
     raw.reset(seed=0)
     raw.action_space.seed(0)
 
     def ours() -> None:
-        training.evaluate(parts.eval_env, parts.actor, episodes, cfg.env.max_episode_steps)
+        evaluate(parts.eval_env, parts.actor, episodes, cfg.env.max_episode_steps)
 
     def plain() -> None:
         for _ in range(cfg.env.max_episode_steps * episodes):
@@ -320,7 +320,7 @@ def bench_eval(rounds: int, episodes: int = 10) -> dict:
             t0 = time.perf_counter()
             jobs[name]()
             times[name].append(time.perf_counter() - t0)
-    training.close(parts)
+    close(parts)
     ratios = [a / b for a, b in zip(times["ours"], times["plain"], strict=True)]
     return {
         "ours_s": statistics.median(times["ours"]),

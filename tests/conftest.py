@@ -23,10 +23,10 @@ def pytest_terminal_summary(terminalreporter) -> None:
 def checkpointed_run(tmp_path_factory) -> Path:
     """A finished 400-frame Pendulum run (``SMALL``) with checkpoints at 200 and 400 frames;
     its ``run.json`` records ``SMALL`` as the run's overrides. Read it; copy it to change it."""
-    import torchrl_select.training as training
+    from torchrl_select.training.train import train
 
     run_dir = tmp_path_factory.mktemp("checkpointed")
-    training.train(compose(SMALL), run_dir, overrides=SMALL)
+    train(compose(SMALL), run_dir, overrides=SMALL)
     return run_dir
 
 

@@ -23,7 +23,7 @@ CPU): :func:`record_from_config` builds their record from those two files.
 
 The *arm* names the sampler by what it is, not by how it was chosen: the class (``uniform``,
 ``topk``, ``interval``), ``T``, then every argument that differs from the class's default. A
-run launched from a notebook through ``torchrl_select.training.train(cfg, run_dir)`` is named
+run launched from a notebook through ``torchrl_select.training.train.train(cfg, run_dir)`` is named
 from ``cfg.sampler`` exactly like a Hydra job, so ``sampler=topk2`` and ``sampler=topk
 sampler.T=2`` are one arm.
 

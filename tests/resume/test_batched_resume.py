@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from _tiny import TINY, compose, metrics
 
-import torchrl_select.training as training
+import torchrl_select.training.train as training
 from torchrl_select.training.resume import latest_checkpoint
 
 # 2 Pendulum envs, 400-frame batches: each env steps 200 times per batch, an episode.

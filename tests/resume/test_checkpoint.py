@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 from _tiny import ENV, SCRIPT, SMALL, TINY, compose, metrics
 
-import torchrl_select.training as training
+import torchrl_select.training.train as training
 from torchrl_select.training.records import log_attempt, write_finished
 from torchrl_select.training.resume import (
     RunLock,

@@ -11,7 +11,7 @@ from _tiny import compose as _compose
 from _tiny import metrics as _metrics
 from torchrl.checkpoint import Checkpoint
 
-import torchrl_select.training as training
+import torchrl_select.training.train as training
 from torchrl_select.training.resume import (
     SealedRotation,
     checkpoint_dir,

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from _tiny import TINY_PENDULUM, compose
 
-import torchrl_select.training as training
+import torchrl_select.training.train as training
 
 OVERRIDES = [*TINY_PENDULUM, "checkpoint_every=200"]  # checkpoints at frames 200 and 400
 

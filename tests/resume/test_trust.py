@@ -27,8 +27,8 @@ from test_analysis import write_run
 from torchrl.checkpoint import Checkpoint, CheckpointRotation
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
 
-import torchrl_select.training as training
 import torchrl_select.training.resume as checkpoint_module
+import torchrl_select.training.train as training
 from torchrl_select import IntervalSampler
 from torchrl_select.analysis.export import export_runs
 from torchrl_select.training.resume import (

@@ -3,7 +3,7 @@
 The sampler below lives only in this test module. It selects on a key no sampler of this
 package reads: ``("next", "episode_reward")``, the running return that TorchRL's
 ``RewardSum`` transform writes on every transition. Named by ``_target_`` in the config, it
-trains end to end through :func:`torchrl_select.training.train`: the loop keeps that key in
+trains end to end through :func:`torchrl_select.training.train.train`: the loop keeps that key in
 the buffer (the sampler's ``selection_key``) and records its values in ``batch_rewards.csv``.
 """
 
@@ -20,8 +20,8 @@ from omegaconf import OmegaConf
 from torchrl.data.replay_buffers.samplers import Sampler
 from torchrl.data.replay_buffers.storages import Storage
 
-import torchrl_select.training as training
 from torchrl_select.analysis.runs import load_run
+from torchrl_select.training.train import train
 
 
 class HighReturnSampler(Sampler):
@@ -65,7 +65,7 @@ def test_a_sampler_of_the_test_module_trains_on_its_own_key(tmp_path):
     HighReturnSampler.built.clear()
     cfg = compose([*TINY_PENDULUM, "logger.backend=csv"])
     cfg.sampler = OmegaConf.create({"_target_": f"{__name__}.HighReturnSampler", "seed": 3})
-    progress = training.train(cfg, tmp_path)
+    progress = train(cfg, tmp_path)
 
     (sampler,) = HighReturnSampler.built
     assert progress.frames == 400 and progress.updates == 300

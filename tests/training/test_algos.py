@@ -15,15 +15,13 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import ProbabilisticActor
 
-import torchrl_select.training as training
 from torchrl_select.training.parts import NoExploration
+from torchrl_select.training.train import close, run, setup
 
 
 def _filled(algo: str, *overrides: str):
     """``setup`` for ``algo`` on tiny Pendulum, with 200 random transitions in the buffer."""
-    parts, _ = training.setup(
-        compose([f"algo={algo}", *TINY_PENDULUM, "logger.backend=none", *overrides])
-    )
+    parts, _ = setup(compose([f"algo={algo}", *TINY_PENDULUM, "logger.backend=none", *overrides]))
     with torch.no_grad():  # as in the collector: stored actions carry no autograd graph
         data = parts.env.rollout(200, parts.policy, break_when_any_done=False)
     parts.replay_buffer.extend(data.reshape(-1))
@@ -93,7 +91,7 @@ def test_td3_critic_step_leaves_actor_and_targets_alone():
     for name in ("actor_network_params", "target_actor_network_params"):
         assert _moved(getattr(loss, name), before[name]) > 0, name
     assert _moved(loss.target_qvalue_network_params, before["target_qvalue_network_params"]) > 0
-    training.close(parts)
+    close(parts)
 
 
 def test_td3_twin_critics_are_initialised_apart():
@@ -102,14 +100,14 @@ def test_td3_twin_critics_are_initialised_apart():
     assert weights.shape[0] == 2
     print(f"|critic0 - critic1| = {(weights[0] - weights[1]).abs().mean().item():.4f}")
     assert not torch.allclose(weights[0], weights[1])
-    training.close(parts)
+    close(parts)
 
 
 def test_learner_updates_the_actor_every_policy_update_delay_steps(tmp_path):
     cfg = compose(
         ["algo=td3", *TINY_PENDULUM, "logger.backend=none", "optim.policy_update_delay=3"]
     )
-    parts, device = training.setup(cfg)
+    parts, device = setup(cfg)
     learner, flags, moved_at = parts.learner, [], []
     update, step_targets = learner.update, learner.target_updater.step
 
@@ -125,8 +123,8 @@ def test_learner_updates_the_actor_every_policy_update_delay_steps(tmp_path):
         step_targets()
 
     learner.update, learner.target_updater.step = spy, spy_targets
-    progress = training.run(cfg, parts, device, tmp_path)
-    training.close(parts)
+    progress = run(cfg, parts, device, tmp_path)
+    close(parts)
     assert progress.updates == len(flags) == learner.updates == 300
     assert flags[:6] == [False, False, True, False, False, True]
     assert sum(flags) == 100 and moved_at[:3] == [3, 6, 9]
@@ -144,7 +142,7 @@ def test_sac_explores_by_sampling_and_evaluates_deterministically():
     print(f"sampled action std {sampled.std().item():.3f}")
     assert sampled.std().item() > 0 and torch.equal(modes[0], modes[1])
     assert parts.env.action_spec.is_in(sampled[0]) and parts.env.action_spec.is_in(modes[0])
-    training.close(parts)
+    close(parts)
 
 
 def test_sac_learns_its_temperature():
@@ -154,13 +152,13 @@ def test_sac_learns_its_temperature():
     out = parts.learner.update(parts.replay_buffer.sample())
     assert {"loss_actor", "loss_qvalue", "loss_alpha"} <= set(out.keys())
     assert loss.log_alpha.item() != log_alpha.item()
-    training.close(parts)
+    close(parts)
 
 
 def test_sac_with_a_deterministic_actor_fails_naming_the_fix():
     cfg = compose(["algo=sac", "network=sota_mlp", *TINY_PENDULUM])
     with pytest.raises(ValueError, match="tanh_normal_mlp") as err:
-        training.setup(cfg)
+        setup(cfg)
     print(err.value)
 
 

@@ -8,9 +8,9 @@ import pytest
 import torch
 from _tiny import TINY_PENDULUM, compose
 
-import torchrl_select.training as training
 from torchrl_select.training.config import ConfigError, validate
 from torchrl_select.training.parts import gym_generators, make_env
+from torchrl_select.training.train import close, evaluate, run, setup
 
 # 4 Pendulum envs, 200-step episodes: a 1600-frame run is two episodes per env.
 BATCHED = [
@@ -45,18 +45,18 @@ def test_each_env_is_seeded_with_seed_plus_its_index():
 
 def test_frames_updates_episodes_and_noise_are_per_env(tmp_path):
     cfg = compose(BATCHED)
-    parts, device = training.setup(cfg)
+    parts, device = setup(cfg)
     batches = iter(parts.collector)
     data = next(batches)
     assert data.batch_size == torch.Size([4, 100])  # frames_per_batch over 4 envs
     steps = data["step_count"].squeeze(-1)
     assert (steps[:, 0] == 0).all() and (steps[:, -1] == 99).all()  # each env its own counter
     assert not torch.equal(data["action"][0], data["action"][1])  # each env its own actions
-    training.close(parts)
+    close(parts)
 
-    parts, device = training.setup(cfg)
-    progress = training.run(cfg, parts, device, tmp_path)
-    training.close(parts)
+    parts, device = setup(cfg)
+    progress = run(cfg, parts, device, tmp_path)
+    close(parts)
     # One update per collected frame once learning started: the batches at 800, 1200, 1600.
     assert (progress.frames, progress.updates) == (1600, 1200)
     rewards = (tmp_path / "metrics/scalars/train/episode_reward.csv").read_text().splitlines()
@@ -67,24 +67,24 @@ def test_frames_updates_episodes_and_noise_are_per_env(tmp_path):
 
 
 def test_ou_noise_is_per_env_and_restarts_with_each_episode():
-    parts, _ = training.setup(compose(BATCHED))
+    parts, _ = setup(compose(BATCHED))
     td = parts.policy(parts.env.reset())  # every env starts an episode: the noise starts
     first = td["_ou_prev_noise"].reshape(4, -1)
     assert len({tuple(row.tolist()) for row in first}) == 4  # a process per env
     td["is_init"] = torch.tensor([[True], [False], [False], [False]])  # env 0 starts anew
     td = parts.policy(td)
     assert td["_ou_steps"].reshape(-1).tolist() == [1, 2, 2, 2]
-    training.close(parts)
+    close(parts)
 
 
 @pytest.mark.parametrize("env", ["pendulum", "hopper"])  # fixed-length / falls at any step
 def test_batched_evaluation_is_the_mean_of_each_envs_first_episode(env):
     cfg = compose([f"env={env}", "logger.backend=none", "replay_buffer.size=1000"])
-    parts, _ = training.setup(cfg)
+    parts, _ = setup(cfg)
     steps = cfg.env.max_episode_steps
-    batched = training.evaluate(make_env(cfg.env, 5, num_envs=3), parts.actor, 3, steps)
-    alone = [training.evaluate(make_env(cfg.env, 5 + i), parts.actor, 1, steps) for i in range(3)]
+    batched = evaluate(make_env(cfg.env, 5, num_envs=3), parts.actor, 3, steps)
+    alone = [evaluate(make_env(cfg.env, 5 + i), parts.actor, 1, steps) for i in range(3)]
     print(f"{env}: batched {batched:.4f}, one by one {alone}")
     assert len(set(alone)) == 3  # three different episodes
     assert batched == pytest.approx(sum(alone) / 3, rel=1e-5)
-    training.close(parts)
+    close(parts)

@@ -14,12 +14,17 @@ from hydra.errors import ConfigCompositionException, HydraException
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-import torchrl_select.training as training
 from torchrl_select import topk
 from torchrl_select.training import config, resume
-from torchrl_select.training.config import ConfigError, check_buffer_fits
-from torchrl_select.training.parts import Learner, instantiate_groups, make_env
-from torchrl_select.training.train import setup, stored_keys, transition_bytes
+from torchrl_select.training.config import ConfigError, check_buffer_fits, validate
+from torchrl_select.training.parts import (
+    Learner,
+    build,
+    instantiate_groups,
+    make_env,
+    resolve_device,
+)
+from torchrl_select.training.train import close, setup, stored_keys, transition_bytes
 
 GROUPS = ("env", "sampler", "exploration", "network", "algo", "experiment")
 OPTIONS = [(g, p.stem) for g in GROUPS for p in sorted((CONF / g).glob("*.yaml"))]
@@ -44,14 +49,14 @@ def test_option_composes_and_instantiates(group, option):
     else:
         overrides += [f"env={option}", "replay_buffer.size=1000", "collector.init_random_frames=0"]
     cfg = compose(overrides)
-    training.validate(cfg)
+    validate(cfg)
     builders = instantiate_groups(cfg)
-    parts = training.build(cfg, builders, torch.device("cpu"))
+    parts = build(cfg, builders, torch.device("cpu"))
     assert isinstance(parts.learner, Learner)
     td = parts.env.reset()
     td = parts.policy(td)
     assert parts.env.action_spec.is_in(td["action"])
-    training.close(parts)
+    close(parts)
 
 
 def test_default_config_is_the_sota_like_setup():
@@ -140,7 +145,7 @@ def test_quick_preset_is_halfcheetah():
 def test_bad_value_fails_naming_the_key(override, key):
     cfg = compose([override])
     with pytest.raises(ValueError, match=key if "\\" in key else key.replace(".", r"\.")) as err:
-        training.validate(cfg)
+        validate(cfg)
     print(err.value)
 
 
@@ -178,8 +183,8 @@ def test_unknown_builder_key_names_the_group():
 
 def test_bad_device_names_the_key():
     with pytest.raises(ValueError, match="device"):
-        training.resolve_device("tpu9")
-    assert training.resolve_device("auto").type in ("cpu", "cuda")
+        resolve_device("tpu9")
+    assert resolve_device("auto").type in ("cpu", "cuda")
 
 
 def test_halfcheetah_constructs_and_steps():
@@ -203,7 +208,7 @@ def test_memmap_storage_option(tmp_path):
     assert len(parts.replay_buffer) == 50
     assert parts.replay_buffer.sample()["next", "reward"].shape == (cfg.optim.batch_size, 1)
     assert any(tmp_path.iterdir())  # rows live in files under scratch_dir
-    training.close(parts)
+    close(parts)
 
 
 @pytest.mark.parametrize("backend", ["tensorboard", "wandb"])
@@ -215,35 +220,35 @@ def test_optional_logger_backends(tmp_path, backend):
         __import__(backend)
     except ImportError:
         with pytest.raises(ValueError, match="logger.backend"):
-            training.validate(cfg)  # before anything is built
+            validate(cfg)  # before anything is built
         with pytest.raises(ValueError, match="logger.backend"):
             make_logger(cfg.logger, tmp_path, cfg)
     else:
-        training.validate(cfg)
+        validate(cfg)
         logger = make_logger(cfg.logger, tmp_path, cfg)
         assert logger is not None
         logger.close()  # else a later wandb.init in this process returns this run
 
 
 def test_as_many_threads_as_cpus_are_allowed():
-    training.validate(compose([f"threads={os.cpu_count()}"]))
+    validate(compose([f"threads={os.cpu_count()}"]))
 
 
 def test_an_algorithms_own_learning_rate_is_checked():
-    training.validate(compose(["algo=sac"]))
+    validate(compose(["algo=sac"]))
     with pytest.raises(ConfigError, match=r"'algo\.alpha_lr' must be a finite number > 0, got inf"):
-        training.validate(compose(["algo=sac", "algo.alpha_lr=inf"]))
+        validate(compose(["algo=sac", "algo.alpha_lr=inf"]))
 
 
 def test_top_k_candidates_over_the_cap_are_refused_when_the_config_is_checked():
     assert config.MAX_CANDIDATES == topk.MAX_CANDIDATES  # the sampler's own cap, restated
     assert config.AUTO_RESUME == resume.AUTO_RESUME
     at_cap = ["sampler=topk", f"sampler.T={2**16}", "optim.batch_size=256"]  # 2**24 exactly
-    training.validate(compose(at_cap))
+    validate(compose(at_cap))
     for sampler in ("topk", "interval"):
         cfg = compose([f"sampler={sampler}", "sampler.T=70000", "optim.batch_size=256"])
         with pytest.raises(ConfigError) as err:
-            training.validate(cfg)
+            validate(cfg)
         print(err.value)
         assert str(err.value) == (
             "Config keys 'sampler.T' (70000) x 'optim.batch_size' (256) = 17,920,000 candidates "
@@ -257,7 +262,7 @@ def test_the_transition_estimate_is_the_size_of_a_stored_row():
     row = next(iter(parts.collector)).select(*stored_keys(parts), strict=False).reshape(-1)[0]
     print(row)
     assert transition_bytes(parts) == row.bytes() == 34  # obs 2 x 3 floats, action, reward, 2 bools
-    training.close(parts)
+    close(parts)
 
 
 def test_a_replay_buffer_too_large_for_memory_is_refused_before_the_random_phase():

@@ -13,8 +13,8 @@ from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import OrnsteinUhlenbeckProcessModule
 
-import torchrl_select.training as training
-from torchrl_select.training.parts import exploration_parts
+from torchrl_select.training.parts import exploration_parts, instantiate_groups
+from torchrl_select.training.train import close, setup
 
 # sigma 5 on Pendulum's [-2, 2] box: a good share of the noisy actions leave the box
 LOUD = ["exploration=ou", "exploration.sigma=5.0", "logger.backend=none"]
@@ -22,9 +22,9 @@ LOUD = ["exploration=ou", "exploration.sigma=5.0", "logger.backend=none"]
 
 @pytest.fixture(scope="module")
 def parts():
-    parts, _ = training.setup(compose([*TINY_PENDULUM, *LOUD]))
+    parts, _ = setup(compose([*TINY_PENDULUM, *LOUD]))
     yield parts
-    training.close(parts)
+    close(parts)
 
 
 def noisy_actions(policy, observations: torch.Tensor, seed: int) -> torch.Tensor:
@@ -45,7 +45,7 @@ def noisy_actions(policy, observations: torch.Tensor, seed: int) -> torch.Tensor
 
 def test_clamped_ou_policy_gives_the_actions_of_the_safe_hook(parts):
     spec = parts.env.action_spec_unbatched
-    builder = training.instantiate_groups(compose([*TINY_PENDULUM, *LOUD])).exploration
+    builder = instantiate_groups(compose([*TINY_PENDULUM, *LOUD])).exploration
     safe = TensorDictSequential(parts.actor, builder(spec=spec, safe=True))
     noise, clamped = exploration_parts(builder, parts.actor, spec)
     assert isinstance(noise, OrnsteinUhlenbeckProcessModule) and not noise.safe
@@ -62,7 +62,7 @@ def test_clamped_ou_policy_gives_the_actions_of_the_safe_hook(parts):
 @pytest.mark.parametrize("safe", [True, False])
 def test_safe_set_in_the_config_is_obeyed(parts, safe):
     cfg = compose([*TINY_PENDULUM, *LOUD, f"+exploration.safe={str(safe).lower()}"])
-    builder = training.instantiate_groups(cfg).exploration
+    builder = instantiate_groups(cfg).exploration
     noise, policy = exploration_parts(builder, parts.actor, parts.env.action_spec_unbatched)
     assert noise.safe is safe and len(policy.module) == 2  # actor and noise, no clamp
     actions = noisy_actions(policy, torch.randn(64, 3), seed=2)

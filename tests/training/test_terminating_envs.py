@@ -13,7 +13,7 @@ import pytest
 import torch
 from _tiny import compose
 
-import torchrl_select.training as training
+from torchrl_select.training.train import setup
 
 CRITIC_LOSS = {"ddpg": "loss_value", "td3": "loss_qvalue", "sac": "loss_qvalue"}
 SMALL = [
@@ -26,7 +26,7 @@ SMALL = [
 
 
 def _rollout(env: str, *overrides: str):
-    parts, _ = training.setup(compose([f"env={env}", *SMALL, *overrides]))
+    parts, _ = setup(compose([f"env={env}", *SMALL, *overrides]))
     with torch.no_grad():
         return parts, parts.env.rollout(300, parts.policy, break_when_any_done=False)
 

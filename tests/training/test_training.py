@@ -12,9 +12,9 @@ import pytest
 import torch
 from _tiny import CONF, ROOT, TINY_PENDULUM, compose, run_forked
 
-import torchrl_select.training as training
 from torchrl_select.training.parts import PaperCritic
 from torchrl_select.training.records import BatchRewardWriter
+from torchrl_select.training.train import close, evaluate, setup, train
 
 SCRIPT = ROOT / "examples" / "ddpg_halfcheetah.py"
 # One run per sampler family: the presets that only set T (topk2, interval3, ...) compose and
@@ -78,7 +78,7 @@ def interval_run(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("interval")
     cycle = ["sampler.selected_batches=2", "sampler.uniform_batches=1", "sampler.T=8"]
     cfg = compose([*TINY, "sampler=interval", *cycle, "logger.backend=none", "logger.plot=false"])
-    return run_dir, training.train(cfg, run_dir)
+    return run_dir, train(cfg, run_dir)
 
 
 @pytest.mark.slow
@@ -112,7 +112,7 @@ def test_interval_run_records_a_whole_cycle_of_batches(interval_run):
 
 def test_topk_batches_have_larger_rewards_than_the_buffer(tmp_path):
     cfg = compose([*TINY, "sampler=topk", "sampler.T=3", "logger.backend=none"])
-    parts, _ = training.setup(cfg)
+    parts, _ = setup(cfg)
     data = parts.env.rollout(300, parts.policy, break_when_any_done=False)
     parts.replay_buffer.extend(data.reshape(-1))
     stored = data["next", "reward"].abs().mean().item()
@@ -121,12 +121,12 @@ def test_topk_batches_have_larger_rewards_than_the_buffer(tmp_path):
     )
     print(f"mean |r| stored {stored:.3f}, top-k batches {sampled.mean().item():.3f}")
     assert sampled.mean().item() > stored
-    training.close(parts)
+    close(parts)
 
 
 def test_learner_update_moves_online_and_target_networks():
     cfg = compose([*TINY, "logger.backend=none"])
-    parts, _ = training.setup(cfg)
+    parts, _ = setup(cfg)
     data = parts.env.rollout(100, parts.policy, break_when_any_done=False)
     parts.replay_buffer.extend(data.reshape(-1))
     loss = parts.learner.loss_module
@@ -140,18 +140,18 @@ def test_learner_update_moves_online_and_target_networks():
     amoved = _distance(loss.target_actor_network_params, target_actor)
     assert moved > 0 and 0 < tmoved < moved  # soft update: the target trails the online net
     assert amoved > 0  # DDPGLoss(delay_actor=True) keeps a target actor that is updated too
-    training.close(parts)
+    close(parts)
 
 
 def test_noise_is_stepped_by_name_and_eval_is_noise_free():
     cfg = compose([*TINY, "exploration=ou", "exploration.annealing_num_steps=100"])
-    parts, _ = training.setup(cfg)
+    parts, _ = setup(cfg)
     eps0 = parts.noise.eps.item()
     parts.noise.step(50)
     assert parts.noise.eps.item() < eps0
-    r1 = training.evaluate(parts.eval_env, parts.actor, 1, 20)
+    r1 = evaluate(parts.eval_env, parts.actor, 1, 20)
     assert isinstance(r1, float)
-    training.close(parts)
+    close(parts)
 
 
 def test_paper_critic_joins_the_action_at_the_second_layer():
@@ -163,12 +163,12 @@ def test_paper_critic_joins_the_action_at_the_second_layer():
 
 def test_actor_respects_action_bounds():
     cfg = compose([*TINY, "network=ddpg_paper"])
-    parts, _ = training.setup(cfg)
+    parts, _ = setup(cfg)
     td = parts.env.reset().expand(64).clone()
     td["observation"] = torch.randn(64, 3) * 100
     action = parts.actor(td)["action"]
     assert action.abs().max().item() <= 2.0 and action.abs().max().item() > 1.0
-    training.close(parts)
+    close(parts)
 
 
 def test_batch_reward_writer_rejects_wrong_width(tmp_path):

@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-import torchrl_select.training as training
 import torchrl_select.training.video as video
 from torchrl_select.training.parts import make_env, sota_mlp
+from torchrl_select.training.train import train
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 HAS_DISPLAY = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
@@ -133,7 +133,7 @@ def test_a_run_that_cannot_render_still_finishes(tmp_path, monkeypatch, caplog):
         ]
     )
     with caplog.at_level(logging.ERROR):
-        training.train(cfg, tmp_path)
+        train(cfg, tmp_path)
     assert "No OpenGL backend" in caplog.text
     assert json.loads((tmp_path / "finished.json").read_text())["frames"] == 200
     assert not (tmp_path / video.STRIP_FILE).exists()

@@ -166,9 +166,7 @@ class TrainConfig:
     algo: Any = None
 
 
-def register_schema() -> None:
-    """Stores :class:`TrainConfig` in Hydra's ConfigStore as :data:`SCHEMA_NAME`."""
-    ConfigStore.instance().store(name=SCHEMA_NAME, node=TrainConfig)
+ConfigStore.instance().store(name=SCHEMA_NAME, node=TrainConfig)  # conf/config.yaml's first default
 
 
 def _walk(schema: type, node: Any, prefix: str) -> None:
