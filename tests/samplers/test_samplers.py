@@ -492,7 +492,8 @@ def test_interval_share_of_selected_batches_is_exact_under_prefetch(prefetch):
 def test_training_keeps_the_key_a_sampler_selects_on():
     from types import SimpleNamespace
 
-    from torchrl_select.training.train import batches_per_record, stored_keys
+    from torchrl_select.training.parts import stored_keys
+    from torchrl_select.training.train import batches_per_record
 
     def parts(sampler):
         loss = SimpleNamespace(in_keys=["observation", ("next", "observation")])

@@ -14,17 +14,21 @@ from hydra.errors import ConfigCompositionException, HydraException
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+import torchrl_select.training.parts as parts_module
 from torchrl_select import topk
 from torchrl_select.training import config, resume
-from torchrl_select.training.config import ConfigError, check_buffer_fits, validate
+from torchrl_select.training.config import ConfigError, validate
 from torchrl_select.training.parts import (
     Learner,
     build,
+    check_buffer_fits,
     instantiate_groups,
     make_env,
     resolve_device,
+    stored_keys,
+    transition_bytes,
 )
-from torchrl_select.training.train import close, setup, stored_keys, transition_bytes
+from torchrl_select.training.train import close, setup
 
 GROUPS = ("env", "sampler", "exploration", "network", "algo", "experiment")
 OPTIONS = [(g, p.stem) for g in GROUPS for p in sorted((CONF / g).glob("*.yaml"))]
@@ -50,8 +54,7 @@ def test_option_composes_and_instantiates(group, option):
         overrides += [f"env={option}", "replay_buffer.size=1000", "collector.init_random_frames=0"]
     cfg = compose(overrides)
     validate(cfg)
-    builders = instantiate_groups(cfg)
-    parts = build(cfg, builders, torch.device("cpu"))
+    parts = build(cfg, torch.device("cpu"))
     assert isinstance(parts.learner, Learner)
     td = parts.env.reset()
     td = parts.policy(td)
@@ -289,13 +292,13 @@ def test_memmap_files_are_checked_against_the_free_disk_space(tmp_path):
 
 
 def test_the_memory_check_uses_what_is_available(monkeypatch):
-    assert config.available_memory() > 0  # known on Linux
+    assert parts_module.available_memory() > 0  # known on Linux
     rb = compose(PENDULUM).replay_buffer
-    monkeypatch.setattr(config, "available_memory", lambda: 33_999)
+    monkeypatch.setattr(parts_module, "available_memory", lambda: 33_999)
     with pytest.raises(ConfigError, match="at most 999 "):
         check_buffer_fits(rb, 34)  # 1000 rows of 34 bytes
-    monkeypatch.setattr(config, "available_memory", lambda: 34_000)
+    monkeypatch.setattr(parts_module, "available_memory", lambda: 34_000)
     check_buffer_fits(rb, 34)
-    monkeypatch.setattr(config, "available_memory", lambda: None)  # unknown: not refused
+    monkeypatch.setattr(parts_module, "available_memory", lambda: None)  # unknown: not refused
     rb.size = 10**15
     check_buffer_fits(rb, 34)

@@ -45,7 +45,7 @@ def noisy_actions(policy, observations: torch.Tensor, seed: int) -> torch.Tensor
 
 def test_clamped_ou_policy_gives_the_actions_of_the_safe_hook(parts):
     spec = parts.env.action_spec_unbatched
-    builder = instantiate_groups(compose([*TINY_PENDULUM, *LOUD])).exploration
+    builder = instantiate_groups(compose([*TINY_PENDULUM, *LOUD]))["exploration"]
     safe = TensorDictSequential(parts.actor, builder(spec=spec, safe=True))
     noise, clamped = exploration_parts(builder, parts.actor, spec)
     assert isinstance(noise, OrnsteinUhlenbeckProcessModule) and not noise.safe
@@ -62,7 +62,7 @@ def test_clamped_ou_policy_gives_the_actions_of_the_safe_hook(parts):
 @pytest.mark.parametrize("safe", [True, False])
 def test_safe_set_in_the_config_is_obeyed(parts, safe):
     cfg = compose([*TINY_PENDULUM, *LOUD, f"+exploration.safe={str(safe).lower()}"])
-    builder = instantiate_groups(cfg).exploration
+    builder = instantiate_groups(cfg)["exploration"]
     noise, policy = exploration_parts(builder, parts.actor, parts.env.action_spec_unbatched)
     assert noise.safe is safe and len(policy.module) == 2  # actor and noise, no clamp
     actions = noisy_actions(policy, torch.randn(64, 3), seed=2)

@@ -1,14 +1,10 @@
-"""The training config: where this install's configs are, the schema, and its validation.
+"""The training config: the schema, its validation, and where this install's configs are.
 
-The configs live in the repository's top-level ``conf/`` and ship inside the wheel as the
-package ``torchrl_select.conf``, so an installed package finds them beside its modules and a
-clone beside the package directory (:data:`CONF_DIR`). The YAML files are merged onto the
-dataclasses below (the first entry of ``conf/config.yaml``'s defaults list is
-:data:`SCHEMA_NAME`), so an unknown key or a value of the wrong type fails at composition with
-Hydra's message naming the key. Range checks are declared next to each field and run by
-:func:`validate` before anything is built. The component groups (``sampler``, ``exploration``,
-``network``, ``algo``) are ``_target_`` nodes, checked by instantiating them before the first
-environment step.
+The YAML files (``conf/``; inside the wheel, ``torchrl_select/conf``: :data:`CONF_DIR`) are
+merged onto the dataclasses below (:data:`SCHEMA_NAME` heads ``conf/config.yaml``'s defaults),
+so an unknown key or a value of the wrong type fails at composition, naming the key. Range
+checks are declared next to each field and run by :func:`validate` before anything is built.
+The groups ``sampler``, ``exploration``, ``network`` and ``algo`` are ``_target_`` nodes.
 """
 
 from __future__ import annotations
@@ -16,7 +12,6 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
-import shutil
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
@@ -44,20 +39,17 @@ class ConfigError(ValueError):
     """
 
 
-def _check(rule: str, predicate: Callable[[Any], bool]) -> dict[str, Any]:
-    return {"rule": rule, "predicate": predicate}
-
-
-POSITIVE = _check("> 0", lambda v: v > 0)
-NON_NEGATIVE = _check(">= 0", lambda v: v >= 0)
-UNIT = _check("in [0, 1]", lambda v: 0.0 <= v <= 1.0)
-UNIT_OPEN = _check("in (0, 1)", lambda v: 0.0 < v < 1.0)
-FINITE_POSITIVE = _check("a finite number > 0", lambda v: math.isfinite(v) and v > 0)
-FINITE_NON_NEGATIVE = _check("a finite number >= 0", lambda v: math.isfinite(v) and v >= 0)
+# A check is (rule, predicate): a value that fails it is refused as "must be <rule>".
+POSITIVE = ("> 0", lambda v: v > 0)
+NON_NEGATIVE = (">= 0", lambda v: v >= 0)
+UNIT = ("in [0, 1]", lambda v: 0.0 <= v <= 1.0)
+UNIT_OPEN = ("in (0, 1)", lambda v: 0.0 < v < 1.0)
+FINITE_POSITIVE = ("a finite number > 0", lambda v: math.isfinite(v) and v > 0)
+FINITE_NON_NEGATIVE = ("a finite number >= 0", lambda v: math.isfinite(v) and v >= 0)
 #: ``optim.utd_ratio`` at most: 1000 updates per collected frame. High-UTD methods use about 20
 #: (REDQ) to a few hundred; beyond this a run would not end (``1e9`` is a typo, not a method).
 MAX_UTD_RATIO = 1000
-UTD_RATIO = _check(
+UTD_RATIO = (
     f"a finite number in (0, {MAX_UTD_RATIO}]",
     lambda v: math.isfinite(v) and 0 < v <= MAX_UTD_RATIO,
 )
@@ -67,15 +59,12 @@ UTD_RATIO = _check(
 MAX_CANDIDATES = 2**24
 
 
-def _num(default: Any, check: dict[str, Any] | None = None) -> Any:
+def _num(default: Any, check: tuple[str, Callable[[Any], bool]] | None = None) -> Any:
     return field(default=default, metadata={"check": check} if check else {})
 
 
 def _one_of(default: str, allowed: tuple[str, ...]) -> Any:
-    return field(
-        default=default,
-        metadata={"check": _check(f"one of {allowed}", lambda v: v in allowed)},
-    )
+    return _num(default, (f"one of {allowed}", lambda v: v in allowed))
 
 
 @dataclass
@@ -179,40 +168,9 @@ def _walk(schema: type, node: Any, prefix: str) -> None:
         if is_dataclass(f.default_factory):  # a nested section such as ``optim``
             _walk(f.default_factory, value, key + ".")
             continue
-        check = f.metadata.get("check")
-        if check is not None and value is not None and not check["predicate"](value):
-            raise ConfigError(f"Config key '{key}' must be {check['rule']}, got {value!r}.")
-
-
-def _check_threads(threads: int) -> None:
-    cpus = os.cpu_count() or 1
-    if threads > cpus:
-        raise ConfigError(
-            f"Config key 'threads' must be at most the {cpus} CPUs of this machine "
-            f"(os.cpu_count()), got {threads}."
-        )
-
-
-def _check_group_rates(node: DictConfig, group: str) -> None:
-    """A group's learning rates (its ``*_lr`` keys, e.g. SAC's ``algo.alpha_lr``)."""
-    rule, ok = FINITE_POSITIVE["rule"], FINITE_POSITIVE["predicate"]
-    for key, value in node.items():
-        if str(key).endswith("_lr") and isinstance(value, (int, float)) and not ok(value):
-            raise ConfigError(f"Config key '{group}.{key}' must be {rule}, got {value!r}.")
-
-
-def _check_candidates(sampler: DictConfig, batch_size: int) -> None:
-    """This package's top-k samplers draw ``T * batch_size`` candidates per batch: at most
-    :data:`MAX_CANDIDATES`, refused here rather than at the first sample."""
-    T = sampler.get("T")
-    if not str(sampler._target_).startswith("torchrl_select.") or not isinstance(T, int):
-        return
-    if T * batch_size > MAX_CANDIDATES:
-        raise ConfigError(
-            f"Config keys 'sampler.T' ({T}) x 'optim.batch_size' ({batch_size}) = "
-            f"{T * batch_size:,} candidates per batch; at most {MAX_CANDIDATES:,} (2**24) are "
-            f"allowed: lower sampler.T or optim.batch_size."
-        )
+        rule, ok = f.metadata.get("check", (None, None))
+        if ok is not None and value is not None and not ok(value):
+            raise ConfigError(f"Config key '{key}' must be {rule}, got {value!r}.")
 
 
 def validate(cfg: DictConfig) -> None:
@@ -249,9 +207,26 @@ def validate(cfg: DictConfig) -> None:
             f"Config key 'seed' must be in [0, {MAX_SEED}] (NumPy seeds are below 2**32 and the "
             f"evaluation env uses seed + {EVAL_SEED_OFFSET}), got {cfg.seed}."
         )
-    _check_threads(cfg.threads)
-    _check_group_rates(cfg.algo, "algo")
-    _check_candidates(cfg.sampler, cfg.optim.batch_size)
+    cpus = os.cpu_count() or 1
+    if cfg.threads > cpus:
+        raise ConfigError(
+            f"Config key 'threads' must be at most the {cpus} CPUs of this machine "
+            f"(os.cpu_count()), got {cfg.threads}."
+        )
+    rule, ok = FINITE_POSITIVE
+    for key, value in cfg.algo.items():  # an algorithm's own rates, e.g. SAC's alpha_lr
+        if str(key).endswith("_lr") and isinstance(value, (int, float)) and not ok(value):
+            raise ConfigError(f"Config key 'algo.{key}' must be {rule}, got {value!r}.")
+    # This package's top-k samplers draw T * batch_size candidates per batch: refused here
+    # rather than at the first sample.
+    T, batch_size = cfg.sampler.get("T"), cfg.optim.batch_size
+    ours = str(cfg.sampler._target_).startswith("torchrl_select.")
+    if ours and isinstance(T, int) and T * batch_size > MAX_CANDIDATES:
+        raise ConfigError(
+            f"Config keys 'sampler.T' ({T}) x 'optim.batch_size' ({batch_size}) = "
+            f"{T * batch_size:,} candidates per batch; at most {MAX_CANDIDATES:,} (2**24) are "
+            f"allowed: lower sampler.T or optim.batch_size."
+        )
     updates = int(c.frames_per_batch * cfg.optim.utd_ratio)
     if updates < 1:
         raise ConfigError(
@@ -262,25 +237,14 @@ def validate(cfg: DictConfig) -> None:
         )
 
 
-# --------------------------------------------------------------------------- configdir
-
-
 #: The primary configs of the entry point (``--config-name``): DDPG, TD3, SAC.
 PRIMARY_CONFIGS = ("config", "td3", "sac")
 _PACKAGE = Path(__file__).resolve().parents[1]  # torchrl_select/
 
 
 def find_conf_dir(package: Path = _PACKAGE) -> Path:
-    """The config directory of the ``torchrl_select`` package at ``package``.
-
-    Args:
-        package: the directory of the ``torchrl_select`` package. Defaults to this one.
-
-    Returns:
-        ``<package>/conf`` (an installed wheel), else ``<package>/../conf`` (a clone).
-
-    Raises:
-        FileNotFoundError: neither holds ``config.yaml``.
+    """The config directory of the ``torchrl_select`` package directory ``package``:
+    ``<package>/conf`` (an installed wheel), else ``<package>/../conf`` (a clone).
 
     Examples:
         >>> (find_conf_dir() / "config.yaml").is_file()
@@ -298,74 +262,3 @@ def find_conf_dir(package: Path = _PACKAGE) -> Path:
 
 
 CONF_DIR: Path = find_conf_dir()  #: this install's config directory
-
-
-# --------------------------------------------------------------------------- memory
-
-
-def available_memory() -> int | None:
-    """Bytes this process may still allocate, or ``None`` where that is unknown.
-
-    Linux's ``MemAvailable`` (``/proc/meminfo``), lowered to the room left under a cgroup v2
-    memory limit (a container's, a Slurm job's); elsewhere the free pages ``os.sysconf`` knows.
-    """
-    room = None
-    try:
-        for line in Path("/proc/meminfo").read_text().splitlines():
-            if line.startswith("MemAvailable:"):
-                room = int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        try:
-            room = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-        except (ValueError, OSError, AttributeError):
-            return None
-    cgroup = Path("/sys/fs/cgroup")
-    try:
-        limit = (cgroup / "memory.max").read_text().strip()
-        if limit != "max":
-            left = int(limit) - int((cgroup / "memory.current").read_text())
-            room = left if room is None else min(room, left)
-    except (OSError, ValueError):
-        pass
-    return room
-
-
-def _nearest_existing(path: Path) -> Path:
-    while not path.exists() and path != path.parent:
-        path = path.parent
-    return path
-
-
-def _gb(n_bytes: float) -> str:
-    return f"{n_bytes / 1e9:,.1f} GB"
-
-
-def check_buffer_fits(rb_cfg: DictConfig, transition_bytes: int) -> None:
-    """Refuses a replay buffer that cannot fit where its storage puts it.
-
-    ``lazy_tensor`` storage (and ``lazy_memmap`` without ``scratch_dir``: anonymous memory)
-    is compared with :func:`available_memory`, ``lazy_memmap`` files with the free disk space
-    under ``scratch_dir``. Both storages allocate the whole capacity at the first ``extend``.
-
-    Args:
-        rb_cfg: the ``replay_buffer`` config node.
-        transition_bytes: bytes of one stored transition (from the env's specs).
-
-    Raises:
-        ConfigError: ``replay_buffer.size`` transitions of ``transition_bytes`` exceed the room.
-    """
-    need = rb_cfg.size * transition_bytes
-    disk = " (or on disk: replay_buffer.storage=lazy_memmap replay_buffer.scratch_dir=<dir>)"
-    if rb_cfg.storage == "lazy_memmap" and rb_cfg.scratch_dir:
-        where = _nearest_existing(Path(rb_cfg.scratch_dir).expanduser().absolute())
-        room: int | None = shutil.disk_usage(where).free
-        what, disk = f"free disk space under {where} (replay_buffer.scratch_dir)", ""
-    else:
-        room, what = available_memory(), "memory available"
-    if room is None or need <= room:
-        return
-    raise ConfigError(
-        f"Config key 'replay_buffer.size' ({rb_cfg.size:,} transitions of {transition_bytes} "
-        f"bytes: {_gb(need)}) does not fit in the {_gb(room)} of {what}; allowed here: at most "
-        f"{room // transition_bytes:,}{disk}."
-    )

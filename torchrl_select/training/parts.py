@@ -13,15 +13,19 @@ import copy
 import difflib
 import functools
 import logging
+import os
+import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
+import gymnasium
 import numpy as np
 import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig
-from tensordict import TensorDictBase
+from tensordict import NestedKey, TensorDictBase
 from tensordict.nn import (
     NormalParamExtractor,
     TensorDictModule,
@@ -64,13 +68,9 @@ from torchrl.objectives.utils import TargetNetUpdater
 from torchrl_select.training.config import EVAL_SEED_OFFSET, ConfigError
 
 log = logging.getLogger(__name__)
+REWARD_KEY = ("next", "reward")
 # Gymnasium's own HalfCheetah asset uses this deprecated MuJoCo attribute; not ours to fix.
-_KNOWN_MUJOCO_WARNINGS = ("compiler attribute 'settotalmass' is deprecated",)
-
-
-def _mujoco_warning(message: str) -> None:
-    known = any(message.startswith(k) for k in _KNOWN_MUJOCO_WARNINGS)
-    log.log(logging.DEBUG if known else logging.WARNING, "MuJoCo: %s", message)
+_KNOWN_MUJOCO_WARNING = "compiler attribute 'settotalmass' is deprecated"
 
 
 def route_mujoco_warnings() -> None:
@@ -79,17 +79,12 @@ def route_mujoco_warnings() -> None:
         import mujoco
     except ImportError:  # not a MuJoCo task
         return
-    mujoco.set_mju_user_warning(_mujoco_warning)
 
+    def warn(message: str) -> None:
+        known = message.startswith(_KNOWN_MUJOCO_WARNING)
+        log.log(logging.DEBUG if known else logging.WARNING, "MuJoCo: %s", message)
 
-def _unknown_env(name: str, err: Exception) -> ConfigError:
-    try:
-        from gymnasium.envs.registration import registry
-    except ImportError:
-        return ConfigError(f"Config key 'env.name={name}': {err}")
-    near = difflib.get_close_matches(name, list(registry), n=3, cutoff=0.6)
-    hint = f"Did you mean {', '.join(near)}?" if near else f"({err})"
-    return ConfigError(f"Config key 'env.name={name}': Gymnasium has no such environment. {hint}")
+    mujoco.set_mju_user_warning(warn)
 
 
 def gym_generators(env: EnvBase) -> list[np.random.Generator]:
@@ -159,43 +154,33 @@ def make_env(
     bench_collection.py --num-envs``), batch size ``[num_envs]``, sub-env ``i`` seeded
     ``seed + i``, resetting only the sub-envs whose episode ended (``AutoresetMode.DISABLED``).
     """
-    route_mujoco_warnings()
-    try:
-        with set_gym_backend(env_cfg.library):
-            base = _gym_env(env_cfg, device, num_envs)
-    except Exception as err:
-        if type(err).__module__.startswith("gymnasium") and "NotFound" in type(err).__name__:
-            raise _unknown_env(env_cfg.name, err) from err
-        raise
-    env = TransformedEnv(
-        base,
-        Compose(
-            InitTracker(),
-            StepCounter(env_cfg.max_episode_steps),
-            DoubleToFloat(),
-            RewardSum(),
-            *([ResetSnapshot()] if resumable else []),
-        ),
-    )
-    env.set_seed(seed)
-    return env
-
-
-def _gym_env(env_cfg: DictConfig, device: str, num_envs: int) -> EnvBase:
-    if num_envs == 1:
-        return GymEnv(env_cfg.name, device=device)
-    if env_cfg.library != "gymnasium":
+    if num_envs > 1 and env_cfg.library != "gymnasium":
         raise ConfigError(
             f"Config key 'env.library={env_cfg.library}': {num_envs} envs stepped together "
             "(collector.num_envs, logger.eval_episodes) need library=gymnasium."
         )
-    import gymnasium
-
-    make = functools.partial(gymnasium.make, env_cfg.name, disable_env_checker=True)
-    vector = gymnasium.vector.SyncVectorEnv(
-        [make] * num_envs, autoreset_mode=gymnasium.vector.AutoresetMode.DISABLED
-    )
-    return GymWrapper(vector, device=device)
+    route_mujoco_warnings()
+    try:
+        with set_gym_backend(env_cfg.library):
+            if num_envs == 1:
+                base = GymEnv(env_cfg.name, device=device)
+            else:
+                make = functools.partial(gymnasium.make, env_cfg.name, disable_env_checker=True)
+                vector = gymnasium.vector.SyncVectorEnv(
+                    [make] * num_envs, autoreset_mode=gymnasium.vector.AutoresetMode.DISABLED
+                )
+                base = GymWrapper(vector, device=device)
+    except gymnasium.error.UnregisteredEnv as err:  # NameNotFound, VersionNotFound, …
+        near = difflib.get_close_matches(env_cfg.name, list(gymnasium.registry), n=3, cutoff=0.6)
+        hint = f"Did you mean {', '.join(near)}?" if near else f"({err})"
+        raise ConfigError(
+            f"Config key 'env.name={env_cfg.name}': Gymnasium has no such environment. {hint}"
+        ) from err
+    transforms = [InitTracker(), StepCounter(env_cfg.max_episode_steps), DoubleToFloat()]
+    transforms += [RewardSum(), *([ResetSnapshot()] if resumable else [])]
+    env = TransformedEnv(base, Compose(*transforms))
+    env.set_seed(seed)
+    return env
 
 
 # --------------------------------------------------------------------------- networks
@@ -209,12 +194,18 @@ ACTIVATIONS: dict[str, type[nn.Module]] = {
 }
 
 
-def _activation(name: str) -> type[nn.Module]:
-    if name not in ACTIVATIONS:
+def _mlp(in_features: int, out_features: int, hidden_sizes: Sequence[int], activation: str) -> MLP:
+    if activation not in ACTIVATIONS:
         raise ValueError(
-            f"Config key 'network.activation' must be one of {sorted(ACTIVATIONS)}, got {name!r}."
+            f"Config key 'network.activation' must be one of {sorted(ACTIVATIONS)}, "
+            f"got {activation!r}."
         )
-    return ACTIVATIONS[name]
+    return MLP(
+        in_features=in_features,
+        out_features=out_features,
+        num_cells=list(hidden_sizes),
+        activation_class=ACTIVATIONS[activation],
+    )
 
 
 def _tanh_actor(net: nn.Module, action_spec: TensorSpec) -> TensorDictSequential:
@@ -234,26 +225,10 @@ def sota_mlp(
 ) -> tuple[TensorDictSequential, ValueOperator]:
     """TorchRL's sota DDPG networks ``(actor, critic)``: MLPs of ``hidden_sizes`` with
     ``activation`` (a key of :data:`ACTIVATIONS`), the critic on ``[observation, action]``."""
-    act = _activation(activation)
     action_dim = action_spec.shape[-1]
-    actor_net = MLP(
-        in_features=observation_dim,
-        out_features=action_dim,
-        num_cells=list(hidden_sizes),
-        activation_class=act,
-    )
-    return _tanh_actor(actor_net, action_spec), _mlp_critic(
-        observation_dim + action_dim, hidden_sizes, act
-    )
-
-
-def _mlp_critic(
-    in_features: int, hidden_sizes: Sequence[int], act: type[nn.Module]
-) -> ValueOperator:
-    net = MLP(
-        in_features=in_features, out_features=1, num_cells=list(hidden_sizes), activation_class=act
-    )
-    return ValueOperator(net, in_keys=["observation", "action"])
+    actor = _tanh_actor(_mlp(observation_dim, action_dim, hidden_sizes, activation), action_spec)
+    critic_net = _mlp(observation_dim + action_dim, 1, hidden_sizes, activation)
+    return actor, ValueOperator(critic_net, in_keys=["observation", "action"])
 
 
 def tanh_normal_mlp(
@@ -272,15 +247,9 @@ def tanh_normal_mlp(
     action box. It samples under ``ExplorationType.RANDOM`` and acts deterministically under
     ``ExplorationType.DETERMINISTIC``.
     """
-    act = _activation(activation)
     action_dim = action_spec.shape[-1]
     actor_net = nn.Sequential(
-        MLP(
-            in_features=observation_dim,
-            out_features=2 * action_dim,
-            num_cells=list(hidden_sizes),
-            activation_class=act,
-        ),
+        _mlp(observation_dim, 2 * action_dim, hidden_sizes, activation),
         NormalParamExtractor(
             scale_mapping=f"biased_softplus_{default_policy_scale}", scale_lb=scale_lb
         ),
@@ -297,7 +266,8 @@ def tanh_normal_mlp(
         },
         default_interaction_type=ExplorationType.RANDOM,
     )
-    return actor, _mlp_critic(observation_dim + action_dim, hidden_sizes, act)
+    critic_net = _mlp(observation_dim + action_dim, 1, hidden_sizes, activation)
+    return actor, ValueOperator(critic_net, in_keys=["observation", "action"])
 
 
 class PaperCritic(nn.Module):
@@ -331,20 +301,14 @@ def ddpg_paper(
     400 → 300 → tanh(action)``, the critic a :class:`PaperCritic`; both output layers start
     uniform in ``±final_layer_init``."""
     action_dim = action_spec.shape[-1]
-    actor_net = MLP(
-        in_features=observation_dim,
-        out_features=action_dim,
-        num_cells=list(actor_hidden_sizes),
-        activation_class=nn.ReLU,
-    )
+    actor_net = _mlp(observation_dim, action_dim, actor_hidden_sizes, "relu")
     critic_net = PaperCritic(observation_dim, action_dim, critic_state_hidden, critic_hidden)
     with torch.no_grad():
         for layer in (actor_net[-1], critic_net.out):
             layer.weight.uniform_(-final_layer_init, final_layer_init)
             layer.bias.uniform_(-final_layer_init, final_layer_init)
-    return _tanh_actor(actor_net, action_spec), ValueOperator(
-        critic_net, in_keys=["observation", "action"]
-    )
+    critic = ValueOperator(critic_net, in_keys=["observation", "action"])
+    return _tanh_actor(actor_net, action_spec), critic
 
 
 # --------------------------------------------------------------------------- exploration
@@ -425,10 +389,7 @@ class Learner:
         compile (bool, optional): wrap the step in :func:`torch.compile`. Defaults to ``False``.
 
     Examples:
-        >>> import torch
-        >>> from tensordict import TensorDict
         >>> from torchrl.modules import MLP, Actor, ValueOperator
-        >>> from torchrl.objectives import DDPGLoss, SoftUpdate
         >>> actor = Actor(MLP(in_features=3, out_features=1, num_cells=[8]))
         >>> critic = ValueOperator(
         ...     MLP(in_features=4, out_features=1, num_cells=[8]), in_keys=["observation", "action"]
@@ -438,16 +399,8 @@ class Learner:
         ...     loss, torch.optim.Adam(loss.parameters()), SoftUpdate(loss, eps=0.99),
         ...     policy_update_delay=2,
         ... )
-        >>> batch = TensorDict(
-        ...     observation=torch.randn(8, 3), action=torch.randn(8, 1),
-        ...     next=TensorDict(observation=torch.randn(8, 3), reward=torch.randn(8, 1),
-        ...                     done=torch.zeros(8, 1, dtype=torch.bool),
-        ...                     terminated=torch.zeros(8, 1, dtype=torch.bool), batch_size=[8]),
-        ...     batch_size=[8],
-        ... )
-        >>> _ = learner.update(batch), learner.update(batch)
         >>> learner.state_dict()
-        {'updates': 2, 'policy_update_delay': 2}
+        {'updates': 0, 'policy_update_delay': 2}
     """
 
     def __init__(
@@ -459,13 +412,10 @@ class Learner:
         policy_update_delay: int = 1,
         compile: bool = False,
     ) -> None:
-        if isinstance(policy_update_delay, bool) or not isinstance(policy_update_delay, int):
-            raise TypeError(
-                "policy_update_delay must be an int >= 1, got "
-                f"{policy_update_delay!r} of type {type(policy_update_delay).__name__}."
+        if not isinstance(policy_update_delay, int) or policy_update_delay < 1:
+            raise ValueError(
+                f"policy_update_delay must be an int >= 1, got {policy_update_delay!r}."
             )
-        if policy_update_delay < 1:
-            raise ValueError(f"policy_update_delay must be an int >= 1, got {policy_update_delay}.")
         self.loss_module = loss_module
         self.optimizer = optimizer
         self.target_updater = target_updater
@@ -509,14 +459,21 @@ class Learner:
         self.updates = int(state["updates"])
 
 
-def _adam(
+def _learner(
     loss_module: LossModule,
     critic_params: TensorDictBase,
     optim: DictConfig,
     extra_groups: tuple[dict, ...] = (),
-) -> torch.optim.Adam:
-    """Adam with the actor at ``optim.actor_lr`` and the critic at ``optim.critic_lr``."""
-    critic_wd = optim.critic_weight_decay
+    *,
+    compile: bool,
+) -> Learner:
+    """What every algorithm shares: the value estimator, SoftUpdate, Adam with the actor at
+    ``optim.actor_lr`` and the critic at ``optim.critic_lr``, and ``optim.policy_update_delay``."""
+    loss_module.make_value_estimator(gamma=optim.gamma)
+    target_updater = SoftUpdate(loss_module, eps=optim.target_update_polyak)
+    critic_wd = (
+        optim.weight_decay if optim.critic_weight_decay is None else optim.critic_weight_decay
+    )
     groups = [
         {
             "params": list(loss_module.actor_network_params.values(True, True)),
@@ -526,26 +483,11 @@ def _adam(
         {
             "params": list(critic_params.values(True, True)),
             "lr": optim.critic_lr,
-            "weight_decay": optim.weight_decay if critic_wd is None else critic_wd,
+            "weight_decay": critic_wd,
         },
         *extra_groups,
     ]
-    return torch.optim.Adam(groups, eps=optim.adam_eps, fused=optim.fused or None)
-
-
-def _learner(
-    loss_module: LossModule,
-    critic_params: TensorDictBase,
-    optim: DictConfig,
-    extra_groups: tuple[dict, ...] = (),
-    *,
-    compile: bool,
-) -> Learner:
-    """What every algorithm shares: the value estimator, SoftUpdate, the Adam groups and the
-    policy-update delay (``optim.policy_update_delay``)."""
-    loss_module.make_value_estimator(gamma=optim.gamma)
-    target_updater = SoftUpdate(loss_module, eps=optim.target_update_polyak)
-    optimizer = _adam(loss_module, critic_params, optim, extra_groups)
+    optimizer = torch.optim.Adam(groups, eps=optim.adam_eps, fused=optim.fused or None)
     delay = optim.policy_update_delay
     return Learner(
         loss_module, optimizer, target_updater, policy_update_delay=delay, compile=compile
@@ -562,18 +504,9 @@ def ddpg(
     delay_value: bool = True,
     compile: bool = False,
 ) -> Learner:
-    """DDPG: TorchRL's :class:`DDPGLoss` with target actor and critic, and :class:`SoftUpdate`.
-
-    Args:
-        actor: deterministic policy writing ``action``.
-        critic: Q network writing ``state_action_value``.
-        optim: the ``optim`` config node (``gamma``, ``loss_function``, learning rates,
-            weight decays, ``target_update_polyak``, ``fused``, ``policy_update_delay``).
-        action_spec: unused; part of the builder signature.
-        delay_actor: keep a target actor. Defaults to ``True``.
-        delay_value: keep a target critic. Defaults to ``True``.
-        compile: compile the update step. Defaults to ``False``.
-    """
+    """DDPG: TorchRL's :class:`DDPGLoss` with target actor and critic (``delay_actor``,
+    ``delay_value``), and :class:`SoftUpdate`. ``action_spec`` is unused (the builder
+    signature); ``compile`` compiles the update step."""
     loss_module = DDPGLoss(
         actor_network=actor,
         value_network=critic,
@@ -626,12 +559,8 @@ def sac(
     compile: bool = False,
 ) -> Learner:
     """SAC: TorchRL's :class:`SACLoss` (v2: twin critics, no value net), the temperature
-    learned from ``alpha_init`` at ``alpha_lr`` unless ``fixed_alpha``.
-
-    Raises:
-        ValueError: ``actor`` is not a :class:`~torchrl.modules.ProbabilisticActor` (use
-            ``network=tanh_normal_mlp``).
-    """
+    learned from ``alpha_init`` at ``alpha_lr`` unless ``fixed_alpha``. The actor must be a
+    :class:`~torchrl.modules.ProbabilisticActor` (``network=tanh_normal_mlp``)."""
     if not isinstance(actor, ProbabilisticActor):
         raise ValueError(
             f"SAC needs a stochastic actor (a ProbabilisticActor, e.g. network=tanh_normal_mlp), "
@@ -649,24 +578,16 @@ def sac(
         delay_actor=False,
         delay_qvalue=True,
     )
-    alpha_group = (
-        ()
-        if fixed_alpha
-        else ({"params": [loss_module.log_alpha], "lr": alpha_lr, "weight_decay": 0.0},)
-    )
-    critic_params = loss_module.qvalue_network_params
-    return _learner(loss_module, critic_params, optim, alpha_group, compile=compile)
+    alpha = {"params": [loss_module.log_alpha], "lr": alpha_lr, "weight_decay": 0.0}
+    extra = () if fixed_alpha else (alpha,)
+    return _learner(loss_module, loss_module.qvalue_network_params, optim, extra, compile=compile)
 
 
 # --------------------------------------------------------------------------- data
 
 
 def make_collector(
-    env: EnvBase,
-    policy: TensorDictModuleBase,
-    collector_cfg: DictConfig,
-    *,
-    device: torch.device,
+    env: EnvBase, policy: TensorDictModuleBase, collector_cfg: DictConfig, *, device: torch.device
 ) -> Collector:
     """Synchronous collector of ``frames_per_batch`` frames, random actions for the first
     ``init_random_frames``. It tracks no trajectory ids: the buffer never stores them, and
@@ -682,19 +603,17 @@ def make_collector(
     )
 
 
-def make_storage(rb_cfg: DictConfig) -> LazyTensorStorage:
-    """``replay_buffer.storage``: ``lazy_tensor`` (RAM) or ``lazy_memmap``, of ``size`` rows."""
-    if rb_cfg.storage == "lazy_memmap":
-        return LazyMemmapStorage(rb_cfg.size, scratch_dir=rb_cfg.scratch_dir)
-    return LazyTensorStorage(rb_cfg.size)
-
-
 def make_replay_buffer(
     rb_cfg: DictConfig, sampler: Sampler, batch_size: int, seed: int
 ) -> TensorDictReplayBuffer:
-    """Replay buffer over :func:`make_storage` with ``sampler``, its own generator seeded."""
+    """A buffer of ``replay_buffer.size`` rows in RAM (``storage=lazy_tensor``) or in files
+    (``lazy_memmap``) with ``sampler``, its own generator seeded."""
+    if rb_cfg.storage == "lazy_memmap":
+        storage = LazyMemmapStorage(rb_cfg.size, scratch_dir=rb_cfg.scratch_dir)
+    else:
+        storage = LazyTensorStorage(rb_cfg.size)
     return TensorDictReplayBuffer(
-        storage=make_storage(rb_cfg),
+        storage=storage,
         sampler=sampler,
         batch_size=batch_size,
         prefetch=rb_cfg.prefetch or None,
@@ -702,17 +621,75 @@ def make_replay_buffer(
     )
 
 
+def record_key(sampler: Sampler) -> NestedKey:
+    """The key ``batch_rewards.csv`` records: the sampler's ``selection_key``, else the reward."""
+    return getattr(sampler, "selection_key", None) or REWARD_KEY
+
+
+def stored_keys(parts: Parts) -> list[NestedKey]:
+    """Keys kept in the replay buffer: what the loss reads, and :func:`record_key`."""
+    keys = [k if isinstance(k, str) else tuple(k) for k in parts.learner.loss_module.in_keys]
+    return [*keys, record_key(parts.replay_buffer.sampler)]
+
+
+def transition_bytes(parts: Parts) -> int:
+    """Bytes of one stored transition: the :func:`stored_keys` of the env's fake transition."""
+    return parts.env.fake_tensordict().select(*stored_keys(parts), strict=False).bytes()
+
+
+def available_memory() -> int | None:
+    """Bytes this process may still allocate, or ``None`` where that is unknown: Linux's
+    ``MemAvailable``, lowered to the room left under a cgroup v2 memory limit (a container's,
+    a Slurm job's); elsewhere the free pages ``os.sysconf`` knows."""
+    room = None
+    try:
+        meminfo = Path("/proc/meminfo").read_text().splitlines()
+        room = next(
+            int(line.split()[1]) * 1024 for line in meminfo if line.startswith("MemAvailable:")
+        )
+    except (OSError, ValueError, IndexError, StopIteration):
+        try:
+            room = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        except (ValueError, OSError, AttributeError):
+            return None
+    try:
+        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+        if limit != "max":
+            left = int(limit) - int(Path("/sys/fs/cgroup/memory.current").read_text())
+            room = min(room, left)
+    except (OSError, ValueError):
+        pass
+    return room
+
+
+def check_buffer_fits(rb_cfg: DictConfig, transition_bytes: int) -> None:
+    """Refuses a replay buffer that cannot fit where its storage puts it (both storages
+    allocate the whole capacity at the first ``extend``): ``lazy_memmap`` files in the free
+    disk space under ``scratch_dir``, else RAM in :func:`available_memory`.
+
+    Raises:
+        ConfigError: ``replay_buffer.size`` transitions of ``transition_bytes`` exceed the room.
+    """
+    need = rb_cfg.size * transition_bytes
+    disk = " (or on disk: replay_buffer.storage=lazy_memmap replay_buffer.scratch_dir=<dir>)"
+    if rb_cfg.storage == "lazy_memmap" and rb_cfg.scratch_dir:
+        where = Path(rb_cfg.scratch_dir).expanduser().absolute()
+        while not where.exists() and where != where.parent:
+            where = where.parent
+        room: int | None = shutil.disk_usage(where).free
+        what, disk = f"free disk space under {where} (replay_buffer.scratch_dir)", ""
+    else:
+        room, what = available_memory(), "memory available"
+    if room is None or need <= room:
+        return
+    raise ConfigError(
+        f"Config key 'replay_buffer.size' ({rb_cfg.size:,} transitions of {transition_bytes} "
+        f"bytes: {need / 1e9:,.1f} GB) does not fit in the {room / 1e9:,.1f} GB of {what}; "
+        f"allowed here: at most {room // transition_bytes:,}{disk}."
+    )
+
+
 # --------------------------------------------------------------------------- build
-
-
-def available_devices() -> list[str]:
-    """The ``device`` values this machine can run: ``auto``, ``cpu``, and CUDA / MPS if present."""
-    names = ["auto", "cpu"]
-    if torch.cuda.is_available():
-        names += ["cuda", *(f"cuda:{i}" for i in range(torch.cuda.device_count()))]
-    if torch.backends.mps.is_available():
-        names.append("mps")
-    return names
 
 
 def resolve_device(name: str) -> torch.device:
@@ -721,15 +698,16 @@ def resolve_device(name: str) -> torch.device:
     Raises:
         ConfigError: the device does not exist here (the message lists those that do).
     """
+    cuda, mps = torch.cuda.is_available(), torch.backends.mps.is_available()
     if name == "auto":
-        if torch.cuda.is_available():
-            return torch.device("cuda")
-        return torch.device("mps" if torch.backends.mps.is_available() else "cpu")
+        return torch.device("cuda" if cuda else "mps" if mps else "cpu")
     try:
         device = torch.device(name)
     except RuntimeError as err:
         raise ConfigError(f"Config key 'device={name}': {err}") from err
-    allowed = available_devices()
+    allowed = ["auto", "cpu"]
+    allowed += ["cuda", *(f"cuda:{i}" for i in range(torch.cuda.device_count()))] if cuda else []
+    allowed += ["mps"] if mps else []
     if str(device) not in allowed:
         raise ConfigError(
             f"Config key 'device={name}': no such device on this machine; allowed here: "
@@ -738,17 +716,24 @@ def resolve_device(name: str) -> torch.device:
     return device
 
 
-def instantiate_group(cfg: DictConfig, group: str, **kwargs: Any) -> Any:
-    """``hydra.utils.instantiate(cfg[group])``, re-raising errors with the group's name."""
-    try:
-        return instantiate(cfg[group], **kwargs)
-    except Exception as err:  # Hydra wraps constructor errors; keep the message, add the key
-        cause = err.__cause__ if err.__cause__ is not None else err
-        raise ConfigError(f"Config group '{group}' ({cfg[group]._target_}): {cause}") from err
+GROUPS = ("sampler", "exploration", "network", "algo")
 
 
-def call_builder(group: str, builder: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
-    """Calls a partially instantiated builder, naming the config group when it rejects a key."""
+def instantiate_groups(cfg: DictConfig) -> dict[str, Any]:
+    """The ``sampler``, ``exploration``, ``network`` and ``algo`` groups, instantiated (the
+    sampler whole, the rest as partial builders) with no env; an error names the group."""
+    groups = {}
+    for group in GROUPS:
+        try:
+            groups[group] = instantiate(cfg[group])
+        except Exception as err:  # Hydra wraps constructor errors; keep the message, add the key
+            cause = err.__cause__ if err.__cause__ is not None else err
+            raise ConfigError(f"Config group '{group}' ({cfg[group]._target_}): {cause}") from err
+    return groups
+
+
+def _call(group: str, builder: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """Calls a group's builder, naming the group when it rejects a key."""
     try:
         return builder(*args, **kwargs)
     except TypeError as err:
@@ -770,43 +755,24 @@ class Parts:
     collector: Collector
 
 
-@dataclass
-class Builders:
-    """The config groups, instantiated (samplers fully, the rest as partial builders)."""
-
-    sampler: Sampler
-    exploration: functools.partial
-    network: functools.partial
-    algo: functools.partial
-
-
-def instantiate_groups(cfg: DictConfig) -> Builders:
-    """Instantiates the ``sampler``, ``exploration``, ``network`` and ``algo`` groups (no env)."""
-    return Builders(
-        sampler=instantiate_group(cfg, "sampler"),
-        exploration=instantiate_group(cfg, "exploration"),
-        network=instantiate_group(cfg, "network"),
-        algo=instantiate_group(cfg, "algo"),
-    )
-
-
-def build(cfg: DictConfig, builders: Builders, device: torch.device) -> Parts:
-    """The run's :class:`Parts` from the validated config and :func:`instantiate_groups`'
-    builders; no environment step is taken."""
-    k = cfg.collector.num_envs
-    env = make_env(cfg.env, cfg.seed, resumable=True, num_envs=k)  # ResetSnapshot: exact resume
+def build(cfg: DictConfig, device: torch.device) -> Parts:
+    """The run's :class:`Parts` from the validated config; no environment step is taken. The
+    groups are instantiated first (no env yet), and the replay buffer must fit
+    (:func:`check_buffer_fits`) before anything is collected."""
+    groups = instantiate_groups(cfg)
+    env = make_env(cfg.env, cfg.seed, resumable=True, num_envs=cfg.collector.num_envs)
     # one env per eval episode, stepped together (train.evaluate)
     eval_env = make_env(cfg.env, cfg.seed + EVAL_SEED_OFFSET, num_envs=cfg.logger.eval_episodes)
     action_spec = env.action_spec_unbatched
     obs_dim = env.observation_spec["observation"].shape[-1]
-    actor, critic = call_builder("network", builders.network, obs_dim, action_spec)
+    actor, critic = _call("network", groups["network"], obs_dim, action_spec)
     actor, critic = actor.to(device), critic.to(device)
-    noise, policy = call_builder(
-        "exploration", exploration_parts, builders.exploration, actor, action_spec, device
+    noise, policy = _call(
+        "exploration", exploration_parts, groups["exploration"], actor, action_spec, device
     )
-    learner = call_builder(
+    learner = _call(
         "algo",
-        builders.algo,
+        groups["algo"],
         actor,
         critic,
         cfg.optim,
@@ -814,7 +780,9 @@ def build(cfg: DictConfig, builders: Builders, device: torch.device) -> Parts:
         compile=cfg.compile,
     )
     replay_buffer = make_replay_buffer(
-        cfg.replay_buffer, builders.sampler, cfg.optim.batch_size, cfg.seed
+        cfg.replay_buffer, groups["sampler"], cfg.optim.batch_size, cfg.seed
     )
     collector = make_collector(env, policy, cfg.collector, device=device)
-    return Parts(env, eval_env, actor, critic, noise, policy, learner, replay_buffer, collector)
+    parts = Parts(env, eval_env, actor, critic, noise, policy, learner, replay_buffer, collector)
+    check_buffer_fits(cfg.replay_buffer, transition_bytes(parts))
+    return parts

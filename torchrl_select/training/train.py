@@ -13,31 +13,29 @@ import sys
 import time
 import uuid
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
-from tensordict import NestedKey, TensorDictBase
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl._utils import timeit
 from torchrl.checkpoint import StopOnSignal
 from torchrl.data.replay_buffers.samplers import Sampler
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
-from torchrl.record.loggers import Logger
 from tqdm import tqdm
 
 from torchrl_select import rundir
-from torchrl_select.training.config import AUTO_RESUME, check_buffer_fits, validate
-from torchrl_select.training.parts import Parts, build, instantiate_groups, resolve_device
+from torchrl_select.training.config import AUTO_RESUME, validate
+from torchrl_select.training.parts import Parts, build, record_key, resolve_device, stored_keys
 from torchrl_select.training.records import (
     FINISHED_FILE,
     BatchRewardWriter,
     Progress,
-    Timings,
     log_attempt,
     make_logger,
     plot_curve,
@@ -58,141 +56,7 @@ from torchrl_select.training.resume import (
 from torchrl_select.training.slurm import stop_signals
 from torchrl_select.training.video import write_policy_video
 
-REWARD_KEY = ("next", "reward")
 log = logging.getLogger(__name__)
-
-
-def setup(cfg: DictConfig) -> tuple[Parts, torch.device]:
-    """Validates ``cfg``, sets threads and seeds, and builds the run's parts."""
-    validate(cfg)
-    torch.set_num_threads(cfg.threads)
-    torch.set_flush_denormal(cfg.flush_denormal)
-    torch.manual_seed(cfg.seed)
-    np.random.seed(cfg.seed)
-    device = resolve_device(cfg.device)
-    builders = instantiate_groups(cfg)  # fails fast: before any env exists
-    parts = build(cfg, builders, device)
-    check_buffer_fits(cfg.replay_buffer, transition_bytes(parts))  # before the random phase
-    return parts, device
-
-
-def transition_bytes(parts: Parts) -> int:
-    """Bytes of one stored transition: the :func:`stored_keys` of the env's fake transition."""
-    return parts.env.fake_tensordict().select(*stored_keys(parts), strict=False).bytes()
-
-
-def record_key(sampler: Sampler) -> NestedKey:
-    """The key ``batch_rewards.csv`` records: the sampler's ``selection_key``, else the reward."""
-    return getattr(sampler, "selection_key", None) or REWARD_KEY
-
-
-def stored_keys(parts: Parts) -> list[NestedKey]:
-    """Keys kept in the replay buffer: what the loss reads, and :func:`record_key`."""
-    keys = [k if isinstance(k, str) else tuple(k) for k in parts.learner.loss_module.in_keys]
-    return [*keys, record_key(parts.replay_buffer.sampler)]
-
-
-def batches_per_record(sampler: Sampler) -> int:
-    """Batches per ``batch_rewards.csv`` record: a sampler's whole cycle (its ``period``, as
-    an alternating sampler has; one batch would always be the same phase), else one."""
-    return int(getattr(sampler, "period", 1))
-
-
-def _episode_metrics(data: TensorDictBase) -> dict[str, float]:
-    done = data["next", "done"].squeeze(-1)
-    if not done.any():
-        return {}
-    return {
-        "train/episode_reward": data["next", "episode_reward"][done].mean().item(),
-        "train/episode_length": data["next", "step_count"][done].float().mean().item(),
-    }
-
-
-def _collect(parts: Parts, batches: Iterator[TensorDictBase], keep: list) -> TensorDictBase:
-    """The next collector batch, stored (its ``keep`` keys) in the replay buffer."""
-    with timeit("collect"):
-        data = next(batches)
-    parts.noise.step(data.numel())  # anneal the exploration noise, stepped by name
-    with timeit("extend"):
-        parts.replay_buffer.extend(data.select(*keep, strict=False).reshape(-1))
-    return data
-
-
-def _learn(
-    parts: Parts, num_updates: int, device: torch.device, *, keep_last: int = 1
-) -> tuple[dict, list[TensorDictBase]]:
-    """``num_updates`` sample+update steps; returns the mean losses and the last ``keep_last``
-    batches, in the order drawn. The learner keeps its own schedule (e.g. TD3's delay)."""
-    keys, acc = None, None
-    last_batches: deque[TensorDictBase] = deque(maxlen=keep_last)
-    for _ in range(num_updates):
-        with timeit("sample"):
-            batch = parts.replay_buffer.sample().to(device)
-        last_batches.append(batch)
-        with timeit("update"):
-            losses = parts.learner.update(batch)
-        if keys is None:
-            keys = [k for k in losses.keys(include_nested=False) if k.startswith("loss_")]
-            acc = torch.zeros(len(keys))
-        acc += torch.stack([losses[k] for k in keys]).cpu()
-    means = (acc / num_updates).tolist()
-    return {f"train/{k}": v for k, v in zip(keys, means, strict=True)}, list(last_batches)
-
-
-def _eval_due(cfg: DictConfig, progress: Progress) -> bool:
-    """Evaluate now: a multiple of ``logger.eval_iter`` was passed, or the run is at its end."""
-    passed = progress.frames // cfg.logger.eval_iter > progress.evals
-    return passed or progress.frames >= cfg.collector.total_frames
-
-
-def _evaluate(cfg: DictConfig, parts: Parts, progress: Progress) -> float:
-    """Runs the noise-free evaluation and adds it to ``progress``."""
-    with timeit("eval"):
-        eval_return = evaluate(
-            parts.eval_env, parts.actor, cfg.logger.eval_episodes, cfg.env.max_episode_steps
-        )
-    progress.evals = progress.frames // cfg.logger.eval_iter
-    progress.eval_frames.append(progress.frames)
-    progress.eval_returns.append(eval_return)
-    log.info("frame %s: eval return %.2f", f"{progress.frames:,}", eval_return)
-    return eval_return
-
-
-def _timing_metrics(timings: Timings, learning: bool) -> dict[str, float]:
-    """This iteration's ``timeit`` splits as ``time/*`` (reset after), and the speeds."""
-    splits = timeit.todict(percall=False)
-    timeit.erase()
-    metrics = {f"time/{k}": v for k, v in splits.items()}
-    if learning:
-        timings.add_splits(splits)
-        metrics["time/updates_per_s"] = timings.updates_per_s
-        metrics["time/frames_per_s"] = timings.frames_per_s
-    return metrics
-
-
-def _report(
-    metrics: dict[str, float], progress: Progress, logger: Logger | None, bar: tqdm, frames: int
-) -> None:
-    """Logs ``metrics`` at the current frame and moves the progress bar by ``frames``."""
-    last = f"{progress.eval_returns[-1]:.1f}" if progress.eval_returns else "-"
-    bar.set_postfix(upd_s=f"{progress.updates_per_s:.0f}", eval=last, refresh=False)
-    if logger is not None:
-        for name, value in metrics.items():
-            logger.log_scalar(name, value, step=progress.frames)
-    bar.update(frames)
-
-
-def _start(
-    cfg: DictConfig, checkpoints: RunCheckpoints, run_dir: Path, record: dict
-) -> tuple[Progress, bool]:
-    """The progress to continue from (restored, or a fresh one), and whether it was restored;
-    records the attempt, and a fresh run's ``run.json``."""
-    restored = checkpoints.restore()  # None unless cfg.resume
-    progress = restored or Progress()
-    log_attempt(run_dir, "start" if restored is None else "resume", progress.frames)
-    if restored is None:  # a resume keeps the record of the run's start
-        write_run_record(run_dir, cfg, record["choices"], record["id"])
-    return progress, restored is not None
 
 
 def train(
@@ -202,23 +66,14 @@ def train(
     overrides: Sequence[str] | None = None,
     config_name: str = "config",
 ) -> Progress:
-    """Trains per ``cfg`` and writes the run directory's files, holding its lock.
+    """Trains per ``cfg`` in ``run_dir`` and writes its files, holding its lock; returns the
+    final :class:`Progress`.
 
     ``resume=<run dir>`` continues that run in place; ``resume=auto`` continues ``run_dir``
     if it holds a checkpoint (:mod:`~torchrl_select.training.resume`). A finished run with
-    nothing to extend is left as it is.
-
-    Args:
-        cfg: the composed config (``conf/config.yaml``).
-        run_dir: the run directory (Hydra's, under the app).
-        overrides: the command-line overrides ``cfg`` was composed from, which ``run.json``
-            records for a resume. Defaults to Hydra's under the app; ``None`` outside it (a
-            config built in code, which a resume compares instead).
-        config_name: the primary config of ``overrides``. Defaults to Hydra's, else
-            ``"config"``.
-
-    Returns:
-        The final :class:`Progress`.
+    nothing to extend is left as it is. ``overrides`` (of the primary config ``config_name``)
+    are what ``cfg`` was composed from, which ``run.json`` records for a resume: Hydra's under
+    the app, else ``None`` (a config built in code, which a resume compares instead).
 
     Raises:
         ResumeError: the run cannot be resumed as asked, or another process writes it.
@@ -240,11 +95,12 @@ def train(
                 "collector.total_frames to extend it); its records are left as they are.",
                 file=sys.stderr,
             )
-            return _finished_progress(run_dir)
-        fresh = {"id": uuid.uuid4().hex, "choices": (config_name, overrides)}
-        record = fresh if point is None else {"id": point.run_id}
-        if overrides is None:
-            fresh["choices"] = None
+            finished = json.loads((Path(run_dir) / FINISHED_FILE).read_text())
+            return Progress(frames=finished["frames"], updates=finished["updates"])
+        choices = None if overrides is None else (config_name, overrides)
+        record = (
+            {"id": uuid.uuid4().hex, "choices": choices} if point is None else {"id": point.run_id}
+        )
         # SIGTERM, Ctrl-C, USR2 (submitit's time-limit signal): finish the batch, checkpoint
         with StopOnSignal(stop_signals()) as stop:
             parts, device = setup(cfg)
@@ -283,29 +139,15 @@ def _resumed(
     return resume_config(cfg, point, overrides, config_name), point
 
 
-def _finish(cfg: DictConfig, parts: Parts, progress: Progress, run_dir: Path, wall: float) -> None:
-    """The end of a completed run: its curve, its video, then ``finished.json``, last."""
-    if cfg.logger.plot and progress.eval_frames:
-        what = rundir.describe(OmegaConf.to_container(cfg, resolve=True))  # as run.json
-        title = f"{what['env']} · {what['arm']} · seed {what['seed']}"
-        plot_curve(run_dir, progress.eval_frames, progress.eval_returns, title)
-    if cfg.logger.video:
-        write_policy_video(cfg, parts.actor, run_dir)  # logs, never raises
-    log_attempt(run_dir, "finished", progress.frames, wall_time_s=round(wall, 3))
-    write_finished(run_dir, progress.frames, progress.updates, wall)
-
-
-def _finished_progress(run_dir: str | Path) -> Progress:
-    done = json.loads((Path(run_dir) / FINISHED_FILE).read_text())
-    return Progress(frames=done["frames"], updates=done["updates"])
-
-
-def close(parts: Parts) -> None:
-    """Shuts the collector down and closes both environments."""
-    parts.collector.shutdown()
-    for env in (parts.env, parts.eval_env):
-        if not env.is_closed:
-            env.close()
+def setup(cfg: DictConfig) -> tuple[Parts, torch.device]:
+    """Validates ``cfg``, sets threads and seeds, and builds the run's parts."""
+    validate(cfg)
+    torch.set_num_threads(cfg.threads)
+    torch.set_flush_denormal(cfg.flush_denormal)
+    torch.manual_seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    device = resolve_device(cfg.device)
+    return build(cfg, device), device
 
 
 def run(
@@ -317,63 +159,83 @@ def run(
     point: ResumePoint | None = None,
     record: dict | None = None,
 ) -> Progress:
-    """The loop proper: collect, store, learn, evaluate, log — until ``collector.total_frames``.
+    """The loop proper: collect, store, learn, evaluate, log — until ``collector.total_frames``;
+    returns the :class:`Progress` (its ``timings`` cover this process's learning phase).
 
     Learning starts with the batch that brings the frame count to ``init_random_frames``
-    (``>=``, as TorchRL's sota scripts count).
-
-    Args:
-        cfg: the validated config.
-        parts: the output of :func:`setup`.
-        device: device of the networks.
-        run_dir: where metrics, ``batch_rewards.csv`` and ``checkpoints/`` go.
-        stop: once it has seen a signal, the loop checkpoints and returns after the batch.
-        point: the checkpoint a resume continues from, or ``None``.
-        record: a fresh run's ``id`` and ``choices`` for ``run.json``, a resumed run's ``id``
-            (:func:`train`). Defaults to neither.
-
-    Returns:
-        The final :class:`Progress` (its ``timings`` cover this process's learning phase).
+    (``>=``, as TorchRL's sota scripts count). Once ``stop`` has seen a signal, the loop
+    checkpoints and returns after the batch. ``point`` is the checkpoint a resume continues
+    from; ``record`` a fresh run's ``id`` and ``choices`` for ``run.json``, a resumed run's
+    ``id`` (:func:`train`).
     """
-    run_dir, c = Path(run_dir), cfg.collector
+    run_dir, c, rb = Path(run_dir), cfg.collector, parts.replay_buffer
     logger = make_logger(cfg.logger, run_dir, cfg, point)
     record = record or {"id": None, "choices": None}
     checkpoints = RunCheckpoints(cfg, parts, logger, run_dir, point, record["id"])
-    progress, resumed = _start(cfg, checkpoints, run_dir, record)
-    sampler = parts.replay_buffer.sampler
+    restored = checkpoints.restore()  # None unless cfg.resume
+    progress = restored or Progress()
+    log_attempt(run_dir, "start" if restored is None else "resume", progress.frames)
+    if restored is None:  # a resume keeps the record of the run's start
+        write_run_record(run_dir, cfg, record["choices"], record["id"])
+    key, per_record = record_key(rb.sampler), batches_per_record(rb.sampler)
     batch_log = BatchRewardWriter(
-        run_dir, cfg.optim.batch_size, key=record_key(sampler), append=resumed
+        run_dir, cfg.optim.batch_size, key=key, append=restored is not None
     )
-    updates_per_batch = int(c.frames_per_batch * cfg.optim.utd_ratio)
+    updates = int(c.frames_per_batch * cfg.optim.utd_ratio)
     bar_off = not cfg.logger.progress_bar
     bar = tqdm(total=c.total_frames, initial=progress.frames, disable=bar_off, unit="frame")
     keep = stored_keys(parts)  # leaner rows: faster sampling, less memory
-    record_batches = batches_per_record(sampler)  # batches per batch_rewards.csv record
-    last_batches: list[TensorDictBase] = []
+    last_batches: deque[TensorDictBase] = deque()
     timeit.erase()
-    collector_iter = iter(parts.collector)
+    collector = iter(parts.collector)
     while progress.frames < c.total_frames:
         tick = time.perf_counter()
-        data = _collect(parts, collector_iter, keep)
+        with timeit("collect"):
+            data = next(collector)
+        parts.noise.step(data.numel())  # anneal the exploration noise, stepped by name
+        with timeit("extend"):
+            rb.extend(data.select(*keep, strict=False).reshape(-1))
         progress.frames += data.numel()
         metrics = _episode_metrics(data)
         learning = progress.frames >= c.init_random_frames  # this batch already learns
-        if learning:
-            loss_metrics, last_batches = _learn(
-                parts, updates_per_batch, device, keep_last=record_batches
-            )
-            progress.updates += updates_per_batch
-            metrics.update(loss_metrics)
+        if learning:  # the learner keeps its own schedule (e.g. TD3's delay)
+            names, total = None, None
+            last_batches = deque(maxlen=per_record)  # this batch's last updates, for the record
+            for _ in range(updates):
+                with timeit("sample"):
+                    batch = rb.sample().to(device)
+                last_batches.append(batch)
+                with timeit("update"):
+                    losses = parts.learner.update(batch)
+                if names is None:
+                    names = [k for k in losses.keys(include_nested=False) if k.startswith("loss_")]
+                    total = torch.zeros(len(names))
+                total += torch.stack([losses[k] for k in names]).cpu()
+            means = (total / updates).tolist()
+            metrics.update({f"train/{k}": v for k, v in zip(names, means, strict=True)})
+            progress.updates += updates
             progress.timings.add_iteration(
-                time.perf_counter() - tick, frames=data.numel(), updates=updates_per_batch
+                time.perf_counter() - tick, frames=data.numel(), updates=updates
             )
-        if _eval_due(cfg, progress):
+        eval_due = progress.frames // cfg.logger.eval_iter > progress.evals  # passed eval_iter
+        if eval_due or progress.frames >= c.total_frames:
             metrics["eval/reward"] = _evaluate(cfg, parts, progress)
             # Before learning starts, draw what the sampler would hand out now.
-            recorded = last_batches or [parts.replay_buffer.sample() for _ in range(record_batches)]
+            recorded = list(last_batches) or [rb.sample() for _ in range(per_record)]
             batch_log.write_batches(progress.frames, recorded)
-        metrics.update(_timing_metrics(progress.timings, learning))
-        _report(metrics, progress, logger, bar, data.numel())
+        splits = timeit.todict(percall=False)  # this iteration's, reset after
+        timeit.erase()
+        metrics.update({f"time/{k}": v for k, v in splits.items()})
+        if learning:
+            progress.timings.add_splits(splits)
+            metrics["time/updates_per_s"] = progress.timings.updates_per_s
+            metrics["time/frames_per_s"] = progress.timings.frames_per_s
+        last = f"{progress.eval_returns[-1]:.1f}" if progress.eval_returns else "-"
+        bar.set_postfix(upd_s=f"{progress.updates_per_s:.0f}", eval=last, refresh=False)
+        if logger is not None:
+            for name, value in metrics.items():
+                logger.log_scalar(name, value, step=progress.frames)
+        bar.update(data.numel())
         checkpoints.save(progress, force=stop is not None and stop.requested)
         if stop is not None and stop.requested:
             progress.stopped_by = stop.signal_name
@@ -386,7 +248,27 @@ def run(
     return progress
 
 
-# --------------------------------------------------------------------------- evaluation
+def _episode_metrics(data: TensorDictBase) -> dict[str, float]:
+    done = data["next", "done"].squeeze(-1)
+    if not done.any():
+        return {}
+    return {
+        "train/episode_reward": data["next", "episode_reward"][done].mean().item(),
+        "train/episode_length": data["next", "step_count"][done].float().mean().item(),
+    }
+
+
+def _evaluate(cfg: DictConfig, parts: Parts, progress: Progress) -> float:
+    """Runs the noise-free evaluation and adds it to ``progress``."""
+    with timeit("eval"):
+        eval_return = evaluate(
+            parts.eval_env, parts.actor, cfg.logger.eval_episodes, cfg.env.max_episode_steps
+        )
+    progress.evals = progress.frames // cfg.logger.eval_iter
+    progress.eval_frames.append(progress.frames)
+    progress.eval_returns.append(eval_return)
+    log.info("frame %s: eval return %.2f", f"{progress.frames:,}", eval_return)
+    return eval_return
 
 
 def evaluate(env: EnvBase, actor: TensorDictModuleBase, episodes: int, max_steps: int) -> float:
@@ -400,23 +282,42 @@ def evaluate(env: EnvBase, actor: TensorDictModuleBase, episodes: int, max_steps
     returns: list[float] = []
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         while len(returns) < episodes:
-            returns += _first_episode_returns(env, actor, max_steps).tolist()
+            td = env.reset()
+            rewards, counting = [], None
+            for _ in range(max_steps):
+                td = env.step(actor(td))
+                done = td["next", "done"]
+                counting = torch.ones_like(done) if counting is None else counting
+                rewards.append(torch.where(counting, td["next", "reward"], 0.0))
+                counting = counting & ~done
+                if not counting.any():
+                    break
+                td = env.maybe_reset(step_mdp(td))  # resets only the envs whose episode ended
+            returns += torch.stack(rewards).sum(0).reshape(-1).tolist()
     return sum(returns[:episodes]) / episodes
 
 
-def _first_episode_returns(
-    env: EnvBase, actor: TensorDictModuleBase, max_steps: int
-) -> torch.Tensor:
-    """The return of each env's first episode from a reset, one actor call per step."""
-    td = env.reset()
-    rewards, counting = [], None
-    for _ in range(max_steps):
-        td = env.step(actor(td))
-        done = td["next", "done"]
-        counting = torch.ones_like(done) if counting is None else counting
-        rewards.append(torch.where(counting, td["next", "reward"], 0.0))
-        counting = counting & ~done
-        if not counting.any():
-            break
-        td = env.maybe_reset(step_mdp(td))  # resets only the envs whose episode ended
-    return torch.stack(rewards).sum(0).reshape(-1)
+def batches_per_record(sampler: Sampler) -> int:
+    """Batches per ``batch_rewards.csv`` record: a sampler's whole cycle (its ``period``, as
+    an alternating sampler has; one batch would always be the same phase), else one."""
+    return int(getattr(sampler, "period", 1))
+
+
+def _finish(cfg: DictConfig, parts: Parts, progress: Progress, run_dir: Path, wall: float) -> None:
+    """The end of a completed run: its curve, its video, then ``finished.json``, last."""
+    if cfg.logger.plot and progress.eval_frames:
+        what = rundir.describe(OmegaConf.to_container(cfg, resolve=True))  # as run.json
+        title = f"{what['env']} · {what['arm']} · seed {what['seed']}"
+        plot_curve(run_dir, progress.eval_frames, progress.eval_returns, title)
+    if cfg.logger.video:
+        write_policy_video(cfg, parts.actor, run_dir)  # logs, never raises
+    log_attempt(run_dir, "finished", progress.frames, wall_time_s=round(wall, 3))
+    write_finished(run_dir, progress.frames, progress.updates, wall)
+
+
+def close(parts: Parts) -> None:
+    """Shuts the collector down and closes both environments."""
+    parts.collector.shutdown()
+    for env in (parts.env, parts.eval_env):
+        if not env.is_closed:
+            env.close()
