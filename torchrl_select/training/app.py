@@ -5,20 +5,12 @@
     torchrl-select-train sampler=topk sampler.T=2            # installed (wheel or editable)
     torchrl-select-train --config-name td3 sampler=topk2     # TD3 (conf/td3.yaml); sac: SAC
     python examples/ddpg_halfcheetah.py sampler=topk sampler.T=2   # the same app, from a clone
-    python -m torchrl_select.training.app experiment=quick   # the same app, without the script
 
-The primary configs are ``config`` (DDPG), ``td3`` and ``sac`` in this install's config
-directory (:data:`~torchrl_select.training.config.CONF_DIR`); ``--config-name`` picks one, and
-:func:`entry_point` makes an entry whose default is another (``examples/td3_halfcheetah.py``).
-Before Hydra starts, :func:`check_command_line` composes the command line's overrides and
-turns a config that cannot run into one line on stderr and exit status 2 (Hydra reports a
-composition error with advice that does not fit a schema, and a value error as a traceback).
-It validates the values before torch, TorchRL and MuJoCo are imported (this module imports
-them only inside the job), so such an error comes in seconds.
-Hydra then writes the run directory (``outputs/<date>/<time>``; ``hydra.job.chdir`` stays off,
-so relative paths on the command line mean what they say) and its log, ``<algo>_<env>.log``
-(``conf/hydra/job_logging/run_log.yaml``): the lines the run prints, TorchRL's, and a
-failure's traceback. A sweep ends with its directory and the analysis command (:class:`SweepEnd`).
+Before Hydra starts, :func:`check_command_line` turns a config that cannot run into one line on
+stderr and exit status 2, before torch, TorchRL and MuJoCo are imported (only the job imports
+them), so such an error comes in seconds. Hydra then writes the run directory
+(``outputs/<date>/<time>``; ``hydra.job.chdir`` stays off) and its log, ``<algo>_<env>.log``
+(``conf/hydra/job_logging/run_log.yaml``).
 """
 
 from __future__ import annotations
@@ -48,17 +40,6 @@ from torchrl_select import rundir
 from torchrl_select.training.config import AUTO_RESUME, CONF_DIR, PRIMARY_CONFIGS, ConfigError
 from torchrl_select.training.slurm import end_stopped_job, under_submitit
 
-__all__ = [
-    "SweepEnd",
-    "check_command_line",
-    "config_error",
-    "entry_point",
-    "main",
-    "resume_in_place",
-    "run_summary",
-    "stop_message",
-]
-
 CONSOLE_SCRIPT = "torchrl-select-train"
 ANALYSIS_COMMAND = "python -m torchrl_select.analysis sweep"
 # Named, not __name__ (``__main__`` under ``python -m``): conf/hydra/job_logging/run_log.yaml
@@ -78,14 +59,7 @@ def _launch_command() -> str:
 
 
 def run_summary(run_dir: str | Path, progress: Any, log_name: str) -> str:
-    """What a finished run prints last: its last eval, its wall time, where its files are.
-
-    Examples:
-        >>> from torchrl_select.training.records import Progress
-        >>> done = Progress(frames=400, eval_frames=[200, 400], eval_returns=[-1500.0, -1234.5])
-        >>> print(run_summary("runs/a", done, "ddpg_halfcheetah.log").splitlines()[0])
-        finished: 400 frames; last eval return -1234.50 at frame 400
-    """
+    """What a finished run prints last: its last eval, its wall time, where its files are."""
     run_dir = Path(run_dir)
     last = (f"; last eval return {progress.eval_returns[-1]:.2f} at frame "
             f"{progress.eval_frames[-1]:,}") if progress.eval_returns else ""  # fmt: skip
@@ -158,13 +132,7 @@ class SweepEnd(Callback):
 
 
 def sweep_end_message(sweep_dir: str | Path) -> str:
-    """What a finished sweep prints: where it is, and how to analyse it.
-
-    Examples:
-        >>> print(sweep_end_message("multirun/2026-12-21/10-00-00"))
-        sweep directory: multirun/2026-12-21/10-00-00
-        analyse it with: python -m torchrl_select.analysis sweep multirun/2026-12-21/10-00-00
-    """
+    """What a finished sweep prints: where it is, and how to analyse it."""
     return (
         f"sweep directory: {sweep_dir}\n"
         f"analyse it with: {ANALYSIS_COMMAND} {shlex.quote(str(sweep_dir))}"
@@ -172,13 +140,9 @@ def sweep_end_message(sweep_dir: str | Path) -> str:
 
 
 def resume_in_place(args: Sequence[str]) -> list[str]:
-    """``args`` with Hydra's run directory set to the run that ``resume=<run dir>`` names,
-    and Hydra's ``.hydra/`` output off there.
-
-    So a resume leaves no stray ``outputs/<date>/<time>`` directory, its log goes to the run's
-    own log file (``hydra.job.name`` set to the name of the run's one ``*.log``, whatever the
-    resume's command line chose), and the run's ``.hydra/`` (what it was launched with) stays
-    as it was.
+    """``args`` with Hydra's run directory set to the run that ``resume=<run dir>`` names, and
+    Hydra's ``.hydra/`` output off there: a resume leaves no stray ``outputs/`` directory, keeps
+    the run's ``.hydra/`` as launched, and logs to the run's one ``*.log`` (``hydra.job.name``).
     ``resume=auto``, sweeps and a ``hydra.run.dir`` of the user's are left as they are.
 
     Examples:
@@ -192,35 +156,21 @@ def resume_in_place(args: Sequence[str]) -> list[str]:
     own = any(a.startswith(("hydra.run.dir=", "hydra.output_subdir=")) for a in args)
     if not values or values[-1] in ("", "auto", "null") or own or set(args) & {"-m", "--multirun"}:
         return args
-    named = any(a.startswith("hydra.job.name=") for a in args)
-    log_name = [] if named else _log_name_of(values[-1])
+    logs = [p.stem for p in Path(values[-1]).glob("*.log") if _LOG_NAME.fullmatch(p.stem)]
+    named = any(a.startswith("hydra.job.name=") for a in args) or len(logs) != 1
+    log_name = [] if named else [f"hydra.job.name={logs[0]}"]
     return [*args, f"hydra.run.dir={values[-1]}", "hydra.output_subdir=null", *log_name]
 
 
 _LOG_NAME = re.compile(r"[A-Za-z0-9_.-]+")
 
 
-def _log_name_of(run_dir: str) -> list[str]:
-    """``hydra.job.name=<stem>`` of the run directory's one ``*.log`` file, else nothing."""
-    logs = [p.stem for p in Path(run_dir).glob("*.log") if _LOG_NAME.fullmatch(p.stem)]
-    return [f"hydra.job.name={logs[0]}"] if len(logs) == 1 else []
-
-
 def entry_point(config_name: str = "config") -> Callable[[], None]:
-    """The training command with ``config_name`` as its default primary config.
-
-    Args:
-        config_name: one of ``"config"`` (DDPG), ``"td3"``, ``"sac"``. Defaults to ``"config"``.
-            ``--config-name`` on the command line still chooses another.
-
-    Returns:
-        A function of no arguments that reads ``sys.argv`` as a Hydra app does.
-
-    Raises:
-        ValueError: ``config_name`` is not one of the primary configs.
+    """The training command (a function of no arguments that reads ``sys.argv`` as a Hydra
+    app does) with ``config_name`` as its default primary config: ``"config"`` (DDPG),
+    ``"td3"`` or ``"sac"`` (``examples/td3_halfcheetah.py``). ``--config-name`` still wins.
 
     Examples:
-        >>> td3 = entry_point("td3")  # what examples/td3_halfcheetah.py runs
         >>> entry_point("ddpg")
         Traceback (most recent call last):
         ...
@@ -245,9 +195,6 @@ def entry_point(config_name: str = "config") -> Callable[[], None]:
 main = entry_point("config")
 
 
-# --------------------------------------------------------------------------- commandline
-
-
 _COULD_NOT_OVERRIDE = re.compile(r"Could not override '([^']+)'")
 _MULTIRUN_FLAGS = ("-m", "--multirun")
 _CONFIG_NAME_FLAGS = ("--config-name", "-cn")
@@ -256,10 +203,7 @@ _CONFIG_NAME_FLAGS = ("--config-name", "-cn")
 def _keys(node: Any, prefix: str = "") -> list[str]:
     if not isinstance(node, DictConfig):
         return [prefix[:-1]]
-    out = []
-    for key in node:
-        out += _keys(node._get_node(key), f"{prefix}{key}.")
-    return out
+    return [k for key in node for k in _keys(node._get_node(key), f"{prefix}{key}.")]
 
 
 def _unknown_key(key: str, overrides: Sequence[str], config_name: str) -> str:
@@ -298,13 +242,8 @@ def _one_line(err: Exception) -> str:
 def config_error(
     overrides: Sequence[str], conf_dir: str, config_name: str = "config"
 ) -> str | None:
-    """The one-line error the run would end with for these overrides, or ``None``.
-
-    Args:
-        overrides: the command line's ``key=value`` overrides.
-        conf_dir: the primary config directory (``conf/``).
-        config_name: the primary config (``--config-name``). Defaults to ``"config"``.
-    """
+    """The one-line error that the run of these overrides of ``config_name`` (in the config
+    directory ``conf_dir``) would end with, or ``None``."""
     from torchrl_select.training.config import validate
 
     with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
@@ -344,17 +283,11 @@ def _without_config_name(args: list[str], config_name: str) -> tuple[list[str], 
 def check_command_line(
     conf_dir: str, argv: Sequence[str] | None = None, config_name: str = "config"
 ) -> None:
-    """Exits with status 2 and one line on stderr if the command line's config cannot run.
+    """Exits with status 2 and one line on stderr if the config of ``argv`` (defaults to
+    ``sys.argv[1:]``; its ``--config-name``/``-cn`` wins over ``config_name``) cannot run.
 
-    Sweeps (``-m``), Hydra's other flags (``--cfg``, ``--help``, ``--config-dir``, …) and
-    ``hydra.*`` overrides are left to Hydra; ``HYDRA_FULL_ERROR=1`` turns the check off
-    (Hydra's full traceback).
-
-    Args:
-        conf_dir: the primary config directory (``conf/``).
-        argv: the command line's arguments. Defaults to ``sys.argv[1:]``.
-        config_name: the entry point's primary config; ``--config-name``/``-cn`` in ``argv``
-            wins. Defaults to ``"config"``.
+    Sweeps (``-m``), Hydra's other flags (``--cfg``, ``--help``, …) and ``hydra.*`` overrides
+    are left to Hydra; ``HYDRA_FULL_ERROR=1`` turns the check off (Hydra's full traceback).
     """
     args = list(sys.argv[1:] if argv is None else argv)
     if os.environ.get("HYDRA_FULL_ERROR") == "1" or any(a in _MULTIRUN_FLAGS for a in args):
@@ -370,13 +303,8 @@ def check_command_line(
 
 
 def stop_message(run_dir: str, progress: Any, command: str) -> str:
-    """What a run stopped by a signal tells the user: where it stopped and how to go on.
-
-    Args:
-        run_dir: the run directory to resume.
-        progress: the loop's record (``stopped_by``, ``frames``).
-        command: how the run was launched, e.g. ``"python examples/ddpg_halfcheetah.py"``.
-    """
+    """What a run stopped by a signal tells the user: where it stopped, and the ``command``
+    (how it was launched) that resumes ``run_dir``."""
     from torchrl_select.training.resume import latest_checkpoint
 
     try:
