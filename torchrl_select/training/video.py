@@ -21,8 +21,7 @@ from torchrl_select import rundir
 
 log = logging.getLogger(__name__)
 
-VIDEO_FILE = rundir.VIDEO
-STRIP_FILE = rundir.VIDEO_STRIP
+VIDEO_FILE, STRIP_FILE = rundir.VIDEO, rundir.VIDEO_STRIP
 VIDEO_SEED_OFFSET = 20_000  # the clip's episode is seeded apart from training and evaluation
 INSTALL_HINT = (
     "Rendering MuJoCo without a display needs OSMesa (Debian/Ubuntu: apt-get install "
@@ -41,46 +40,24 @@ def set_gl_defaults() -> None:
         os.environ.setdefault("PYOPENGL_PLATFORM", backend)
 
 
-GL_BACKENDS = ("glfw", "egl", "osmesa")  #: MuJoCo's GL backends, the ``MUJOCO_GL`` values
-
-
-def renders_with_mujoco(env_name: str) -> bool:
-    """Whether Gymnasium's ``env_name`` is a MuJoCo task (it renders through MuJoCo's GL).
-
-    Examples:
-        >>> renders_with_mujoco("HalfCheetah-v5"), renders_with_mujoco("Pendulum-v1")
-        (True, False)
+def check_gl(env_name: str) -> None:
+    """Raises unless MuJoCo can make a 1x1 OpenGL context with the ``MUJOCO_GL`` backend, for a
+    MuJoCo task (``MUJOCO_GL`` unset: Gymnasium tries each backend itself). Failing here, before
+    Gymnasium's renderer, leaves nothing half-made to print tracebacks from ``__del__``: the
+    caller logs the error as one line (no such backend, PyOpenGL or libOSMesa missing, no EGL).
     """
     import gymnasium
-    from gymnasium.envs.registration import load_env_creator
 
     try:
-        from gymnasium.envs.mujoco import MujocoEnv
-
-        entry_point = gymnasium.spec(env_name).entry_point
-    except (ImportError, gymnasium.error.Error):
-        return False
-    if isinstance(entry_point, str):
-        entry_point = load_env_creator(entry_point)
-    return isinstance(entry_point, type) and issubclass(entry_point, MujocoEnv)
-
-
-def check_gl() -> None:
-    """Raises ``RuntimeError`` or ``ImportError`` unless MuJoCo can make an OpenGL context with
-    the ``MUJOCO_GL`` backend (unset: Gymnasium tries each itself). Failing here, before
-    Gymnasium's renderer, leaves nothing half-made to print tracebacks from ``__del__``."""
+        mujoco_task = "mujoco" in str(gymnasium.spec(env_name).entry_point)
+    except gymnasium.error.Error:
+        mujoco_task = False
     backend = os.environ.get("MUJOCO_GL")
-    if backend is None:
+    if backend is None or not mujoco_task:
         return
-    if backend not in GL_BACKENDS:
-        raise RuntimeError(f"MUJOCO_GL={backend!r} is not one of {list(GL_BACKENDS)}.")
-    # ImportError here: PyOpenGL missing, PYOPENGL_PLATFORM set to another backend, no EGL device
     module = importlib.import_module(f"mujoco.{backend}")
-    if backend == "osmesa" and not module.osmesa.OSMesaCreateContextExt:  # PyOpenGL's null stub
-        raise RuntimeError("MUJOCO_GL=osmesa, but the OSMesa library (libOSMesa) was not found.")
     # A subclass whose context defaults to None: if __init__ fails, __del__ has nothing to free.
-    probe = type("GLProbe", (module.GLContext,), {"_context": None})(1, 1)
-    probe.free()
+    type("GLProbe", (module.GLContext,), {"_context": None})(1, 1).free()
 
 
 def render_policy(
@@ -99,8 +76,7 @@ def render_policy(
     if steps <= 0:
         raise ValueError(f"render_policy: steps must be > 0, got {steps}.")
     set_gl_defaults()
-    if renders_with_mujoco(env_cfg.name):
-        check_gl()  # before Gymnasium makes its renderer, so that none is left half-made
+    check_gl(env_cfg.name)
     pixels = {"from_pixels": True, "pixels_only": False, "width": width, "height": height}
     with set_gym_backend(env_cfg.library):
         try:
@@ -131,10 +107,7 @@ def strip(frames: np.ndarray, count: int = 6, gap: int = 4) -> np.ndarray:
         raise ValueError(f"strip: expected frames [T, H, W, C] with T > 0, got {frames.shape}.")
     picks = np.linspace(0, frames.shape[0] - 1, min(count, frames.shape[0])).round().astype(int)
     white = np.full((frames.shape[1], gap, frames.shape[3]), 255, dtype=frames.dtype)
-    parts = []
-    for i in picks:
-        parts += [frames[i], white]
-    return np.concatenate(parts[:-1], axis=1)
+    return np.concatenate([x for i in picks for x in (white, frames[i])][1:], axis=1)
 
 
 def write_policy_video(
@@ -159,12 +132,10 @@ def write_policy_video(
         return []
     import imageio.v2 as imageio
 
-    written = []
-    path = run_dir / STRIP_FILE
-    imageio.imwrite(path, strip(frames))
-    written.append(path)
+    written = [run_dir / STRIP_FILE]
+    imageio.imwrite(written[0], strip(frames))
+    path = run_dir / VIDEO_FILE
     try:
-        path = run_dir / VIDEO_FILE
         imageio.mimwrite(path, list(frames), fps=fps)
         written.append(path)
     except Exception as err:  # imageio-ffmpeg missing, or no codec
