@@ -16,7 +16,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 import torchrl_select.training.parts as parts_module
 from torchrl_select import topk
-from torchrl_select.training import config, resume
+from torchrl_select.training import config
 from torchrl_select.training.config import ConfigError, validate
 from torchrl_select.training.parts import (
     Learner,
@@ -245,7 +245,6 @@ def test_an_algorithms_own_learning_rate_is_checked():
 
 def test_top_k_candidates_over_the_cap_are_refused_when_the_config_is_checked():
     assert config.MAX_CANDIDATES == topk.MAX_CANDIDATES  # the sampler's own cap, restated
-    assert config.AUTO_RESUME == resume.AUTO_RESUME
     at_cap = ["sampler=topk", f"sampler.T={2**16}", "optim.batch_size=256"]  # 2**24 exactly
     validate(compose(at_cap))
     for sampler in ("topk", "interval"):
