@@ -9,6 +9,28 @@ import pytest
 from _tiny import SMALL, compose
 
 
+def pytest_xdist_auto_num_workers(config) -> int | None:
+    """``-n auto`` (pyproject's addopts) runs a single file or test in this process: workers pay
+    for importing torch again, and one file runs on one worker anyway (``--dist loadfile``)."""
+    named = [arg.split("::")[0] for arg in config.args]
+    if named and all(arg.endswith(".py") for arg in named):
+        return 0
+    return None  # xdist's own count: one worker per CPU
+
+
+def pytest_sessionfinish(session) -> None:
+    from _slurm import REPORT
+
+    if hasattr(session.config, "workeroutput"):  # an xdist worker: hand its lines to the controller
+        session.config.workeroutput["slurm_report"] = list(REPORT)
+
+
+def pytest_testnodedown(node, error) -> None:
+    from _slurm import REPORT
+
+    REPORT.extend(getattr(node, "workeroutput", {}).get("slurm_report", []))
+
+
 def pytest_terminal_summary(terminalreporter) -> None:
     """The Slurm test cluster's ``sinfo`` line and its jobs' states (tests/slow/test_slurm.py)."""
     from _slurm import REPORT
