@@ -21,6 +21,7 @@ from _tiny import ENV, SCRIPT, SMALL, TINY, compose, metrics
 import torchrl_select.training.train as training
 from torchrl_select.training.records import log_attempt, write_finished
 from torchrl_select.training.resume import (
+    ResumeError,
     RunLock,
     checkpoint_dir,
     find_resume,
@@ -247,6 +248,17 @@ def test_an_unreadable_finished_record_is_one_line_naming_it_and_the_fix(run_cop
     (run_copy / "finished.json").write_text("")  # a disk that filled up at the very end
     with pytest.raises(ValueError, match="finished.json' is unreadable") as err:
         training.train(_compose([*SMALL, "resume=auto"]), run_copy)
+    assert "delete it and resume" in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("resume", ["auto", "run dir"])
+def test_a_finished_record_without_its_updates_is_one_line_too(run_copy, resume):
+    # A finished run with nothing to extend returns both counts of finished.json: a missing one
+    # is the same one-line error (a ResumeError: the app exits 2), however the run is resumed.
+    (run_copy / "finished.json").write_text('{"frames": 400}\n')
+    asked = "resume=auto" if resume == "auto" else f"resume={run_copy}"
+    with pytest.raises(ResumeError, match="finished.json' is unreadable") as err:
+        training.train(_compose([*SMALL, asked]), run_copy)
     assert "delete it and resume" in str(err.value) and "\n" not in str(err.value)
 
 

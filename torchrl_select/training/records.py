@@ -26,8 +26,6 @@ from torchrl_select._keys import normalize_key
 from torchrl_select.rundir import code_commit
 from torchrl_select.training.config import ConfigError
 
-FINISHED_FILE = rundir.FINISHED
-
 
 def make_logger(
     logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig, point: Any = None

@@ -156,14 +156,15 @@ def latest_checkpoint(run_dir: str | Path) -> Path:
     return find_resume(run_dir).checkpoint
 
 
-def finished_frames(run_dir: str | Path) -> int | None:
-    """The frames ``finished.json`` says the run completed, or ``None`` if it has none."""
+def finished_progress(run_dir: str | Path) -> Progress | None:
+    """The frames and updates ``finished.json`` says the run completed (``None``: it has none)."""
     path = Path(run_dir) / rundir.FINISHED
     if not path.is_file():
         return None
     try:
-        return int(json.loads(path.read_text())["frames"])
-    except (ValueError, KeyError, TypeError) as err:
+        record = json.loads(path.read_text())
+        return Progress(frames=int(record["frames"]), updates=int(record["updates"]))
+    except (OSError, ValueError, KeyError, TypeError) as err:
         fix = "it is written last, so the run's end was cut off: delete it and resume the run again"
         raise _unreadable(path, err, fix) from None
 

@@ -7,7 +7,6 @@ axis). Its parts are the ones used here, so the explicit loop loses nothing.
 
 from __future__ import annotations
 
-import json
 import logging
 import sys
 import time
@@ -33,7 +32,6 @@ from torchrl_select import rundir
 from torchrl_select.training.config import AUTO_RESUME, validate
 from torchrl_select.training.parts import Parts, build, record_key, resolve_device, stored_keys
 from torchrl_select.training.records import (
-    FINISHED_FILE,
     BatchRewardWriter,
     Progress,
     log_attempt,
@@ -49,7 +47,7 @@ from torchrl_select.training.resume import (
     checkpoint_dir,
     clear_stale,
     find_resume,
-    finished_frames,
+    finished_progress,
     resume_config,
     truncate_metrics,
 )
@@ -88,15 +86,14 @@ def train(
         Path(run_dir).mkdir(parents=True, exist_ok=True)
     with RunLock(run_dir):
         cfg, point = _resumed(cfg, Path(run_dir), overrides, config_name)
-        done = finished_frames(run_dir) if cfg.resume else None
-        if done is not None and done >= cfg.collector.total_frames:
+        done = finished_progress(run_dir) if cfg.resume else None
+        if done is not None and done.frames >= cfg.collector.total_frames:
             print(
-                f"{run_dir} is finished at {done:,} frames: nothing to extend (raise "
+                f"{run_dir} is finished at {done.frames:,} frames: nothing to extend (raise "
                 "collector.total_frames to extend it); its records are left as they are.",
                 file=sys.stderr,
             )
-            finished = json.loads((Path(run_dir) / FINISHED_FILE).read_text())
-            return Progress(frames=finished["frames"], updates=finished["updates"])
+            return done
         choices = None if overrides is None else (config_name, overrides)
         record = (
             {"id": uuid.uuid4().hex, "choices": choices} if point is None else {"id": point.run_id}
@@ -125,8 +122,8 @@ def _resumed(
         return cfg, None
     clear_stale(checkpoint_dir(run_dir))
     if cfg.resume == AUTO_RESUME:
-        done = finished_frames(run_dir)
-        finished = done is not None and done >= cfg.collector.total_frames
+        done = finished_progress(run_dir)
+        finished = done is not None and done.frames >= cfg.collector.total_frames
         point = None if finished else find_resume(run_dir, required=False)
         cfg = cfg.copy()
         cfg.resume = str(run_dir) if finished or point is not None else None
