@@ -120,11 +120,6 @@ class ResetSnapshot(Transform):
                 self.steps_since_reset[i] = 0
         return tensordict
 
-    def _reset(
-        self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
-    ) -> TensorDictBase:
-        return tensordict_reset
-
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         self.steps_since_reset = [steps + 1 for steps in self.steps_since_reset]
         return next_tensordict
@@ -186,12 +181,7 @@ def make_env(
 # --------------------------------------------------------------------------- networks
 
 
-ACTIVATIONS: dict[str, type[nn.Module]] = {
-    "relu": nn.ReLU,
-    "tanh": nn.Tanh,
-    "leaky_relu": nn.LeakyReLU,
-    "elu": nn.ELU,
-}
+ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "leaky_relu": nn.LeakyReLU, "elu": nn.ELU}
 
 
 def _mlp(in_features: int, out_features: int, hidden_sizes: Sequence[int], activation: str) -> MLP:
@@ -247,7 +237,7 @@ def tanh_normal_mlp(
     action box. It samples under ``ExplorationType.RANDOM`` and acts deterministically under
     ``ExplorationType.DETERMINISTIC``.
     """
-    action_dim = action_spec.shape[-1]
+    action_dim, box = action_spec.shape[-1], action_spec.space
     actor_net = nn.Sequential(
         _mlp(observation_dim, 2 * action_dim, hidden_sizes, activation),
         NormalParamExtractor(
@@ -259,11 +249,7 @@ def tanh_normal_mlp(
         in_keys=["loc", "scale"],
         spec=action_spec,
         distribution_class=TanhNormal,
-        distribution_kwargs={
-            "low": action_spec.space.low,
-            "high": action_spec.space.high,
-            "tanh_loc": False,
-        },
+        distribution_kwargs={"low": box.low, "high": box.high, "tanh_loc": False},
         default_interaction_type=ExplorationType.RANDOM,
     )
     critic_net = _mlp(observation_dim + action_dim, 1, hidden_sizes, activation)
@@ -474,17 +460,11 @@ def _learner(
     critic_wd = (
         optim.weight_decay if optim.critic_weight_decay is None else optim.critic_weight_decay
     )
+    actor_weights = list(loss_module.actor_network_params.values(True, True))
+    critic_weights = list(critic_params.values(True, True))
     groups = [
-        {
-            "params": list(loss_module.actor_network_params.values(True, True)),
-            "lr": optim.actor_lr,
-            "weight_decay": optim.weight_decay,
-        },
-        {
-            "params": list(critic_params.values(True, True)),
-            "lr": optim.critic_lr,
-            "weight_decay": critic_wd,
-        },
+        {"params": actor_weights, "lr": optim.actor_lr, "weight_decay": optim.weight_decay},
+        {"params": critic_weights, "lr": optim.critic_lr, "weight_decay": critic_wd},
         *extra_groups,
     ]
     optimizer = torch.optim.Adam(groups, eps=optim.adam_eps, fused=optim.fused or None)
@@ -763,21 +743,15 @@ def build(cfg: DictConfig, device: torch.device) -> Parts:
     env = make_env(cfg.env, cfg.seed, resumable=True, num_envs=cfg.collector.num_envs)
     # one env per eval episode, stepped together (train.evaluate)
     eval_env = make_env(cfg.env, cfg.seed + EVAL_SEED_OFFSET, num_envs=cfg.logger.eval_episodes)
-    action_spec = env.action_spec_unbatched
+    spec = env.action_spec_unbatched
     obs_dim = env.observation_spec["observation"].shape[-1]
-    actor, critic = _call("network", groups["network"], obs_dim, action_spec)
+    actor, critic = _call("network", groups["network"], obs_dim, spec)
     actor, critic = actor.to(device), critic.to(device)
     noise, policy = _call(
-        "exploration", exploration_parts, groups["exploration"], actor, action_spec, device
+        "exploration", exploration_parts, groups["exploration"], actor, spec, device
     )
     learner = _call(
-        "algo",
-        groups["algo"],
-        actor,
-        critic,
-        cfg.optim,
-        action_spec=action_spec,
-        compile=cfg.compile,
+        "algo", groups["algo"], actor, critic, cfg.optim, action_spec=spec, compile=cfg.compile
     )
     replay_buffer = make_replay_buffer(
         cfg.replay_buffer, groups["sampler"], cfg.optim.batch_size, cfg.seed
