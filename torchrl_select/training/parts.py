@@ -178,9 +178,6 @@ def make_env(
     return env
 
 
-# --------------------------------------------------------------------------- networks
-
-
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "leaky_relu": nn.LeakyReLU, "elu": nn.ELU}
 
 
@@ -297,9 +294,6 @@ def ddpg_paper(
     return _tanh_actor(actor_net, action_spec), critic
 
 
-# --------------------------------------------------------------------------- exploration
-
-
 class NoExploration(TensorDictModuleBase):
     """Returns its input unchanged; :meth:`step` does nothing."""
 
@@ -349,9 +343,6 @@ def exploration_parts(
     return noise, TensorDictSequential(
         actor, noise, TensorDictModule(clamp, in_keys=[key], out_keys=[key])
     )
-
-
-# --------------------------------------------------------------------------- learner
 
 
 ACTOR_LOSS = "loss_actor"
@@ -563,9 +554,6 @@ def sac(
     return _learner(loss_module, loss_module.qvalue_network_params, optim, extra, compile=compile)
 
 
-# --------------------------------------------------------------------------- data
-
-
 def make_collector(
     env: EnvBase, policy: TensorDictModuleBase, collector_cfg: DictConfig, *, device: torch.device
 ) -> Collector:
@@ -667,9 +655,6 @@ def check_buffer_fits(rb_cfg: DictConfig, transition_bytes: int) -> None:
         f"bytes: {need / 1e9:,.1f} GB) does not fit in the {room / 1e9:,.1f} GB of {what}; "
         f"allowed here: at most {room // transition_bytes:,}{disk}."
     )
-
-
-# --------------------------------------------------------------------------- build
 
 
 def resolve_device(name: str) -> torch.device:

@@ -180,9 +180,6 @@ def log_attempt(run_dir: str | Path, event: str, frame: int, **details: object) 
     return rundir.write_atomic(path, "".join(f"{x}\n" for x in [*lines, json.dumps(entry)]))
 
 
-# --------------------------------------------------------------------------- progress
-
-
 @dataclass
 class Timings:
     """Wall-clock measurements of the learning phase of this process (evaluation excluded)."""

@@ -90,9 +90,6 @@ def _unreadable(
     )
 
 
-# --------------------------------------------------------------------------- find and verify
-
-
 @dataclass(frozen=True)
 class ResumePoint:
     """Where a resume continues, found and verified once (:func:`find_resume`): the run
@@ -286,9 +283,6 @@ def _holder(path: Path) -> str:
     return "?"
 
 
-# --------------------------------------------------------------------------- the config
-
-
 _HYDRA_KEY = re.compile(r"(^|[./@])_")  # Hydra's _target_, _args_, _partial_, ... at any depth
 
 
@@ -403,9 +397,6 @@ def _flat(node: Any, prefix: str = "") -> dict[str, Any]:
     return {k: v for key, value in node.items() for k, v in _flat(value, f"{prefix}{key}.").items()}
 
 
-# --------------------------------------------------------------------------- data only
-
-
 def read_state(path: Path, map_location: Any = None) -> Any:
     """The state dict TorchRL's state-dict adapter stored below ``path`` (``state/`` memmaps
     and ``state.json``), read as data: tensors with ``allow_pickle=False``."""
@@ -493,9 +484,6 @@ def data_checkpoint(**components: Any) -> Checkpoint:
     return checkpoint
 
 
-# --------------------------------------------------------------------------- saving
-
-
 _INCOMPLETE = (".stage-", ".archive-", ".delete-")  # cut-off saves and prunes (TorchRL's, ours)
 
 
@@ -538,9 +526,6 @@ def clear_stale(directory: str | Path) -> list[Path]:
         shutil.rmtree(path)
         log.warning("Checkpoints: cleared %s, left by a save that was cut off.", path)
     return stale
-
-
-# --------------------------------------------------------------------------- the run
 
 
 class EnvStates:
