@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from torchrl_select import rundir
-from torchrl_select.analysis import analyse, group_runs, load_runs, migrate, write_sweep
+from torchrl_select.analysis import analyse, group_runs, load_runs, write_sweep
 from torchrl_select.analysis.cli import build_parser, main
 from torchrl_select.analysis.runs import default_threshold, read_eval_curve
 
@@ -216,7 +216,7 @@ def test_cli_writes_into_out_and_has_help(tmp_path, capsys):
     assert (out / "summary.md").is_file() and not (sweep / "analysis").exists()
     assert main(["sweep", str(sweep), "--reps", "50", "--curve-reps", "20"]) == 0
     assert (sweep / "analysis" / "summary.md").is_file()  # the default --out
-    for argv, expected in ((["--help"], "migrate"), (["sweep", "--help"], "--threshold")):
+    for argv, expected in ((["--help"], "export"), (["sweep", "--help"], "--threshold")):
         with pytest.raises(SystemExit) as exit_info:
             build_parser().parse_args(argv)
         assert exit_info.value.code == 0 and expected in capsys.readouterr().out
@@ -262,30 +262,13 @@ def test_a_preset_and_its_explicit_arguments_are_one_group(tmp_path):
     ]  # noqa: E501
 
 
-def test_runs_made_before_run_json_group_the_same_and_migrate_once(tmp_path):
-    new, old = make_sweep(tmp_path / "new", seeds=3), tmp_path / "old"
-    for path in new.glob("*/run.json"):
-        record = json.loads(path.read_text())["run"]
-        returns = read_eval_curve(path.parent / rundir.EVAL_RETURN)[1].tolist()
-        write_run(old / path.parent.name, seed=record["seed"], sampler=record["arm"],
-                  returns=returns, record=False)  # fmt: skip
-    (old / "0" / rundir.ENVIRONMENT).write_text(json.dumps({"cpu": "old cpu", "cpu_count": 4}))
-    before = analyse(old, reps=100, curve_reps=20)
-    assert [s.group.label for s in before.summaries] == ["DDPG · uniform", "DDPG · top-k T=2"]
-    assert all(
-        "no run.json: described from .hydra/config.yaml" in r.notes
-        for s in before.summaries
-        for r in s.group.runs
-    )  # noqa: E501
-    written = migrate(old)
-    assert len(written) == 6 and migrate(old) == []  # idempotent
-    record = rundir.read_record(old / "0")
-    assert record["machine"]["cpu"] == "old cpu" and record["software"]["code"] == "c0ffee"
-    assert record["source"] == "migrated from .hydra/config.yaml and environment.json"
-    assert rundir.read_record(old / "1")["machine"]["cpu"] is None  # unknown, never guessed
-    after = analyse(old, reps=100, curve_reps=20)
-    assert [s.final for s in after.summaries] == [s.final for s in before.summaries]
-    assert not any("run.json" in n for s in after.summaries for r in s.group.runs for n in r.notes)
+def test_runs_made_before_run_json_are_skipped_naming_it(tmp_path):
+    sweep = make_sweep(tmp_path / "sweep", seeds=2)
+    write_run(sweep / "old", seed=7, record=False)  # only .hydra/, as before run.json existed
+    analysis = analyse(sweep, reps=100, curve_reps=20)
+    assert sum(s.n_seeds for s in analysis.summaries) == 4
+    ((path, reason, kind),) = [(s.path, s.reason, s.kind) for s in analysis.skipped]
+    assert (path.name, reason, kind) == ("old", "no run.json", "no run.json")
 
 
 def test_probability_of_improvement_compares_within_the_same_algorithm(tmp_path):

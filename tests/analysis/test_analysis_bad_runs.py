@@ -5,12 +5,14 @@ import os
 from pathlib import Path
 
 import pytest
+import yaml
 from test_analysis import FRAMES, by_label, make_sweep, write_run
 
 from torchrl_select import rundir
 from torchrl_select.analysis import analyse, write_sweep
 from torchrl_select.analysis.cli import main
 from torchrl_select.analysis.report import plot_learning_curves
+from torchrl_select.analysis.runs import load_yaml
 
 HUGE = [1e6] * len(FRAMES)  # would move every IQM if it were averaged in
 
@@ -103,19 +105,18 @@ def test_an_unreadable_run_directory_is_counted(sweep, monkeypatch, capsys):
     assert f"skipped {sweep / 'locked'}: {why}" in printed
 
 
-def test_yaml_alias_bomb_in_hydra_config_is_refused_at_once(sweep):
+BOMB = ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]'] + [
+    f"{c}: &{c} [{','.join(['*' + p] * 9)}]" for p, c in zip("abcdefgh", "bcdefghi", strict=True)
+]  # 9**9 strings if expanded
+
+
+def test_yaml_alias_bomb_is_refused_at_once(sweep):
     bad = write_run(sweep / "bomb", seed=9, returns=HUGE, record=False)
-    layers = ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
-    layers += [
-        f"{c}: &{c} [{','.join(['*' + p] * 9)}]"
-        for p, c in zip("abcdefgh", "bcdefghi", strict=True)
-    ]
-    (bad / rundir.HYDRA_CONFIG).write_text("\n".join(layers) + "\n")  # 9**9 strings if expanded
-    ((reason, kind),) = skipped_by_name(sweep).values()
-    assert (
-        reason.startswith(".hydra/config.yaml unreadable: aliases are refused")
-        and kind == "unreadable"
-    )
+    (bad / rundir.HYDRA_CONFIG).write_text("\n".join(BOMB) + "\n")  # a run's: never parsed
+    assert skipped_by_name(sweep) == {"bomb": ("no run.json", "no run.json")}
+    (sweep / "multirun.yaml").write_text("\n".join(BOMB) + "\n")  # a study's: refused
+    with pytest.raises(yaml.composer.ComposerError, match="aliases are refused"):
+        load_yaml(sweep / "multirun.yaml")
 
 
 def test_summary_flags_arms_with_fewer_than_5_seeds(sweep):

@@ -4,7 +4,6 @@ The metrics are test fixtures with answers known by construction (arm leads per 
 here is a result.
 """
 
-import json
 import math
 import shutil
 from pathlib import Path
@@ -167,19 +166,12 @@ def test_export_copies_small_files_of_finished_runs_only(tmp_path, capsys):
     (sweep / "0" / "checkpoints" / "checkpoint-1").mkdir(parents=True)
     (sweep / "0" / "checkpoints" / "checkpoint-1" / "buffer.bin").write_bytes(b"x" * 1000)
     (sweep / "1" / "finished.json").unlink()  # still running
-    write_run(sweep / "old", seed=7, record=False)  # made by code older than run.json
     target = tmp_path / "docs" / "runs" / "seed_study"
     assert export_main([str(sweep), str(target)]) == 0
     assert "not finished, left out" in capsys.readouterr().out
-    assert sorted(p.name for p in target.iterdir()) == ["0", "multirun.yaml", "old"]
+    assert sorted(p.name for p in target.iterdir()) == ["0", "multirun.yaml"]
     copied = sorted(p.name for p in (target / "0").iterdir())
     assert copied == sorted(set(rundir.EXPORTED) - {"learning_curve.png"})
-    old = sorted(p.name for p in (target / "old").iterdir())
-    assert old == sorted(set(copied) - {rundir.BATCH_REWARDS} | {rundir.ENVIRONMENT})
-    env = json.loads((target / "old" / "environment.json").read_text())
-    assert env["packages"]["torchrl"] and env["cpu_count"] >= 1
-    record = rundir.read_record(target / "old")
-    assert record["machine"]["cpu_count"] == env["cpu_count"] and record["run"]["seed"] == 7
     assert export_runs(sweep, target) == ([], [sweep / "1"])  # nothing new to copy
     (sweep / "0" / "finished.json").write_text('{"frames": 6000, "updates": 1}\n')  # extended
     assert export_runs(sweep, target)[0] == [target / "0"]

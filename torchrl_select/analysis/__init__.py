@@ -3,9 +3,8 @@
 :mod:`.stratified` (pre-registered studies), :mod:`.cli` (the command line)."""
 
 from .report import write_sweep
-from .runs import Group, Run, group_runs, load_runs, migrate
+from .runs import Group, Run, group_runs, load_runs
 from .sweep import Analysis, Comparison, GroupSummary, NoUsableRunsError, Settings, analyse, compare
 
 __all__ = ["Analysis", "Comparison", "Group", "GroupSummary", "NoUsableRunsError", "Run",
-           "Settings", "analyse", "compare", "group_runs", "load_runs", "migrate",
-           "write_sweep"]  # fmt: skip
+           "Settings", "analyse", "compare", "group_runs", "load_runs", "write_sweep"]  # fmt: skip

@@ -1,5 +1,5 @@
-"""``python -m torchrl_select.analysis {sweep,export,results,migrate}`` (``... DIR`` is ``sweep
-DIR``). The old ``python -m torchrl_select.analysis.export`` and ``.results`` hand over to it."""
+"""``python -m torchrl_select.analysis {sweep,export,results}`` (``... DIR`` is ``sweep DIR``).
+The old ``python -m torchrl_select.analysis.export`` and ``.results`` hand over to it."""
 
 import argparse
 import os
@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from .export import export_runs
 from .report import write_sweep
 from .results import write_results
-from .runs import count_skipped, migrate
+from .runs import count_skipped
 from .sweep import NoUsableRunsError, analyse
 
 CONSOLE_SCRIPT = "torchrl-select-analysis"  # pyproject.toml's [project.scripts]
@@ -23,9 +23,6 @@ def _run(args: argparse.Namespace) -> list[str]:
         return [f"copied {len(copied)} finished run(s) to {args.target}", *left_out]
     if args.command == "results":
         return [f"wrote {write_results(args.runs, args.out, reps=args.reps, seed=args.seed)}"]
-    if args.command == "migrate":
-        written = migrate(args.runs_dir)
-        return [f"wrote {len(written)} run.json file(s)", *(f"  {path}" for path in written)]
     keys = ("threshold", "reps", "curve_reps", "confidence", "seed")
     analysis = analyse(args.runs_dir, **{k: getattr(args, k) for k in keys})
     summary = write_sweep(analysis, args.out or analysis.root / "analysis")["summary.md"]
@@ -52,9 +49,6 @@ COMMANDS = {
     "results": ("docs/runs/<study>/ -> docs/RESULTS.md", [
         ("--runs", dict(default="docs/runs", help="one directory per study")),
         ("--out", dict(default="docs", help="where RESULTS.md and results/ go")), REPS, SEED,
-    ]),
-    "migrate": ("write run.json where a run has none", [
-        ("runs_dir", dict(help="a directory of runs, e.g. docs")),
     ]),
 }  # fmt: skip
 

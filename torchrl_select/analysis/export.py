@@ -2,19 +2,17 @@
 files (:data:`torchrl_select.rundir.EXPORTED`, never checkpoints) and ``multirun.yaml``;
 regular files only (a symbolic link is skipped with a warning naming it)."""
 
-import json
 import runpy
 import sys
 from pathlib import Path
 
 from torchrl_select import rundir
 
-from .runs import migrate, walk_runs
+from .runs import walk_runs
 
 
 def export_runs(source: Path | str, target: Path | str) -> tuple[list[Path], list[Path]]:
-    """Copies the finished runs below ``source`` that are new to ``target``; a run older than
-    ``run.json`` gets this machine's ``environment.json`` and a ``run.json`` built from it."""
+    """Copies the finished runs below ``source`` new to ``target``: ``(copied, unfinished)``."""
     source, target = Path(source), Path(target)
     if not source.is_dir():
         raise FileNotFoundError(f"{source} is not a directory.")
@@ -30,12 +28,6 @@ def export_runs(source: Path | str, target: Path | str) -> tuple[list[Path], lis
         dest.mkdir(parents=True, exist_ok=True)
         for name in rundir.EXPORTED:
             rundir.copy_regular(run / name, dest / name)
-        if not (run / rundir.RUN_RECORD).is_file():  # made by code older than run.json
-            here = rundir.this_machine()
-            env = {k: v for k, v in here["software"].items() if k != "code"} | here["machine"]
-            (dest / rundir.ENVIRONMENT).write_text(json.dumps(env, indent=1) + "\n")
-            (dest / rundir.RUN_RECORD).unlink(missing_ok=True)
-            migrate(dest)
         copied.append(dest)
     if (source / "multirun.yaml").exists():
         rundir.copy_regular(source / "multirun.yaml", target / "multirun.yaml")

@@ -12,11 +12,10 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-import yaml
 
 from .confirm import DESIGN, PREREGISTRATION, confirmatory_section
 from .report import format_poi, markdown_table, read_template, write_sweep
-from .runs import group_runs, load_runs
+from .runs import group_runs, load_runs, load_yaml
 from .stratified import stratified_section
 from .sweep import Analysis, Comparison, NoUsableRunsError, analyse, compare
 
@@ -128,8 +127,7 @@ def _what_ran(studies: dict[str, tuple], out: Path) -> list[str]:
                     key = json.dumps([r.record["machine"], software])
                     machines.setdefault(key, Counter())[name] += 1
         skipped = ", ".join(f"`{os.path.relpath(s.path, out)}`" for s in skipped) or "none"
-        hydra = yaml.safe_load((root / "multirun.yaml").read_text()) or {}
-        overrides = hydra.get("hydra", {}).get("overrides", {})
+        overrides = load_yaml(root / "multirun.yaml").get("hydra", {}).get("overrides", {})
         words = (overrides.get("task") or []) + (overrides.get("hydra") or [])
         if words := [w for w in words if w != "hydra.mode=MULTIRUN"]:
             lines += [f"{name}: `python examples/ddpg_halfcheetah.py -m {' '.join(words)}`", ""]
@@ -157,8 +155,8 @@ def write_results(
     studies = {}
     for study in sorted(p for p in runs.iterdir() if (p / "multirun.yaml").is_file()):
         if (study / PREREGISTRATION).is_file():  # its own pre-registered analysis, only
-            design = (study / DESIGN).is_file() and yaml.safe_load((study / DESIGN).read_text())
-            section = stratified_section if "algorithms" in (design or {}) else confirmatory_section
+            design = load_yaml(study / DESIGN) if (study / DESIGN).is_file() else {}
+            section = stratified_section if "algorithms" in design else confirmatory_section
             loaded, skipped = found = load_runs(study)
             blocks["confirmatory"] += section(study, results / study.name, reps=reps, seed=seed,
                                               loaded=found)  # fmt: skip

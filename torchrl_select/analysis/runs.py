@@ -86,6 +86,11 @@ class NoAliasLoader(yaml.SafeLoader):
         return super().compose_node(parent, index)
 
 
+def load_yaml(path: Path) -> Any:
+    """A YAML file (``multirun.yaml``, ``design.yaml``), aliases refused; ``{}`` when empty."""
+    return yaml.load(path.read_text(), Loader=NoAliasLoader) or {}
+
+
 def read_text(path: Path, name: str) -> str:
     """``path`` as UTF-8 text; :class:`SkippedRun` naming ``name`` when it cannot be read."""
     try:
@@ -105,13 +110,13 @@ def read_lines(path: Path, name: str, notes: list[str]) -> list[str]:
     return [line for line in lines if line.strip()]
 
 
-def _parse(run_dir: Path, name: str, load: Any = json.loads, text: str | None = None) -> Any:
-    """``load`` of the run's file ``name``; :class:`SkippedRun` naming it for any failure."""
+def _parse(run_dir: Path, name: str) -> Any:
+    """The run's JSON file ``name``; :class:`SkippedRun` naming it for any failure."""
     try:
-        return load(read_text(run_dir / name, name) if text is None else text)
+        return json.loads(read_text(run_dir / name, name))
     except RecursionError:
         raise SkippedRun(f"{name} unreadable: nested too deeply") from None
-    except (ValueError, yaml.YAMLError) as err:
+    except ValueError as err:
         raise SkippedRun(f"{name} unreadable: {str(err).splitlines()[0]}") from None
 
 
@@ -163,37 +168,6 @@ def walk_runs(root: Path | str) -> tuple[list[Path], list[SkippedRun]]:
     return sorted(found, key=natural), sorted(skipped, key=lambda s: natural(s.path))
 
 
-def record_of(run_dir: Path) -> tuple[dict[str, Any], bool]:
-    """``(record, from run.json)``; else built from the run's Hydra config as training would."""
-    if (run_dir / rundir.RUN_RECORD).is_file():
-        record = _parse(run_dir, rundir.RUN_RECORD)
-        if not isinstance(record, dict) or not isinstance(record.get("run"), dict):
-            raise SkippedRun(f"{rundir.RUN_RECORD} has no 'run' object")
-        return record, True
-    load = lambda text: yaml.load(text, Loader=NoAliasLoader)  # noqa: E731 (aliases refused)
-    if not isinstance(config := _parse(run_dir, rundir.HYDRA_CONFIG, load) or {}, dict):
-        raise SkippedRun(f"{rundir.HYDRA_CONFIG} is not a mapping")
-    attempts, code = run_dir / rundir.ATTEMPTS, None
-    if attempts.is_file() and (first := read_lines(attempts, rundir.ATTEMPTS, [])):
-        start = _parse(run_dir, rundir.ATTEMPTS, text=first[0])
-        code = start.get("code") if isinstance(start, dict) else None
-    env = _parse(run_dir, rundir.ENVIRONMENT) if (run_dir / rundir.ENVIRONMENT).is_file() else None
-    return rundir.record_from_config(config, env if isinstance(env, dict) else None, code), False
-
-
-def migrate(root: Path | str) -> list[Path]:
-    """Writes :func:`record_of` as ``run.json`` where a run has none; returns the files."""
-    written = []
-    for run_dir in walk_runs(root)[0]:
-        try:
-            record, recorded = record_of(run_dir)
-        except SkippedRun:
-            continue
-        if not recorded:
-            written.append(rundir.write_record(run_dir, record))
-    return written
-
-
 def read_eval_curve(path: Path, notes: list[str] | None = None) -> tuple[np.ndarray, ...]:
     """``(frames, returns)`` of a ``step,value`` CSV; a step logged twice keeps its last value."""
     name, points, bad = rundir.EVAL_RETURN, {}, "bad eval curve"  # bad: the skip's kind
@@ -216,16 +190,18 @@ def read_eval_curve(path: Path, notes: list[str] | None = None) -> tuple[np.ndar
 
 def load_run(run_dir: Path | str) -> Run:
     """One run directory (its batch |reward| where readable); :class:`SkippedRun` if unusable."""
-    run_dir, name, batches = Path(run_dir), rundir.FINISHED, rundir.BATCH_REWARDS
-    if not (run_dir / name).is_file():
-        raise SkippedRun(f"no {name} (unfinished or crashed)", "unfinished")
-    if not isinstance(finished := _parse(run_dir, name), dict):
-        raise SkippedRun(f"{name} is not an object: {finished!r:.40}")
-    record, recorded = record_of(run_dir)
+    run_dir, batches = Path(run_dir), rundir.BATCH_REWARDS
+    if not (run_dir / rundir.FINISHED).is_file():
+        raise SkippedRun(f"no {rundir.FINISHED} (unfinished or crashed)", "unfinished")
+    if not isinstance(finished := _parse(run_dir, rundir.FINISHED), dict):
+        raise SkippedRun(f"{rundir.FINISHED} is not an object: {finished!r:.40}")
+    if not (run_dir / rundir.RUN_RECORD).is_file():  # made by code older than run.json
+        raise SkippedRun(f"no {rundir.RUN_RECORD}", "no run.json")
+    record = _parse(run_dir, rundir.RUN_RECORD)
+    if not isinstance(record, dict) or not isinstance(record.get("run"), dict):
+        raise SkippedRun(f"{rundir.RUN_RECORD} has no 'run' object")
     curve = read_eval_curve(run_dir / rundir.EVAL_RETURN, notes := [])
     run = Run(run_dir, record, finished, *curve, notes=notes)
-    if not recorded:
-        notes.append(f"no {rundir.RUN_RECORD}: described from {rundir.HYDRA_CONFIG}")
     if not (run_dir / batches).is_file():
         return notes.append(f"no {batches}: not in the batch-reward histogram") or run
     try:  # a header, then rows of equal length: frame, one |value| each
