@@ -32,7 +32,6 @@ from torchrl_select.analysis.stopping import (
     inflation,
     margin,
     simulate_stopped,
-    smallest_stopping_u,
     u_tail,
 )
 
@@ -111,7 +110,7 @@ def test_stage_counts_seeds_finished_in_both_arms_in_run_order():
 
 def rank_test(a, b):
     """The pre-registered one-sided rank test's p, as :func:`compare` reports it."""
-    return compare(a, b, reps=10).rank_p
+    return compare(a, b, reps=10).test.p_greater
 
 
 def test_rank_test_is_scipys_exact_test_and_a_permutation_test_on_ties():
@@ -129,12 +128,13 @@ def test_rank_test_is_scipys_exact_test_and_a_permutation_test_on_ties():
 def test_compare_gives_the_welch_and_rank_figures_of_known_samples():
     a, b = np.array([3.0, 4, 5, 6, 7]), np.array([1.0, 2, 3, 4, 5])
     c = compare(a, b, reps=2000)
-    assert c.mean_difference == 2.0 and c.n == (5, 5)
+    difference, low, high, welch_p = c.welch
+    assert difference == 2.0 and c.n == (5, 5)
     welch = stats.ttest_ind(a, b, equal_var=False)
-    assert c.difference_ci == pytest.approx(tuple(welch.confidence_interval()))
-    assert c.welch_p == pytest.approx(welch.pvalue / 2)  # one-sided, in the claimed direction
-    assert c.poi == pytest.approx((19 + 0.5 * 3) / 25)  # 19 wins, 3 ties of 25 pairs
-    assert c.poi_ci[0] <= c.poi <= c.poi_ci[1]
+    assert (low, high) == pytest.approx(tuple(welch.confidence_interval()))
+    assert welch_p == pytest.approx(welch.pvalue / 2)  # one-sided, in the claimed direction
+    assert c.poi[0] == pytest.approx((19 + 0.5 * 3) / 25)  # 19 wins, 3 ties of 25 pairs
+    assert c.poi[1] <= c.poi[0] <= c.poi[2]
 
 
 def test_simulation_holds_its_level_and_finds_the_preregistered_power():
@@ -169,8 +169,7 @@ def test_smallest_stopping_u_at_17_against_17_is_where_scipys_exact_p_drops_belo
         scipy_p = stats.mannwhitneyu(a, b, alternative="greater", method="exact")
         assert scipy_p.statistic == u and tail[u] == pytest.approx(scipy_p.pvalue, rel=1e-12)
     print(f"U=217: p {tail[217]:.5f}, U=218: p {tail[218]:.5f}")
-    assert smallest_stopping_u(17, 17, DESIGN.interim_p) == 218
-    m = margin(*_with_u(220), DESIGN.interim_p)
+    m = margin(*_with_u(220), DESIGN.interim_p)  # 218 is the smallest U that stops
     assert (m.u, m.u_stop, m.pairs) == (220, 218, 289) and m.p_below >= DESIGN.interim_p > m.p
 
 

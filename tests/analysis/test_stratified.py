@@ -1,5 +1,5 @@
 """The stratified rank test of the sota study: exact null against brute force and scipy,
-the Monte Carlo null against the exact one, its type-I error and the bootstrap interval."""
+the Monte Carlo null (on ties) against brute force, its type-I error and the bootstrap interval."""
 
 from __future__ import annotations
 
@@ -58,15 +58,6 @@ def test_null_distribution_sums_to_one_and_is_symmetric():
     np.testing.assert_allclose(law, law[::-1], atol=1e-15)
 
 
-def test_monte_carlo_null_agrees_with_the_exact_one():
-    rng = np.random.default_rng(3)
-    cells = [(rng.normal(0.4, 1, 6), rng.normal(0, 1, 6)) for _ in range(6)]
-    exact = stratified_rank_test(cells).p_two_sided
-    mc = stratified_rank_test(cells, method="monte_carlo", permutations=50_000)
-    print(f"exact {exact:.4f}, Monte Carlo {mc.p_two_sided:.4f}")
-    assert mc.method.startswith("Monte Carlo") and mc.p_two_sided == pytest.approx(exact, abs=0.01)
-
-
 def test_ties_count_half_and_go_to_the_monte_carlo_null():
     cells = [(np.array([1.0, 2.0, 2.0, 4.0]), np.array([2.0, 0.0, 3.0])),
              (np.array([5.0, 5.0, 6.0]), np.array([5.0, 1.0, 2.0]))]  # fmt: skip
@@ -74,8 +65,6 @@ def test_ties_count_half_and_go_to_the_monte_carlo_null():
     assert result.method.startswith("Monte Carlo")
     assert result.u == sum(stats.mannwhitneyu(a, b).statistic for a, b in cells)
     assert result.p_two_sided == pytest.approx(_brute_force_p(cells), abs=0.005)
-    with pytest.raises(ValueError, match="without ties"):
-        stratified_rank_test(cells, method="exact")
 
 
 def test_type_one_error_is_at_most_alpha():

@@ -1,21 +1,20 @@
 """The pre-registered analysis of a study holding ``PREREGISTRATION.md`` (figures in
 ``design.yaml``): :func:`confirmatory_section` shows no more than the stage its runs reached
-(progress, the interim look, a stop and what it can tell, the final test). What every
-pre-registered study shares is here; :mod:`.stratified` adds the study across cells."""
+(progress, the interim look, a stop and what it can tell, the final test). :mod:`.stratified`
+adds the study across cells on what every pre-registered study shares, here."""
 
 import dataclasses
 from collections.abc import Callable, Hashable
 from pathlib import Path
 
 import numpy as np
-import yaml
 from scipy import stats
 
 from . import stats as ours
 from . import stopping
 from .report import markdown_table, plot_learning_curves, read_template
-from .runs import Group, Run, load_runs
-from .sweep import Settings, summarise_group
+from .runs import Group, Run, load_runs, load_yaml
+from .sweep import Comparison, Settings, summarise_group
 
 PREREGISTRATION, DESIGN = "PREREGISTRATION.md", "design.yaml"
 SCORES = (("area under the curve (primary)", "area"), ("return at the budget", "return"))
@@ -35,8 +34,7 @@ class StudyDesign:
     @classmethod
     def load(cls, path: Path | str) -> "StudyDesign":
         """Reads ``design.yaml``; an unknown key is an error naming the allowed ones."""
-        raw = yaml.safe_load(Path(path).read_text()) or {}
-        allowed = {f.name for f in dataclasses.fields(cls)}
+        raw, allowed = load_yaml(Path(path)), {f.name for f in dataclasses.fields(cls)}
         if unknown := sorted(set(raw) - allowed):
             raise ValueError(f"{path}: unknown key(s) {unknown}; allowed: {sorted(allowed)}.")
         if isinstance(raw.get("seeds"), dict):  # {start: 100, stop: 134}
@@ -51,6 +49,10 @@ class StudyDesign:
     @property
     def keys(self) -> list[Hashable]:  # what :func:`study_runs` files the runs under
         return list(self.arms)
+
+    @property
+    def n_jobs(self) -> int:
+        return len(self.keys) * len(self.seeds)
 
     def key_of(self, run: Run) -> Hashable:
         return run.info.get("arm")
@@ -74,20 +76,19 @@ class Design(StudyDesign):
         return done.index(False) if False in done else len(done)
 
 
-def study_runs(
-    study_dir: Path, design: StudyDesign, loaded: tuple | None = None
-) -> tuple[dict[Hashable, dict[int, Run]], int]:
-    """``({design key: {seed: run}}, how many runs are unusable)`` of the design's seeds, from
-    ``loaded`` (:func:`~.runs.load_runs` of ``study_dir``, read here if not given)."""
+def study_runs(study_dir: Path, kind: type, loaded: tuple | None = None) -> tuple:
+    """``(design, {design key: {seed: run}}, how many runs are unusable)`` of the study's
+    ``kind`` of design, from ``loaded`` (:func:`~.runs.load_runs`, read here if not given)."""
+    design = kind.load(study_dir / DESIGN)
     loaded, skipped = loaded or load_runs(study_dir)
     runs: dict[Hashable, dict[int, Run]] = {key: {} for key in design.keys}
     for run in loaded:
         if (key := design.key_of(run)) in runs and run.seed in design.seeds:
             runs[key][run.seed] = run
-    return runs, len(skipped)
+    return design, runs, len(skipped)
 
 
-def sayer(study_dir: Path, out: Path, kind: str, design: StudyDesign, n_skipped: int,
+def sayer(study_dir: Path, out: Path, kind: str, design: StudyDesign, runs: dict, n_skipped: int,
           **values: object) -> Callable[..., list[str]]:  # fmt: skip
     """``say(*names, **more)``: the lines of the ``{kind}-NAME`` snippets of out/../template.md,
     filled with the design, what every study shows, ``values`` and ``more``."""
@@ -96,6 +97,7 @@ def sayer(study_dir: Path, out: Path, kind: str, design: StudyDesign, n_skipped:
     common = {**dataclasses.asdict(design), "study": study_dir.name, "n_seeds": len(design.seeds),
               "first_seed": design.seeds[0], "last_seed": design.seeds[-1],
               "area_start": f"{design.area_frames[0]:,}", "area_stop": f"{design.area_frames[1]:,}",
+              "n_done": sum(map(len, runs.values())), "n_all": design.n_jobs,
               "unusable": f"; {n_skipped} run(s) unusable." if n_skipped else ".",
               "reruns": runs_md.partition("## Reruns")[2].split("\n## ")[0].strip() or "(none)",
               **values}  # fmt: skip
@@ -130,36 +132,22 @@ def format_p(p: float, four_below: float = 0.01) -> str:
     return f"{p:.4f}" if p < four_below else f"{p:.3f}"
 
 
-@dataclasses.dataclass
-class Comparison:
-    """A against B on one score (higher is better): the test and its effect sizes."""
-
-    n: tuple[int, int]
-    mean_difference: float
-    difference_ci: tuple[float, float]  # 95 %, Welch
-    welch_p: float  # one-sided, A above B
-    poi: float  # P(A > B), ties count half
-    poi_ci: tuple[float, float]  # 95 % percentile bootstrap, resampling each arm
-    rank_p: float  # the pre-registered one-sided Mann-Whitney p (ties: permutations)
-    rank_method: str  # the test that ran: "exact, 2,333,606,220 splits" or Monte Carlo
-
-    @property
-    def effect(self) -> tuple[str, str]:
-        """P(A > B) and the mean difference, each with its interval, as shown."""
-        (low, high), (d_low, d_high) = self.poi_ci, self.difference_ci
-        return (f"{self.poi:.2f} [{low:.2f}, {high:.2f}]",
-                f"{self.mean_difference:+.0f} [{d_low:+.0f}, {d_high:+.0f}]")  # fmt: skip
-
-
 def compare(a: np.ndarray, b: np.ndarray, *, reps: int = 10_000, seed: int = 0) -> Comparison:
-    """The pre-registered figures of A (``a``) against B (``b``), one score per seed."""
+    """The pre-registered figures of A (``a``) against B (``b``), one score per seed: P(A > B)
+    (95 % bootstrap), the one-sided rank test, and Welch's mean difference (95 %) and p."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
     welch_p = stats.ttest_ind(a, b, equal_var=False, alternative="greater").pvalue
-    poi, low, high = ours.probability_of_improvement_ci(a, b, reps=reps, rng=seed)
+    poi = ours.probability_of_improvement_ci(a, b, reps=reps, rng=seed)
     rank = ours.probability_of_improvement_test(a, b, rng=0)
-    return Comparison((len(a), len(b)), float(a.mean() - b.mean()), (float(ci.low), float(ci.high)),
-                      float(welch_p), poi, (low, high), rank.p_greater, rank.method)  # fmt: skip
+    welch = float(a.mean() - b.mean()), float(ci.low), float(ci.high), float(welch_p)
+    return Comparison("", (len(a), len(b)), None, poi, rank, welch=welch)
+
+
+def effect(c: Comparison) -> tuple[str, str]:
+    """P(A > B) and the mean difference of :func:`compare`, each with its interval, as shown."""
+    (poi, low, high), (difference, d_low, d_high, _) = c.poi, c.welch
+    return f"{poi:.2f} [{low:.2f}, {high:.2f}]", f"{difference:+.0f} [{d_low:+.0f}, {d_high:+.0f}]"
 
 
 def simulate_design(
@@ -195,8 +183,7 @@ def _scores(runs: dict[str, dict[int, Run]], seeds: list[int], design: Design) -
 
 def interim_areas(study_dir: Path | str) -> tuple[np.ndarray, np.ndarray]:
     """The primary score (area) of arms A and B over the interim look's seeds, in seed order."""
-    design = Design.load(Path(study_dir) / DESIGN)
-    runs, _ = study_runs(Path(study_dir), design)
+    design, runs, _ = study_runs(Path(study_dir), Design)
     seeds = list(design.seeds[: design.interim_seeds])
     if missing := [(arm, s) for arm in design.arms for s in seeds if s not in runs[arm]]:
         raise ValueError(f"{study_dir}: the interim look's runs are not all in: missing {missing}.")
@@ -205,26 +192,23 @@ def interim_areas(study_dir: Path | str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def confirmatory_section(
-    study_dir: Path | str, out: Path | str, *, reps: int = 10_000, seed: int = 0,
-    loaded: tuple | None = None,
-) -> list[str]:  # fmt: skip
+    study_dir: Path, out: Path, *, reps: int = 10_000, seed: int = 0, loaded: tuple | None = None
+) -> list[str]:
     """The section's lines at its runs' stage, in the ``confirm-*`` words of out/../template.md."""
-    study_dir, out = Path(study_dir), Path(out)
-    design = Design.load(study_dir / DESIGN)
-    runs, n_skipped = study_runs(study_dir, design, loaded)
+    design, runs, n_skipped = study_runs(study_dir, Design, loaded)
     k = design.stage({arm: set(r) for arm, r in runs.items()})
-    say = sayer(study_dir, out, "confirm", design, n_skipped, k=k,
-                interim_last=design.seeds[design.interim_seeds - 1],
-                n_jobs=sum(map(len, runs.values())), n_all=2 * len(design.seeds))  # fmt: skip
+    say = sayer(study_dir, out, "confirm", design, runs, n_skipped, k=k,
+                interim_last=design.seeds[design.interim_seeds - 1])  # fmt: skip
     if k < design.interim_seeds:
         return say("header", "before-interim", "reruns")
     first = list(design.seeds[: design.interim_seeds])
     early = [_scores(runs, first, design)[arm]["area"] for arm in design.arms]
     c = compare(*early, reps=reps, seed=seed)
-    stopped = c.rank_p < design.interim_p
-    outcome = INTERIM[0 if stopped else 1 if c.mean_difference <= 0 else 2]
-    lines = say("header", "interim", p=format_p(c.rank_p), method=c.rank_method, poi=f"{c.poi:.2f}",
-                difference=f"{c.mean_difference:+.0f}", outcome=outcome)  # fmt: skip
+    stopped, difference = c.test.p_greater < design.interim_p, c.welch[0]
+    outcome = INTERIM[0 if stopped else 1 if difference <= 0 else 2]
+    lines = say("header", "interim", p=format_p(c.test.p_greater), method=c.test.method,
+                poi=f"{c.poi[0]:.2f}", difference=f"{difference:+.0f}",
+                outcome=outcome)  # fmt: skip
     if not stopped and k < len(design.seeds):
         return lines + say("before-final", "reruns")
     tested = first if stopped else list(design.seeds)
@@ -233,14 +217,14 @@ def confirmatory_section(
     power = simulate_design(design, len(design.seeds), design.assumed_poi, rng=0)["reject"]
     plot_groups([Group(runs[arm][tested[0]].key, [runs[arm][s] for s in tested], arm)
                  for arm in design.arms], design.threshold, out)  # fmt: skip
-    holds = stopped or c.rank_p <= design.final_alpha
+    holds = stopped or c.test.p_greater <= design.final_alpha
     claim = f"{design.higher} learns faster than {design.lower}"
-    poi, difference = c.effect
-    lines += say("verdict", p=format_p(c.rank_p), method=c.rank_method, n=len(tested), poi=poi,
-                 verdict="holds" if holds else "not shown", difference=difference,
+    poi, difference = effect(c)
+    lines += say("verdict", p=format_p(c.test.p_greater), method=c.test.method, n=len(tested),
+                 poi=poi, verdict="holds" if holds else "not shown", difference=difference,
                  claim=claim if holds else f"The pre-registered test does not show that {claim}",
                  needed=f"< {design.interim_p}" if stopped else f"≤ {design.final_alpha}",
-                 other_way=OTHER_WAY if not holds and c.mean_difference < 0 else "")  # fmt: skip
+                 other_way=OTHER_WAY if not holds and c.welch[0] < 0 else "")  # fmt: skip
     if stopped:  # the stop's margin and the simulated inflation
         m = stopping.margin(*early, design.interim_p)
         rows = stopping.inflation(*early, level=design.interim_p, assumed_poi=design.assumed_poi)
@@ -256,8 +240,9 @@ def confirmatory_section(
     (a, b), rows = (scores[arm] for arm in design.arms), []
     for name, key in SCORES:
         c = compare(a[key], b[key], reps=reps, seed=seed)
-        rows.append([name, f"{np.median(a[key]):.0f} / {np.median(b[key]):.0f}", *c.effect[::-1],
-                     f"{format_p(c.rank_p)} ({c.rank_method})", format_p(c.welch_p)])  # fmt: skip
+        rows.append([name, f"{np.median(a[key]):.0f} / {np.median(b[key]):.0f}", *effect(c)[::-1],
+                     f"{format_p(c.test.p_greater)} ({c.test.method})",
+                     format_p(c.welch[3])])  # fmt: skip
     fa, fb = a["frames_to"], b["frames_to"]
     fastest = -fa, -fb  # fewer frames is better; +inf (never reached) ties below all
     rank = ours.probability_of_improvement_test(*fastest, rng=0)

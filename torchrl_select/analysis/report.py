@@ -55,10 +55,8 @@ def format_ci(triple: tuple | None, n: int, digits: int = 1) -> str:
     """``est [low, high]``; ``n/a`` for ``None``; no interval with fewer than 2 seeds."""
     if triple is None:
         return "n/a"
-    est, low, high = triple
-    if n < 2:
-        return f"{est:.{digits}f} (1 seed: no CI)"
-    return f"{est:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+    est, low, high = (f"{x:.{digits}f}" for x in triple)
+    return f"{est} (1 seed: no CI)" if n < 2 else f"{est} [{low}, {high}]"
 
 
 def format_poi(c: Comparison | None) -> str:
@@ -81,7 +79,7 @@ def read_template(path: Path) -> dict[str, Template]:
 
 def group_table(summaries: list[GroupSummary], confidence: float) -> str:
     """The results table, one row per group."""
-    rows = []
+    rows, pct = [], f"{confidence:.0%}"
     for s in summaries:
         threshold = ["none (pass --threshold)", "n/a", "n/a"]
         if s.threshold is not None:
@@ -95,11 +93,10 @@ def group_table(summaries: list[GroupSummary], confidence: float) -> str:
                 poi = format_poi(c) + at
         cis = format_ci(s.final, s.n_seeds), format_ci(s.auc, s.n_seeds), *threshold, poi
         rows.append([s.group.label, str(s.n_seeds), f"{int(s.frames[-1]):,}", *cis])
-    pct = f"{confidence:.0%}"
-    header = ["group", "seeds", "last frame", f"final return IQM [{pct} CI]",
-              f"AUC / frames IQM [{pct} CI]", "threshold", "frames to threshold (IQM curve)",
-              "seeds reaching it", f"P(improvement over uniform) [{pct} CI]"]  # fmt: skip
-    return markdown_table(header, rows)
+    return markdown_table(["group", "seeds", "last frame", f"final return IQM [{pct} CI]",
+                           f"AUC / frames IQM [{pct} CI]", "threshold",
+                           "frames to threshold (IQM curve)", "seeds reaching it",
+                           f"P(improvement over uniform) [{pct} CI]"], rows)  # fmt: skip
 
 
 def _summary_md(analysis: Analysis, table: str, batches: list[tuple]) -> str:
@@ -202,8 +199,6 @@ def write_sweep(analysis: Analysis, out: Path | str) -> dict[str, Path]:
         title = f"{algorithms(b[1] for b in batches)}: batch |reward|, evaluations and seeds pooled"
         xlabel, hist = "|reward| of a sampled training transition", out / "batch_reward_hist.png"
         files.append(_plot(hist, {title: batches}, draw, xlabel, "density"))
-    table = group_table(summaries, confidence)
-    (out / "table.md").write_text(table + "\n")
+    (out / "table.md").write_text((table := group_table(summaries, confidence)) + "\n")
     (out / "summary.md").write_text(_summary_md(analysis, table, batches))
-    files += [out / name for name in ("table.md", "summary.md")]
-    return {path.name: path for path in files}
+    return {path.name: path for path in [*files, out / "table.md", out / "summary.md"]}

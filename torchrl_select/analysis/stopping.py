@@ -1,6 +1,6 @@
 """What a study stopped for efficacy at its interim look can tell: that there is an effect, not
-its size (only samples that lead by enough stop it). :func:`margin` says how close the stop was,
-:func:`simulate_stopped` what stopped trials report for a range of true effects."""
+its size (only samples that lead by enough stop it). :func:`margin`: how close the stop was;
+:func:`inflation`: what stopped trials report for a range of true effects."""
 
 import dataclasses
 
@@ -23,19 +23,13 @@ def u_tail(m: int, n: int) -> np.ndarray:
     return counts[::-1].cumsum()[::-1] / counts.sum()
 
 
-def smallest_stopping_u(m: int, n: int, level: float) -> int:
-    """The smallest U whose exact one-sided p is below ``level`` (``m·n + 1``: none stops)."""
-    below = np.flatnonzero(u_tail(m, n) < level)
-    return int(below[0]) if below.size else m * n + 1
-
-
 @dataclasses.dataclass(frozen=True)
 class Margin:
     """How close an interim stop was: observed U against the smallest U that stops."""
 
     u: float  # observed U of A over B (ties count half)
     p: float  # its exact p, from the null distribution without ties
-    u_stop: int  # the smallest U that stops
+    u_stop: int  # the smallest U whose exact one-sided p is below the level (m·n + 1: none)
     p_stop: float
     p_below: float  # the exact p of U = u_stop - 1, which does not stop
     pairs: int  # n·m
@@ -44,7 +38,8 @@ class Margin:
 def margin(a: np.ndarray, b: np.ndarray, level: float) -> Margin:
     """The stopping margin of A (``a``) over B (``b``) against the boundary ``level``."""
     m, n = len(a), len(b)
-    tail, u_stop = u_tail(m, n), smallest_stopping_u(m, n, level)
+    below = np.flatnonzero((tail := u_tail(m, n)) < level)
+    u_stop = int(below[0]) if below.size else m * n + 1  # the smallest U that stops, if any
     u = float(stats.mannwhitneyu(a, b, alternative="greater", method="asymptotic").statistic)
     return Margin(u, float(tail[int(np.ceil(u))]), u_stop, float(tail[min(u_stop, m * n)]),
                   float(tail[u_stop - 1]), m * n)  # fmt: skip

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from .confirm import DESIGN, StudyDesign, area, compare, format_p, plot_groups, sayer, study_runs
+from .confirm import StudyDesign, area, compare, effect, format_p, plot_groups, sayer, study_runs
 from .report import markdown_table
 from .runs import Group, Run
 from .stats import null_distribution
@@ -56,26 +56,17 @@ def _check(cells: Sequence[Cell]) -> list[Cell]:
 
 
 def stratified_rank_test(
-    cells: Sequence[Cell], *, permutations: int = 100_000,
-    rng: np.random.Generator | int | None = 0, method: str = "auto",
-) -> StratifiedResult:  # fmt: skip
-    """Tests P(A > B) = 0.5 on ``cells`` (per cell, A's and B's scores), compared within cells.
-
-    ``method``: ``"auto"`` (exact without ties, else Monte Carlo over ``permutations``
-    relabellings drawn from ``rng``), ``"exact"`` (refused on ties) or ``"monte_carlo"``.
-    """
-    if method not in ("auto", "exact", "monte_carlo"):
-        raise ValueError(f"method must be 'auto', 'exact' or 'monte_carlo', got {method!r}.")
+    cells: Sequence[Cell], *, permutations: int = 100_000, rng: np.random.Generator | int | None = 0
+) -> StratifiedResult:
+    """Tests P(A > B) = 0.5 on ``cells`` (per cell, A's and B's scores), compared within cells:
+    exact without ties, else Monte Carlo over ``permutations`` relabellings drawn from ``rng``."""
     cells = _check(cells)
     ranks = [stats.rankdata(np.concatenate(c)) for c in cells]
     shift = [len(a) * (len(a) + 1) / 2 for a, _ in cells]  # a rank sum minus this is U
     u = sum(float(r[: len(a)].sum() - c) for r, (a, _), c in zip(ranks, cells, shift, strict=True))
     pairs = sum(len(a) * len(b) for a, b in cells)
     centre = pairs / 2
-    ties = any(len(np.unique(r)) < len(r) for r in ranks)
-    if ties and method == "exact":
-        raise ValueError("method='exact' needs scores without ties; use 'monte_carlo' or 'auto'.")
-    if method == "exact" or (method == "auto" and not ties):
+    if not any(len(np.unique(r)) < len(r) for r in ranks):  # no ties
         law = null_distribution([(len(a), len(b)) for a, b in cells])
         k = np.arange(law.size)
         greater, less = law[k >= u - 1e-9].sum(), law[k <= u + 1e-9].sum()
@@ -131,10 +122,6 @@ class StratifiedDesign(StudyDesign):
         return [(a, e) for a in self.algorithms for e in self.environments]
 
     @property
-    def n_jobs(self) -> int:
-        return len(self.cells) * 2 * len(self.seeds)
-
-    @property
     def keys(self) -> list[tuple[str, str, str]]:
         return [(*cell, arm) for cell in self.cells for arm in self.arms]
 
@@ -151,18 +138,14 @@ def _scores(runs: Runs, design: StratifiedDesign, seeds: tuple[int, ...], metric
 
 
 def stratified_section(
-    study_dir: Path | str, out: Path | str, *, reps: int = 10_000, seed: int = 0,
-    loaded: tuple | None = None,
-) -> list[str]:  # fmt: skip
+    study_dir: Path, out: Path, *, reps: int = 10_000, seed: int = 0, loaded: tuple | None = None
+) -> list[str]:
     """The section's lines at its runs' stage, in the ``cells-*`` words of out/../template.md."""
-    study_dir, out = Path(study_dir), Path(out)
-    design = StratifiedDesign.load(study_dir / DESIGN)
-    runs, n_skipped = study_runs(study_dir, design, loaded)
+    design, runs, n_skipped = study_runs(study_dir, StratifiedDesign, loaded)
     first = design.seeds[: design.futility_seeds]
-    say = sayer(study_dir, out, "cells", design, n_skipped, futility_last=first[-1],
+    say = sayer(study_dir, out, "cells", design, runs, n_skipped, futility_last=first[-1],
                 algorithms=" and ".join(a.upper() for a in design.algorithms),
-                environments=", ".join(design.environments), n_cells=len(design.cells),
-                n_done=sum(map(len, runs.values())), n_all=design.n_jobs)  # fmt: skip
+                environments=", ".join(design.environments), n_cells=len(design.cells))  # fmt: skip
     complete = lambda seeds: all(s in per_seed for per_seed in runs.values() for s in seeds)  # noqa: E731
     if not complete(first):
         return say("header", "before-futility", "reruns")
@@ -181,8 +164,8 @@ def stratified_section(
     plot_groups([Group(key, [runs[key][s] for s in tested], f"{key[0].upper()} · {key[2]}")
                  for key in design.keys], None, out)  # fmt: skip
     rows = [[f"{algorithm.upper()}, {env}", f"{len(a)}, {len(b)}",
-             *compare(a, b, reps=reps, seed=seed).effect, f"{fa.mean():.0f} / {fb.mean():.0f}",
-             compare(fa, fb, reps=reps, seed=seed).effect[1]]
+             *effect(compare(a, b, reps=reps, seed=seed)), f"{fa.mean():.0f} / {fb.mean():.0f}",
+             effect(compare(fa, fb, reps=reps, seed=seed))[1]]
             for (algorithm, env), (a, b), (fa, fb) in zip(design.cells, cells, finals, strict=True)
             ]  # fmt: skip
     table = markdown_table(["cell", "seeds (A, B)", "P(A > B) on area [95% CI]",
@@ -191,21 +174,18 @@ def stratified_section(
                             "difference in return [95% CI, Welch]"], rows)  # fmt: skip
     baselines = ""
     if (published := study_dir / PUBLISHED).is_file():  # our uniform arms beside published curves
-        rows = []
-        for line in published.read_text().splitlines()[1:]:
-            env, source, frames, mean, sd, n = line.split(",")
-            spread = f"{float(mean):.0f} ± {float(sd):.0f}"
-            rows.append([env, f"{source}, {n} seeds", frames, spread])
+        csv = (line.split(",") for line in published.read_text().splitlines()[1:])
+        rows = [[env, f"{source}, {n} seeds", frames, f"{float(mean):.0f} ± {float(sd):.0f}"]
+                for env, source, frames, mean, sd, n in csv]  # fmt: skip
         for algorithm, env in design.cells:
             members = [runs[(algorithm, env, design.lower)][s] for s in tested]
             at = {f"{f}": [float(np.interp(f, r.frames, r.returns)) for r in members]
                   for f in (50_000, design.budget)}  # fmt: skip
             at[f"area {design.area_frames[0]}-{design.area_frames[1]}"] = [
                 area(r, design.area_frames) for r in members]  # fmt: skip
-            ours = f"ours, {algorithm.upper()} {design.lower}"
-            for frames, v in at.items():
-                spread = f"{np.mean(v):.0f} ± {np.std(v, ddof=1):.0f}"
-                rows.append([env, f"{ours}, {len(v)} seeds", frames, spread])
+            rows += [[env, f"ours, {algorithm.upper()} {design.lower}, {len(v)} seeds", frames,
+                      f"{np.mean(v):.0f} ± {np.std(v, ddof=1):.0f}"]
+                     for frames, v in at.items()]  # fmt: skip
         rows.sort(key=lambda row: (row[0], row[2], row[1]))
         baselines = markdown_table(["env", "source", "frames", "eval return, mean ± SD"], rows)
     return lines + say("verdict", "final", "reruns", baselines=baselines, verdict=verdict,

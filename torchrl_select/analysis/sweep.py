@@ -30,14 +30,15 @@ class Settings:
 
 @dataclass(frozen=True)
 class Comparison:
-    """Arm A against arm B on one per-seed score (:func:`compare`)."""
+    """Arm A against arm B on one per-seed score: :func:`compare`, or :func:`.confirm.compare`."""
 
-    metric: str  # "final", "auc" or "batch_median"
+    metric: str  # "final", "auc" or "batch_median" ("" in a pre-registered study)
     n: tuple[int, int]
     frames: tuple[int, int] | None  # the frames compared, for curve scores
     poi: Interval | None  # P(A > B) + P(A = B) / 2 and its bootstrap interval
     test: stats.RankTest | None  # the rank test of P(A > B) = 0.5, with 2 or more seeds a side
-    same_seed_wins: tuple[int, int] | None  # (seeds where A beat B, seeds both ran once)
+    same_seed_wins: tuple[int, int] | None = None  # (seeds where A beat B, seeds both ran once)
+    welch: tuple[float, float, float, float] | None = None  # mean A - B, 95% CI, one-sided p
 
 
 @dataclass(eq=False)
@@ -95,20 +96,19 @@ def summarise_group(group: Group, threshold: float | None, settings: Settings) -
     return GroupSummary(group, frames, matrix, curve, final, auc, threshold, reached, hits)
 
 
-def _per_seed(s: GroupSummary, metric: str, grid: np.ndarray | None) -> list[tuple]:
-    """``(seed, score)`` of each run of ``s`` that has the score."""
-    if metric == "batch_median":
-        runs = [r for r in s.group.runs if r.batch_rewards is not None]
-        finite = [(r.seed, r.batch_rewards[np.isfinite(r.batch_rewards)]) for r in runs]
-        return [(seed, float(np.median(np.abs(values)))) for seed, values in finite]
-    rows = [np.interp(grid, s.frames, row) for row in s.matrix]
-    scores = [row[-1] if metric == "final" else stats.normalised_auc(grid, row) for row in rows]
-    return [(r.seed, float(v)) for r, v in zip(s.group.runs, scores, strict=True)]
-
-
 def compare(a: GroupSummary, b: GroupSummary, metric: str, settings: Settings) -> Comparison:
     """Arm A against arm B on per-seed ``metric`` scores (curves over the frames both cover),
     with a generator seeded from the names compared: the same numbers wherever they are shown."""
+
+    def per_seed(s: GroupSummary) -> list[tuple]:  # (seed, score) of each run with the score
+        if metric == "batch_median":
+            runs = [r for r in s.group.runs if r.batch_rewards is not None]
+            finite = [(r.seed, r.batch_rewards[np.isfinite(r.batch_rewards)]) for r in runs]
+            return [(seed, float(np.median(np.abs(values)))) for seed, values in finite]
+        rows = [np.interp(grid, s.frames, row) for row in s.matrix]
+        scores = [row[-1] if metric == "final" else stats.normalised_auc(grid, row) for row in rows]
+        return [(r.seed, float(v)) for r, v in zip(s.group.runs, scores, strict=True)]
+
     grid = frames = None
     if metric != "batch_median":
         lo, hi = max(a.frames[0], b.frames[0]), min(a.frames[-1], b.frames[-1])
@@ -116,7 +116,7 @@ def compare(a: GroupSummary, b: GroupSummary, metric: str, settings: Settings) -
         if not (grid := grid[(grid >= lo) & (grid <= hi)]).size:
             return Comparison(metric, (0, 0), None, None, None, None)
         frames = (int(grid[0]), int(grid[-1]))
-    by_seed = _per_seed(a, metric, grid), _per_seed(b, metric, grid)
+    by_seed = per_seed(a), per_seed(b)
     x, y = (np.array([v for _, v in scores]) for scores in by_seed)
     rng = named_rng(settings.seed, *a.group.key, *b.group.key, metric)
     poi = test = None
