@@ -353,17 +353,9 @@ class Learner:
 
     Actor and critic are stepped together on the sum of their ``loss_*`` outputs, as in
     TorchRL's sota DDPG and SAC scripts (the actor loss reads a detached critic). TorchRL's
-    sota TD3 steps the critic first, then the actor on the updated critic; this does not.
-
-    Args:
-        loss_module: a TorchRL loss whose ``loss_*`` outputs are summed and minimised.
-        optimizer: optimizer over the loss module's trainable parameters.
-        target_updater: TorchRL target-network updater (e.g. :class:`SoftUpdate`).
-
-    Keyword Args:
-        policy_update_delay (int, optional): the actor and the targets move on every ``d``-th
-            update, the critic on every one. Defaults to ``1``.
-        compile (bool, optional): wrap the step in :func:`torch.compile`. Defaults to ``False``.
+    sota TD3 steps the critic first, then the actor on the updated critic; this does not. With
+    ``policy_update_delay=d`` the actor and the targets (``target_updater``) move on every
+    ``d``-th update, the critic on every one; ``compile`` wraps the step in :func:`torch.compile`.
 
     Examples:
         >>> from torchrl.modules import MLP, Actor, ValueOperator
