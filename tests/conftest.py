@@ -18,6 +18,14 @@ def pytest_xdist_auto_num_workers(config) -> int | None:
     return None  # xdist's own count: one worker per CPU
 
 
+def pytest_collection_modifyitems(items) -> None:
+    """Everything under ``tests/slow/`` is ``slow``, marked or not: ``-m "not slow"`` skips it."""
+    slow = Path(__file__).parent / "slow"
+    for item in items:
+        if slow in item.path.parents:
+            item.add_marker(pytest.mark.slow)
+
+
 def pytest_sessionfinish(session) -> None:
     from _slurm import REPORT
 
