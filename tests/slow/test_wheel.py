@@ -84,12 +84,14 @@ def installed(wheel, tmp_path_factory) -> Path:
 
 def test_the_wheel_holds_every_module_and_config(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
-    modules = {p.relative_to(ROOT).as_posix() for p in (ROOT / "torchrl_select").rglob("*.py")}
+    sources = (ROOT / "torchrl_select").rglob("*")  # modules and package data (templates)
+    modules = {p.relative_to(ROOT).as_posix() for p in sources if p.suffix in (".py", ".md")}
     configs = {
         "torchrl_select/conf/" + p.relative_to(ROOT / "conf").as_posix()
         for p in (ROOT / "conf").rglob("*.yaml")
     }
     assert "torchrl_select/conf/td3.yaml" in configs
+    assert "torchrl_select/analysis/summary_template.md" in modules
     assert sorted(modules - names) == [] and sorted(configs - names) == []
 
 

@@ -1,6 +1,6 @@
 """A sweep's analysis written down (:func:`write_sweep`): ``learning_curves.png``, ``table.md``,
-``batch_reward_hist.png`` and ``summary.md``. Figures are ``matplotlib.figure.Figure``s, not
-pyplot's, so a notebook's backend is left alone."""
+``batch_reward_hist.png`` and ``summary.md``, in the words of ``summary_template.md``. Figures
+are ``matplotlib.figure.Figure``s, not pyplot's, so a notebook's backend is left alone."""
 
 import os
 import re
@@ -20,35 +20,7 @@ FEW_SEEDS = 5  # fewer seeds an arm: a bootstrap interval looks tighter than it 
 SMALL_REWARD = 0.5  # the report's Fig. 6: "rewards smaller than 0.5 are filtered out"
 BATCH_HEADER = ["group", "batches", "transitions", "mean", "median", "10th pct",
                 f"share below {SMALL_REWARD} (report's cut)"]  # fmt: skip
-SUMMARY = Template("""# Sweep analysis: `$root`
-
-$n_runs usable runs in $n_groups group(s); $n_skipped (listed below, never averaged in).
-
-![learning curves](learning_curves.png)
-
-$table
-
-IQM across seeds with $pct percentile-bootstrap intervals over seeds ($reps replicates, \
-$curve_reps for the bands, which resample whole curves; rng seed $seed and the names of what is \
-measured); unrounded from Python: `analyse()`.
-
-$warnings$batches## Groups
-
-$groups
-## Skipped runs
-
-$skipped
-
-Definitions: docs/analysis.md.
-""")
-BATCHES = """## Batch |reward| (the report's Fig. 6)
-
-![batch reward histogram](batch_reward_hist.png)
-
-Every recorded training batch (the batches drawn before each evaluation: one, or an interval \
-sampler's whole cycle) of every seed, pooled per group; densities over shared bins.
-
-"""
+SUMMARY = Path(__file__).with_name("summary_template.md")  # package data
 
 
 def format_ci(triple: tuple | None, n: int, digits: int = 1) -> str:
@@ -123,12 +95,14 @@ def _summary_md(analysis: Analysis, table: str, batches: list[tuple]) -> str:
     rows = [[s.group.label, str(n), str(v.size), f"{v.mean():.3f}", f"{np.median(v):.3f}",
              f"{np.percentile(v, 10):.3f}", f"{(v < SMALL_REWARD).mean():.1%}"]
             for _, s, v, n in batches]  # fmt: skip
-    return SUMMARY.substitute(
+    words = read_template(SUMMARY)
+    batch_table = words["batches"].substitute(table=markdown_table(BATCH_HEADER, rows)) + "\n\n"
+    return words["page"].substitute(
         root=root, n_runs=sum(s.n_seeds for s in summaries), n_groups=len(summaries),
         n_skipped=count_skipped(analysis.skipped), pct=f"{opts.confidence:.0%}", seed=opts.seed,
         curve_reps=f"{opts.curve_reps:,}", reps=f"{opts.reps:,}", table=table,
         warnings="".join(warnings), groups="\n".join(groups) + "\n",
-        batches=BATCHES + markdown_table(BATCH_HEADER, rows) + "\n\n" if batches else "",
+        batches=batch_table if batches else "",
         skipped="\n".join(f"- {where(s.path)}: {s.reason}" for s in analysis.skipped) or "None.",
     )  # fmt: skip
 

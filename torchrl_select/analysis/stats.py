@@ -39,8 +39,7 @@ def bootstrap_ci(
     scores: Scores, statistic: Callable = iqm, *, reps: int = 10_000, confidence: float = 0.95,
     rng: Rng = None,
 ) -> tuple:  # fmt: skip
-    """``(estimate, low, high)``: the percentile bootstrap over seeds of ``(n_seeds,)`` scores or
-    ``(n_seeds, n_frames)`` curves; one seed has no interval."""
+    """``(estimate, low, high)`` over seeds of ``(n_seeds,)`` scores or ``(n_seeds, frames)`` curves."""
     x = np.asarray(scores, dtype=float)
     estimate = statistic(x, axis=0)
     if len(x) < 2:
@@ -51,17 +50,14 @@ def bootstrap_ci(
     return float(estimate), float(ci.low), float(ci.high)
 
 
-def probability_of_improvement(x: Scores, y: Scores, axis: int = -1) -> np.ndarray | float:
+def probability_of_improvement(x: Scores, y: Scores) -> float:
     """P(X > Y) + P(X = Y) / 2 over all pairs of scores: Mann-Whitney's U over ``n·m``."""
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    u = stats.mannwhitneyu(x, y, axis=axis, method="asymptotic").statistic
-    share = u / (x.shape[axis] * y.shape[axis])
-    return float(share) if np.ndim(share) == 0 else share
+    return float(stats.mannwhitneyu(x, y, method="asymptotic").statistic / (len(x) * len(y)))
 
 
 def _counted_share(i: np.ndarray, j: np.ndarray, axis: int = -1) -> np.ndarray:
-    """P(X > Y) of resamples given as codes (positions among the sorted pooled scores), U counted
-    per resample: the same numbers as :func:`probability_of_improvement`, without sorting."""
+    """:func:`probability_of_improvement` of resamples coded as ranks among the pooled scores,
+    counted without sorting (faster)."""
     n, m, k = i.shape[-1], j.shape[-1], int(max(i.max(), j.max())) + 1
     rows, j2 = i.reshape(-1, n), j.reshape(-1, m)
     counts = np.bincount((j2 + k * np.arange(len(j2))[:, None]).ravel(), minlength=k * len(j2))
@@ -97,9 +93,8 @@ class RankTest:
 def probability_of_improvement_test(
     x: Scores, y: Scores, *, permutations: int = 100_000, rng: Rng = None
 ) -> RankTest:
-    """Mann-Whitney's test of P(X > Y) = 0.5 both ways: exact over all ``C(n + m, n)`` splits or,
-    on tied scores, ``PermutationMethod(permutations, rng)``; the normal approximation where
-    ``n·m`` exceeds :data:`EXACT_MAX`.
+    """Mann-Whitney's test of P(X > Y) = 0.5 both ways: exact, Monte Carlo on ties (``rng``), or
+    the normal approximation above ``n·m`` = :data:`EXACT_MAX`.
 
     Examples:
         >>> probability_of_improvement_test([5.0, 6.0, 7.0], [1.0, 2.0, 3.0])  # 1 split in 20
