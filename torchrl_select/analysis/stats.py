@@ -39,7 +39,7 @@ def bootstrap_ci(
     scores: Scores, statistic: Callable = iqm, *, reps: int = 10_000, confidence: float = 0.95,
     rng: Rng = None,
 ) -> tuple:  # fmt: skip
-    """``(estimate, low, high)`` over seeds of ``(n_seeds,)`` scores or ``(n_seeds, frames)`` curves."""
+    """``(estimate, low, high)``: percentile bootstrap over the seeds (rows) of scores or curves."""
     x = np.asarray(scores, dtype=float)
     estimate = statistic(x, axis=0)
     if len(x) < 2:

@@ -12,6 +12,7 @@ from .stats import u_counts
 
 REPLICATES = 200_000  # simulated trials per true effect (about 1,000 stop when there is none)
 SEED = 20261221
+CHUNK = 20_000  # trials simulated at once
 FRACTIONS = (0.0, 0.25, 0.5, 1.0, 1.5, 2.0)  # true effects, as fractions of the observed
 
 
@@ -65,14 +66,13 @@ class StoppedTrials:
 def simulate_stopped(
     difference: float, spreads: tuple[float, float], *, n: int, level: float,
     replicates: int = REPLICATES, rng: np.random.Generator | int | None = None,
-    chunk: int = 20_000,
 ) -> StoppedTrials:  # fmt: skip
     """Trials of ``n`` against ``n`` normal scores (SDs ``spreads``, A's centre ``difference``
     above B's) that stop when the exact rank test's p is below ``level``."""
     rng, stops = np.random.default_rng(rng), u_tail(n, n) < level
     differences, us = [], []
-    for start in range(0, replicates, chunk):
-        k = min(chunk, replicates - start)
+    for start in range(0, replicates, CHUNK):
+        k = min(CHUNK, replicates - start)
         a = rng.normal(difference, spreads[0], size=(k, n))
         b = rng.normal(0.0, spreads[1], size=(k, n))
         u = (a[:, :, None] > b[:, None, :]).sum(axis=(1, 2))
@@ -85,12 +85,10 @@ def simulate_stopped(
 
 
 def inflation(
-    a: np.ndarray, b: np.ndarray, *, level: float, assumed_poi: float,
-    replicates: int = REPLICATES, seed: int = SEED,
-) -> list[tuple[str, StoppedTrials]]:  # fmt: skip
-    """:func:`simulate_stopped` at the spreads of ``a`` and ``b``, smallest true effect first:
-    none, fractions of the observed difference, and the assumed P(A > B); row ``i`` draws from
-    the generator seeded ``[seed, i]``."""
+    a: np.ndarray, b: np.ndarray, *, level: float, assumed_poi: float, replicates: int = REPLICATES
+) -> list[tuple[str, StoppedTrials]]:
+    """:func:`simulate_stopped` at the spreads of ``a`` and ``b`` for each true effect (none,
+    fractions of the observed, the assumed P(A > B)), smallest first; row ``i`` seeded [SEED, i]."""
     spreads = (float(np.std(a, ddof=1)), float(np.std(b, ddof=1)))
     observed, labels = float(np.mean(a) - np.mean(b)), {0.0: "none", 1.0: "observed"}
     effects = [(labels.get(f, f"{f:g} × observed"), f * observed) for f in FRACTIONS]
@@ -98,7 +96,7 @@ def inflation(
     effects = sorted([*effects, (f"assumed (P(A > B) = {assumed_poi:g})", assumed)],
                      key=lambda e: e[1])  # fmt: skip
     run = dict(n=len(a), level=level, replicates=replicates)
-    return [(label, simulate_stopped(d, spreads, **run, rng=[seed, i]))
+    return [(label, simulate_stopped(d, spreads, **run, rng=[SEED, i]))
             for i, (label, d) in enumerate(effects)]  # fmt: skip
 
 
