@@ -187,8 +187,7 @@ def interim_areas(study_dir: Path | str) -> tuple[np.ndarray, np.ndarray]:
     seeds = list(design.seeds[: design.interim_seeds])
     if missing := [(arm, s) for arm in design.arms for s in seeds if s not in runs[arm]]:
         raise ValueError(f"{study_dir}: the interim look's runs are not all in: missing {missing}.")
-    scores = _scores(runs, seeds, design)
-    return scores[design.higher]["area"], scores[design.lower]["area"]
+    return tuple(arm["area"] for arm in _scores(runs, seeds, design).values())
 
 
 def confirmatory_section(
@@ -202,7 +201,7 @@ def confirmatory_section(
     if k < design.interim_seeds:
         return say("header", "before-interim", "reruns")
     first = list(design.seeds[: design.interim_seeds])
-    early = [_scores(runs, first, design)[arm]["area"] for arm in design.arms]
+    early = [arm["area"] for arm in _scores(runs, first, design).values()]
     c = compare(*early, reps=reps, seed=seed)
     stopped, difference = c.test.p_greater < design.interim_p, c.welch[0]
     outcome = INTERIM[0 if stopped else 1 if difference <= 0 else 2]
@@ -237,7 +236,7 @@ def confirmatory_section(
                      sd_lower=f"{np.std(early[1], ddof=1):.0f}",
                      replicates=f"{stopping.REPLICATES:,}",
                      inflation=stopping.inflation_table(rows))  # fmt: skip
-    (a, b), rows = (scores[arm] for arm in design.arms), []
+    (a, b), rows = scores.values(), []
     for name, key in SCORES:
         c = compare(a[key], b[key], reps=reps, seed=seed)
         rows.append([name, f"{np.median(a[key]):.0f} / {np.median(b[key]):.0f}", *effect(c)[::-1],

@@ -31,9 +31,9 @@ def format_ci(triple: tuple | None, n: int, digits: int = 1) -> str:
     return f"{est} (1 seed: no CI)" if n < 2 else f"{est} [{low}, {high}]"
 
 
-def format_poi(c: Comparison | None) -> str:
+def format_poi(c: Comparison) -> str:
     """P(A > B) with its interval, ``-`` without."""
-    return "-" if c is None or c.poi is None else format_ci(c.poi, min(c.n), digits=2)
+    return "-" if c.poi is None else format_ci(c.poi, min(c.n), digits=2)
 
 
 def markdown_table(header: list[str], rows: list[list[str]]) -> str:
@@ -49,9 +49,10 @@ def read_template(path: Path) -> dict[str, Template]:
     return {"page": Template(page), **{name: Template(text[:-1]) for name, text in snippets}}
 
 
-def group_table(summaries: list[GroupSummary], confidence: float) -> str:
-    """The results table, one row per group."""
-    rows, pct = [], f"{confidence:.0%}"
+def _pages(analysis: Analysis, batches: list[tuple]) -> tuple[str, str]:
+    """``table.md`` (one row per group) and ``summary.md``, which shows that table."""
+    root, summaries, opts = analysis.root, analysis.summaries, analysis.settings
+    rows, pct = [], f"{opts.confidence:.0%}"
     for s in summaries:
         threshold = ["none (pass --threshold)", "n/a", "n/a"]
         if s.threshold is not None:
@@ -65,14 +66,10 @@ def group_table(summaries: list[GroupSummary], confidence: float) -> str:
                 poi = format_poi(c) + at
         cis = format_ci(s.final, s.n_seeds), format_ci(s.auc, s.n_seeds), *threshold, poi
         rows.append([s.group.label, str(s.n_seeds), f"{int(s.frames[-1]):,}", *cis])
-    return markdown_table(["group", "seeds", "last frame", f"final return IQM [{pct} CI]",
-                           f"AUC / frames IQM [{pct} CI]", "threshold",
-                           "frames to threshold (IQM curve)", "seeds reaching it",
-                           f"P(improvement over uniform) [{pct} CI]"], rows)  # fmt: skip
-
-
-def _summary_md(analysis: Analysis, table: str, batches: list[tuple]) -> str:
-    root, summaries, opts = analysis.root, analysis.summaries, analysis.settings
+    table = markdown_table(["group", "seeds", "last frame", f"final return IQM [{pct} CI]",
+                            f"AUC / frames IQM [{pct} CI]", "threshold",
+                            "frames to threshold (IQM curve)", "seeds reaching it",
+                            f"P(improvement over uniform) [{pct} CI]"], rows)  # fmt: skip
     where = lambda path: f"`{os.path.relpath(path, root)}`"  # noqa: E731
     groups, warnings = [], []  # warnings: few seeds, repeated seeds, unequal budgets pooled
     for s in summaries:
@@ -97,9 +94,9 @@ def _summary_md(analysis: Analysis, table: str, batches: list[tuple]) -> str:
             for _, s, v, n in batches]  # fmt: skip
     words = read_template(SUMMARY)
     batch_table = words["batches"].substitute(table=markdown_table(BATCH_HEADER, rows)) + "\n\n"
-    return words["page"].substitute(
+    return table, words["page"].substitute(
         root=root, n_runs=sum(s.n_seeds for s in summaries), n_groups=len(summaries),
-        n_skipped=count_skipped(analysis.skipped), pct=f"{opts.confidence:.0%}", seed=opts.seed,
+        n_skipped=count_skipped(analysis.skipped), pct=pct, seed=opts.seed,
         curve_reps=f"{opts.curve_reps:,}", reps=f"{opts.reps:,}", table=table,
         warnings="".join(warnings), groups="\n".join(groups) + "\n",
         batches=batch_table if batches else "",
@@ -173,6 +170,7 @@ def write_sweep(analysis: Analysis, out: Path | str) -> dict[str, Path]:
         title = f"{algorithms(b[1] for b in batches)}: batch |reward|, evaluations and seeds pooled"
         xlabel, hist = "|reward| of a sampled training transition", out / "batch_reward_hist.png"
         files.append(_plot(hist, {title: batches}, draw, xlabel, "density"))
-    (out / "table.md").write_text((table := group_table(summaries, confidence)) + "\n")
-    (out / "summary.md").write_text(_summary_md(analysis, table, batches))
+    table, summary = _pages(analysis, batches)
+    (out / "table.md").write_text(table + "\n")
+    (out / "summary.md").write_text(summary)
     return {path.name: path for path in [*files, out / "table.md", out / "summary.md"]}

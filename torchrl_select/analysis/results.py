@@ -21,6 +21,8 @@ from .sweep import Analysis, Comparison, NoUsableRunsError, analyse, compare
 
 SCORES = {"auc": "area under the curve", "final": "return", "batch_median": "median batch |reward|"}
 RENDERS = (("strip", "rendered frames"), ("stages", "the policy during training"))
+CLAIMS_HEADER = ["claim", "context", "score per seed", "seeds (A, B)", "P(A > B) [95% CI]",
+                 "rank test p", "same seed: A > B", "verdict"]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -89,23 +91,6 @@ def evaluate_claims(analysis: Analysis, claims: tuple[Claim, ...] = CLAIMS) -> l
     return tests
 
 
-def claims_table(tests: list[ClaimTest]) -> str:
-    """The claims as a markdown table; the rank-test cell names the test that ran."""
-    rows = []
-    for t in tests:
-        c, where = t.comparison, ""
-        if c.frames is not None:
-            where = " at frame {1:,}" if c.metric == "final" else ", frames {0:,}-{1:,}"
-        p = "-" if t.p_value is None else f"{t.p_value:.3f} ({c.test.method})"
-        wins = "{}/{}".format(*c.same_seed_wins) if c.same_seed_wins else "-"
-        rows.append([f"{t.claim.text} (A={t.claim.higher}, B={t.claim.lower})", t.context,
-                     SCORES[c.metric] + where.format(*c.frames or ()), "{}, {}".format(*c.n),
-                     format_poi(c), p, wins, t.verdict])  # fmt: skip
-    header = ["claim", "context", "score per seed", "seeds (A, B)", "P(A > B) [95% CI]",
-              "rank test p", "same seed: A > B", "verdict"]  # fmt: skip
-    return markdown_table(header, rows)
-
-
 def _what_ran(studies: dict[str, tuple], out: Path) -> list[str]:
     """The runs of every study (``name: (root, groups, skipped runs)``), its host CPUs, its
     command and skipped runs, and the machines."""
@@ -171,7 +156,17 @@ def write_results(
         files = write_sweep(a, results / study.name)
         episodes = {str(r.info.get("eval_episodes")) for s in a.summaries for r in s.group.runs}
         histogram = f"![batch |reward|](results/{study.name}/batch_reward_hist.png)\n\n"
-        blocks["claims"] += [f"### {study.name}", "", claims_table(evaluate_claims(a)), ""]
+        rows = []  # the claims; the rank-test cell names the test that ran
+        for t in evaluate_claims(a):
+            c, where = t.comparison, ""
+            if c.frames is not None:
+                where = " at frame {1:,}" if c.metric == "final" else ", frames {0:,}-{1:,}"
+            p = "-" if t.p_value is None else f"{t.p_value:.3f} ({c.test.method})"
+            wins = "{}/{}".format(*c.same_seed_wins) if c.same_seed_wins else "-"
+            rows.append([f"{t.claim.text} (A={t.claim.higher}, B={t.claim.lower})", t.context,
+                         SCORES[c.metric] + where.format(*c.frames or ()), "{}, {}".format(*c.n),
+                         format_poi(c), p, wins, t.verdict])  # fmt: skip
+        blocks["claims"] += [f"### {study.name}", "", markdown_table(CLAIMS_HEADER, rows), ""]
         blocks["studies"].append(template["study"].substitute(
             name=study.name, episodes="/".join(sorted(episodes)),
             table=files["table.md"].read_text().strip(),

@@ -16,7 +16,6 @@ import yaml
 from torchrl_select import rundir
 
 THRESHOLDS = {"Pendulum-v1": -200.0}  # return thresholds Gymnasium does not register
-DIGITS = re.compile(r"(\d+)")  # run directories sort as numbers: 2 before 10
 
 
 @dataclass
@@ -164,7 +163,7 @@ def walk_runs(root: Path | str) -> tuple[list[Path], list[SkippedRun]]:
             else:
                 why = "directory name is not UTF-8"
                 skipped.append(SkippedRun(why, "name not UTF-8", shown(top)))
-    natural = lambda p: [int(t) if t.isdigit() else t for t in DIGITS.split(str(p))]  # noqa: E731
+    natural = lambda p: [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", str(p))]  # noqa: E731
     return sorted(found, key=natural), sorted(skipped, key=lambda s: natural(s.path))
 
 

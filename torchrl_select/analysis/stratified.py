@@ -65,22 +65,19 @@ def stratified_rank_test(
     shift = [len(a) * (len(a) + 1) / 2 for a, _ in cells]  # a rank sum minus this is U
     u = sum(float(r[: len(a)].sum() - c) for r, (a, _), c in zip(ranks, cells, shift, strict=True))
     pairs = sum(len(a) * len(b) for a, b in cells)
-    centre = pairs / 2
-    if not any(len(np.unique(r)) < len(r) for r in ranks):  # no ties
+    if not any(len(np.unique(r)) < len(r) for r in ranks):  # no ties: ΣU's exact law
         law = null_distribution([(len(a), len(b)) for a, b in cells])
-        k = np.arange(law.size)
-        greater, less = law[k >= u - 1e-9].sum(), law[k <= u + 1e-9].sum()
-        two = law[np.abs(k - centre) >= abs(u - centre) - 1e-9].sum()
-        method = "exact"
+        values, method = np.arange(law.size), "exact"
+        p = lambda hits: law[hits].sum()  # noqa: E731
     else:  # ΣU of random relabellings within cells, midranks kept
-        null, rng = np.zeros(permutations), np.random.default_rng(rng)
-        for r, (a, _) in zip(ranks, cells, strict=True):
+        values, rng = np.zeros(permutations), np.random.default_rng(rng)
+        for r, (a, _), c in zip(ranks, cells, shift, strict=True):
             order = rng.random((permutations, len(r))).argsort(axis=1)[:, : len(a)]
-            null += r[order].sum(axis=1) - len(a) * (len(a) + 1) / 2
-        share = lambda hits: (1 + hits.sum()) / (1 + permutations)  # noqa: E731
-        greater, less = share(null >= u - 1e-9), share(null <= u + 1e-9)
-        two = share(np.abs(null - centre) >= abs(u - centre) - 1e-9)
+            values += r[order].sum(axis=1) - c
+        p = lambda hits: (1 + hits.sum()) / (1 + permutations)  # noqa: E731
         method = f"Monte Carlo, {permutations:,} relabellings"
+    greater, less = p(values >= u - 1e-9), p(values <= u + 1e-9)
+    two = p(np.abs(values - pairs / 2) >= abs(u - pairs / 2) - 1e-9)
     return StratifiedResult(u, pairs, u / pairs, float(min(1.0, two)), float(min(1.0, greater)),
                             float(min(1.0, less)), method)  # fmt: skip
 
