@@ -1,7 +1,6 @@
 """The pre-registered analysis of a study holding ``PREREGISTRATION.md`` (figures in
-``design.yaml``): :func:`confirmatory_section` shows no more than the stage its runs reached
-(progress, the interim look, a stop and what it can tell, the final test). :mod:`.stratified`
-adds the study across cells on what every pre-registered study shares, here."""
+``design.yaml``): :func:`confirmatory_section` shows no more than the stage its runs reached.
+What every pre-registered study shares is here; :mod:`.stratified` adds the study across cells."""
 
 import dataclasses
 from collections.abc import Callable, Hashable

@@ -1,10 +1,7 @@
-"""A study across cells (algorithm × environment), such as ``docs/runs/sota_study``, whose
-``design.yaml`` names ``algorithms``. Its test pools the two arms over cells, stratified by cell:
-the per-cell Mann-Whitney U (pairs A wins, ties half) summed, P(A > B) = ΣU / Σ n·m (van
-Elteren's test with those weights). The null relabels seeds within cells: exact (the convolution
-of the cells' U laws) without ties, else Monte Carlo with midranks. :func:`stratified_section`
-shows no more than the stage its runs reached (progress; the futility look; the verdict, a table
-per cell and the curves).
+"""A study across cells (algorithm × environment) whose ``design.yaml`` names ``algorithms``
+(``docs/runs/sota_study``). Its test sums the cells' Mann-Whitney U (pairs A wins, ties half):
+P(A > B) = ΣU / Σ n·m (van Elteren's test with those weights), seeds relabelled within cells.
+:func:`stratified_section` shows no more than the stage its runs reached.
 
 Examples:
     >>> cells = [(np.array([3.0, 4.0, 5.0]), np.array([0.0, 1.0, 2.0]))] * 2
