@@ -222,6 +222,7 @@ def test_cli_writes_into_out_and_has_help(tmp_path, capsys):
         assert exit_info.value.code == 0 and expected in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_old_module_invocations_still_work(tmp_path):
     sweep = make_sweep(tmp_path / "sweep", seeds=1, with_batches=False)
     target = tmp_path / "docs" / "runs" / "s"

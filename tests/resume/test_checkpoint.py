@@ -271,6 +271,7 @@ def script_run(tmp_path_factory) -> Path:
     return where / "run"
 
 
+@pytest.mark.slow
 def test_a_resume_through_the_script_leaves_no_stray_directory(script_run, tmp_path):
     hydra_files = {p: p.read_bytes() for p in (script_run / ".hydra").iterdir()}
     (log,) = script_run.glob("*.log")  # the run's log: the attempt is appended to it
@@ -287,6 +288,7 @@ def test_a_resume_through_the_script_leaves_no_stray_directory(script_run, tmp_p
     assert {p: p.read_bytes() for p in (script_run / ".hydra").iterdir()} == hydra_files
 
 
+@pytest.mark.slow
 def test_a_second_process_on_a_run_exits_with_one_line_naming_the_holder(script_run, tmp_path):
     with RunLock(script_run):  # this process writes the run
         out = subprocess.run(

@@ -28,18 +28,16 @@ def _size(path: Path) -> int:
 
 
 def test_a_checkpoint_grows_with_the_stored_rows_not_the_capacity(tmp_path):
-    # HalfCheetah, 3,000 frames into a 1M-row buffer: the capacity alone would be ~170 MB.
-    cfg = _compose(["collector.total_frames=3000", "collector.init_random_frames=3000",
-                    "replay_buffer.size=1000000", "logger.eval_iter=3000",
-                    "logger.eval_episodes=1", "logger.progress_bar=false", "logger.plot=false",
-                    "checkpoint_every=3000"])  # fmt: skip
+    # 400 Pendulum frames into a 1M-row buffer: at 64 bytes a row, the capacity is 64 MB.
+    cfg = _compose([*SMALL, "collector.init_random_frames=400", "replay_buffer.size=1000000",
+                    "checkpoint_every=400"])  # fmt: skip
     training.train(cfg, tmp_path)
     checkpoint = latest_checkpoint(tmp_path)
     size = _size(checkpoint)
     buffer = _size(next((checkpoint / "components").glob("*replay_buffer")))
     print(f"checkpoint {size / 1e6:.2f} MB, of which the buffer {buffer / 1e6:.2f} MB "
-          f"({buffer / 3000:.0f} bytes per stored transition)")  # fmt: skip
-    assert size < 5e6
+          f"({buffer / 400:.0f} bytes per stored transition)")  # fmt: skip
+    assert buffer < 1e6 and size < 5e6  # the networks and their optimisers: ~2.5 MB
     verify(checkpoint)
 
 

@@ -418,6 +418,7 @@ def test_a_resume_preset_counts_every_key_it_pulls_in_even_the_root_defaults(run
     )
 
 
+@pytest.mark.slow
 def test_the_script_refuses_a_default_valued_resume_override(checkpointed_run, tmp_path):
     args = [f"resume={checkpointed_run}", "optim.batch_size=256", "seed=0"]
     out = subprocess.run(

@@ -147,6 +147,7 @@ def test_the_script_prints_one_line_and_exits_2(tmp_path, args, message):
     assert proc.returncode == 2 and lines == [lines[0]] and lines[0].startswith(message)
 
 
+@pytest.mark.slow
 def test_no_mujoco_log_file_or_deprecation_warning_in_the_working_directory(tmp_path):
     # HalfCheetah's own asset triggers MuJoCo's 'settotalmass' warning: routed to the run's log.
     proc = _script(["collector.total_frames=1000", "collector.init_random_frames=1000",
