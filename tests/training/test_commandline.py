@@ -16,6 +16,7 @@ from torchrl_select.training.app import config_error
 SCRIPT = ROOT / "examples" / "ddpg_halfcheetah.py"
 #: Seconds a subprocess may take: generous, since a loaded machine is slow, not wrong.
 TIMEOUT = 1800
+HEAVY = {"torch", "torchrl", "tensordict", "mujoco"}  # the imports a config check must not pay
 PENDULUM = ["env=pendulum", "collector.total_frames=1000", "collector.init_random_frames=200",
             "collector.frames_per_batch=200", "replay_buffer.size=2000", "optim.batch_size=32",
             "logger.eval_iter=200", "logger.eval_episodes=1", "logger.progress_bar=false",
@@ -70,6 +71,14 @@ PENDULUM = ["env=pendulum", "collector.total_frames=1000", "collector.init_rando
             ["sampler=topk", "sampler.T=70000", "optim.batch_size=256"],
             "Config keys 'sampler.T' (70000) x 'optim.batch_size' (256) = 17,920,000 candidates",
         ),
+        (
+            ["env.name=NoSuchEnv-v0"],
+            "Config key 'env.name=NoSuchEnv-v0': Gymnasium has no such environment.",
+        ),
+        (
+            ["device=cude"],
+            "Config key 'device' must be auto, cpu, cuda, cuda:<index> or mps, got 'cude'.",
+        ),
     ],
     ids=[
         "typo",
@@ -84,6 +93,8 @@ PENDULUM = ["env=pendulum", "collector.total_frames=1000", "collector.init_rando
         "utd_ratio",
         "threads",
         "candidates",
+        "env",
+        "device_name",
     ],  # fmt: skip
 )
 def test_a_bad_command_line_gets_one_message_naming_the_key(overrides, message):
@@ -109,16 +120,23 @@ def test_a_good_command_line_has_no_error():
 
 def test_the_check_of_a_bad_value_imports_no_torch():
     # A config error shows in seconds: validation runs before torch, TorchRL and MuJoCo load.
+    # Gymnasium (NumPy) is imported only to look up an env id.
+    bad = [["optim.batch_size=0"], ["device=cude"], ["env.name=NoSuchEnv-v0"]]
     probe = (
-        "import sys; from torchrl_select.training.app import config_error, CONF_DIR; "
-        "print(config_error(['optim.batch_size=0'], str(CONF_DIR))); "
-        "print(sorted({'torch', 'torchrl', 'tensordict', 'mujoco', 'gymnasium'} "
-        "& set(sys.modules)))"
+        "import sys; from torchrl_select.training.app import config_error, CONF_DIR\n"
+        f"for overrides in {bad}:\n"
+        f"    print(config_error(overrides, str(CONF_DIR)), sorted(sys.modules.keys() & {HEAVY}))"
     )
     cmd = [sys.executable, "-c", probe]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.splitlines() == ["Config key 'optim.batch_size' must be > 0, got 0.", "[]"]
+    print(out.stdout)
+    said = ["'optim.batch_size' must be > 0", "'device' must be auto, cpu",
+            "'env.name=NoSuchEnv-v0': Gymnasium has no"]  # fmt: skip
+    lines = out.stdout.splitlines()
+    assert len(lines) == len(said)
+    for line, start in zip(lines, said, strict=True):  # each its message, and no heavy import
+        assert line.startswith(f"Config key {start}") and line.endswith(" []")
 
 
 def _script(args, **kwargs):
@@ -137,6 +155,7 @@ def _script(args, **kwargs):
             "error: Config key 'env.name=NoSuchEnv-v0': Gymnasium has no such environment.",
         ),
         (["sampler=topk", "sampler.T=70000"], "error: Config keys 'sampler.T' (70000) x 'optim."),
+        (["device=cude"], "error: Config key 'device' must be auto, cpu, cuda, cuda:<index> or "),
     ],
 )
 def test_the_script_prints_one_line_and_exits_2(tmp_path, args, message):

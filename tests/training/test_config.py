@@ -5,6 +5,7 @@ instantiates; presets carry the report's numbers; bad values fail before trainin
 from __future__ import annotations
 
 import os
+import sys
 
 import pytest
 import torch
@@ -143,6 +144,11 @@ def test_quick_preset_is_halfcheetah():
         ("optim.utd_ratio=1e9", "optim.utd_ratio' must be a finite number in \\(0, 1000\\]"),
         ("optim.utd_ratio=inf", "optim.utd_ratio' must be a finite number in \\(0, 1000\\]"),
         ("threads=1000", "threads' must be at most the \\d+ CPUs of this machine"),
+        ("device=cude", "device' must be auto, cpu, cuda, cuda:<index> or mps, got 'cude'"),
+        ("device=cuda:", "device' must be auto, cpu"),
+        ("device=meta", "device' must be auto, cpu"),  # torch takes it, the trainer does not
+        ("env.name=NoSuchEnv-v0", "env.name=NoSuchEnv-v0': Gymnasium has no such environment"),
+        ("env.name=Pendulum-v9", "Pendulum-v9': Gymnasium has no such environment. Did you mean"),
     ],
 )
 def test_bad_value_fails_naming_the_key(override, key):
@@ -184,9 +190,29 @@ def test_unknown_builder_key_names_the_group():
     assert "sigmaa" in str(err.value)
 
 
+@pytest.mark.parametrize("sampler", ["uniform", "topk", "interval"])
+def test_a_key_the_sampler_does_not_take_fails_naming_the_group(sampler):
+    # Checked by the sampler's constructor, once torch is imported: +sampler.foo adds a key on
+    # purpose (a plain sampler.foo=1 is Hydra's own error, before any import).
+    cfg = compose([f"sampler={sampler}", "+sampler.foo=1", *PENDULUM])
+    validate(cfg)
+    with pytest.raises(ConfigError, match=r"Config group 'sampler' \((torchrl|torchrl_select)\."):
+        instantiate_groups(cfg)
+
+
+def test_an_env_id_is_looked_up_as_gymnasium_make_does_and_a_module_is_not_imported():
+    validate(compose(["env.name=Pendulum"]))  # no version: make takes the latest
+    # 'module:Env-v0' would import the module, code: left to the job's gymnasium.make (the
+    # check also runs on a resumed run's config, which comes from its run directory).
+    validate(compose(["env.name=no_such_module_xyz:Pendulum-v1"]))
+    assert "no_such_module_xyz" not in sys.modules
+    with pytest.raises(ConfigError, match="no such environment. Did you mean Pendulum-v1"):
+        make_env(compose(["env.name=Pendulum-v9"]).env, seed=0)  # the job's error, the same
+
+
 def test_bad_device_names_the_key():
     with pytest.raises(ValueError, match="device"):
-        resolve_device("tpu9")
+        resolve_device("cuda:99")  # a name config.DEVICE allows, no such device here
     assert resolve_device("auto").type in ("cpu", "cuda")
 
 

@@ -9,9 +9,12 @@ The groups ``sampler``, ``exploration``, ``network`` and ``algo`` are ``_target_
 
 from __future__ import annotations
 
+import difflib
 import importlib.util
 import math
 import os
+import re
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
@@ -57,6 +60,11 @@ UTD_RATIO = (
 #: :class:`~torchrl_select.TopKRewardSampler` (``torchrl_select.topk.MAX_CANDIDATES``, equal by a
 #: test), restated here so that the check runs before torch is imported.
 MAX_CANDIDATES = 2**24
+#: The devices the trainer takes, checked before torch is imported (``parts.resolve_device``).
+DEVICE = (
+    "auto, cpu, cuda, cuda:<index> or mps",
+    lambda v: re.fullmatch(r"auto|cpu|mps|cuda(:[0-9]+)?", str(v)) is not None,
+)
 
 
 def _num(default: Any, check: tuple[str, Callable[[Any], bool]] | None = None) -> Any:
@@ -138,7 +146,7 @@ class TrainConfig:
     """The whole training config (``conf/config.yaml``)."""
 
     seed: int = 0
-    device: str = "auto"
+    device: str = _num("auto", DEVICE)
     threads: int = _num(1, POSITIVE)
     compile: bool = False
     flush_denormal: bool = True
@@ -235,6 +243,36 @@ def validate(cfg: DictConfig) -> None:
             f"every batch needs at least one: utd_ratio >= 1 / frames_per_batch = "
             f"{1 / c.frames_per_batch:g}."
         )
+    _check_env(cfg.env)
+
+
+def unknown_env(name: str, err: Exception) -> ConfigError:
+    """The error for an ``env.name`` that Gymnasium's registry lacks (``err``: Gymnasium's)."""
+    import gymnasium
+
+    near = difflib.get_close_matches(name, list(gymnasium.registry), n=3, cutoff=0.6)
+    hint = f"Did you mean {', '.join(near)}?" if near else f"({err})"
+    return ConfigError(f"Config key 'env.name={name}': Gymnasium has no such environment. {hint}")
+
+
+def _check_env(env: DictConfig) -> None:
+    """``env.name`` must be in Gymnasium's registry, looked up as ``gymnasium.make`` does
+    (Gymnasium imports NumPy only). A ``module:Env-v0`` id is left to the job: checking it would
+    import that module, code that a resumed run's config names."""
+    if env.library != "gymnasium" or ":" in env.name:
+        return
+    import gymnasium
+    from gymnasium.envs.registration import find_highest_version, parse_env_id
+
+    try:
+        namespace, name, version = parse_env_id(env.name)
+        if version is None and find_highest_version(namespace, name) is not None:
+            return  # no version: make takes the latest
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            gymnasium.spec(env.name)  # raises, saying why (NameNotFound, VersionNotFound, …)
+    except gymnasium.error.Error as err:
+        raise unknown_env(env.name, err) from err
 
 
 #: The primary configs of the entry point (``--config-name``): DDPG, TD3, SAC.

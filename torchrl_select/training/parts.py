@@ -10,7 +10,6 @@ action_spec, compile, **keys) -> Learner``.
 from __future__ import annotations
 
 import copy
-import difflib
 import functools
 import logging
 import os
@@ -65,7 +64,7 @@ from torchrl.modules import (
 from torchrl.objectives import DDPGLoss, LossModule, SACLoss, SoftUpdate, TD3Loss
 from torchrl.objectives.utils import TargetNetUpdater
 
-from torchrl_select.training.config import EVAL_SEED_OFFSET, ConfigError
+from torchrl_select.training.config import EVAL_SEED_OFFSET, ConfigError, unknown_env
 
 log = logging.getLogger(__name__)
 REWARD_KEY = ("next", "reward")
@@ -166,11 +165,7 @@ def make_env(
                 )
                 base = GymWrapper(vector, device=device)
     except gymnasium.error.UnregisteredEnv as err:  # NameNotFound, VersionNotFound, …
-        near = difflib.get_close_matches(env_cfg.name, list(gymnasium.registry), n=3, cutoff=0.6)
-        hint = f"Did you mean {', '.join(near)}?" if near else f"({err})"
-        raise ConfigError(
-            f"Config key 'env.name={env_cfg.name}': Gymnasium has no such environment. {hint}"
-        ) from err
+        raise unknown_env(env_cfg.name, err) from err
     transforms = [InitTracker(), StepCounter(env_cfg.max_episode_steps), DoubleToFloat()]
     transforms += [RewardSum(), *([ResetSnapshot()] if resumable else [])]
     env = TransformedEnv(base, Compose(*transforms))
@@ -658,10 +653,7 @@ def resolve_device(name: str) -> torch.device:
     cuda, mps = torch.cuda.is_available(), torch.backends.mps.is_available()
     if name == "auto":
         return torch.device("cuda" if cuda else "mps" if mps else "cpu")
-    try:
-        device = torch.device(name)
-    except RuntimeError as err:
-        raise ConfigError(f"Config key 'device={name}': {err}") from err
+    device = torch.device(name)  # a name config.DEVICE allows
     allowed = ["auto", "cpu"]
     allowed += ["cuda", *(f"cuda:{i}" for i in range(torch.cuda.device_count()))] if cuda else []
     allowed += ["mps"] if mps else []
