@@ -9,7 +9,7 @@ import torch
 from _tiny import TINY_PENDULUM, compose
 
 from torchrl_select.training.config import ConfigError, validate
-from torchrl_select.training.parts import gym_generators, make_env
+from torchrl_select.training.parts import gym_generators, make_env, make_eval_env
 from torchrl_select.training.train import close, evaluate, run, setup
 
 # 4 Pendulum envs, 200-step episodes: a 1600-frame run is two episodes per env.
@@ -82,8 +82,8 @@ def test_batched_evaluation_is_the_mean_of_each_envs_first_episode(env):
     cfg = compose([f"env={env}", "logger.backend=none", "replay_buffer.size=1000"])
     parts, _ = setup(cfg)
     steps = cfg.env.max_episode_steps
-    batched = evaluate(make_env(cfg.env, 5, num_envs=3), parts.actor, 3, steps)
-    alone = [evaluate(make_env(cfg.env, 5 + i), parts.actor, 1, steps) for i in range(3)]
+    batched = evaluate(make_eval_env(cfg.env, 5, num_envs=3), parts.actor, 3, steps)
+    alone = [evaluate(make_eval_env(cfg.env, 5 + i), parts.actor, 1, steps) for i in range(3)]
     print(f"{env}: batched {batched:.4f}, one by one {alone}")
     assert len(set(alone)) == 3  # three different episodes
     assert batched == pytest.approx(sum(alone) / 3, rel=1e-5)

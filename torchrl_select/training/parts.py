@@ -148,6 +148,33 @@ def make_env(
     bench_collection.py --num-envs``), batch size ``[num_envs]``, sub-env ``i`` seeded
     ``seed + i``, resetting only the sub-envs whose episode ended (``AutoresetMode.DISABLED``).
     """
+    transforms = [InitTracker(), StepCounter(env_cfg.max_episode_steps), DoubleToFloat()]
+    transforms += [RewardSum(), *([ResetSnapshot()] if resumable else [])]
+    env = TransformedEnv(_gym_env(env_cfg, device, num_envs), Compose(*transforms))
+    env.set_seed(seed)
+    return env
+
+
+def make_eval_env(env_cfg: DictConfig, seed: int, *, num_envs: int = 1) -> EnvBase:
+    """The base env of :func:`make_env` (the same sub-envs and seeds) with float32
+    observations only: what :func:`~torchrl_select.training.train.evaluate` needs. Its
+    ``max_steps`` bounds an episode, it sums the rewards itself and its actor draws no noise,
+    so the training env's other transforms would cost a third of an evaluation's overhead
+    for nothing (``benchmarks/bench_training.py --eval``); the returns are the same.
+
+    Example:
+        >>> from omegaconf import OmegaConf
+        >>> cfg = OmegaConf.create({"name": "Pendulum-v1", "library": "gymnasium"})
+        >>> env = make_eval_env(cfg, 5, num_envs=3)
+        >>> env.reset()["observation"].dtype, env.batch_size
+        (torch.float32, torch.Size([3]))
+    """
+    env = TransformedEnv(_gym_env(env_cfg, "cpu", num_envs), DoubleToFloat())
+    env.set_seed(seed)
+    return env
+
+
+def _gym_env(env_cfg: DictConfig, device: str, num_envs: int) -> EnvBase:
     if num_envs > 1 and env_cfg.library != "gymnasium":
         raise ConfigError(
             f"Config key 'env.library={env_cfg.library}': {num_envs} envs stepped together "
@@ -157,20 +184,14 @@ def make_env(
     try:
         with set_gym_backend(env_cfg.library):
             if num_envs == 1:
-                base = GymEnv(env_cfg.name, device=device)
-            else:
-                make = functools.partial(gymnasium.make, env_cfg.name, disable_env_checker=True)
-                vector = gymnasium.vector.SyncVectorEnv(
-                    [make] * num_envs, autoreset_mode=gymnasium.vector.AutoresetMode.DISABLED
-                )
-                base = GymWrapper(vector, device=device)
+                return GymEnv(env_cfg.name, device=device)
+            make = functools.partial(gymnasium.make, env_cfg.name, disable_env_checker=True)
+            vector = gymnasium.vector.SyncVectorEnv(
+                [make] * num_envs, autoreset_mode=gymnasium.vector.AutoresetMode.DISABLED
+            )
+            return GymWrapper(vector, device=device)
     except gymnasium.error.UnregisteredEnv as err:  # NameNotFound, VersionNotFound, …
         raise unknown_env(env_cfg.name, err) from err
-    transforms = [InitTracker(), StepCounter(env_cfg.max_episode_steps), DoubleToFloat()]
-    transforms += [RewardSum(), *([ResetSnapshot()] if resumable else [])]
-    env = TransformedEnv(base, Compose(*transforms))
-    env.set_seed(seed)
-    return env
 
 
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "leaky_relu": nn.LeakyReLU, "elu": nn.ELU}
@@ -711,7 +732,8 @@ def build(cfg: DictConfig, device: torch.device) -> Parts:
     groups = instantiate_groups(cfg)
     env = make_env(cfg.env, cfg.seed, resumable=True, num_envs=cfg.collector.num_envs)
     # one env per eval episode, stepped together (train.evaluate)
-    eval_env = make_env(cfg.env, cfg.seed + EVAL_SEED_OFFSET, num_envs=cfg.logger.eval_episodes)
+    eval_seed = cfg.seed + EVAL_SEED_OFFSET
+    eval_env = make_eval_env(cfg.env, eval_seed, num_envs=cfg.logger.eval_episodes)
     spec = env.action_spec_unbatched
     obs_dim = env.observation_spec["observation"].shape[-1]
     actor, critic = _call("network", groups["network"], obs_dim, spec)
