@@ -25,7 +25,7 @@ from torchrl._utils import timeit
 from torchrl.checkpoint import StopOnSignal
 from torchrl.data.replay_buffers.samplers import Sampler
 from torchrl.envs import EnvBase
-from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
 from torchrl_select import rundir
@@ -272,10 +272,11 @@ def evaluate(env: EnvBase, actor: TensorDictModuleBase, episodes: int, max_steps
     """Mean undiscounted return of ``episodes`` episodes (at most ``max_steps`` each) of the
     noise-free ``actor`` on the evaluation ``env``.
 
-    A batched ``env`` (``make_env(..., num_envs=E)``; the run's has ``E =
+    A batched ``env`` (``make_eval_env(..., num_envs=E)``; the run's has ``E =
     logger.eval_episodes``) runs E episodes side by side, one actor call per step for all;
     each env's first episode counts (one that ends early is reset and stepped on, uncounted).
-    An unbatched env runs the episodes one after another."""
+    An unbatched env runs the episodes one after another. ``env.step_mdp`` is the env's cached
+    form of ``step_mdp``: the same next step, with less work per call."""
     returns: list[float] = []
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         while len(returns) < episodes:
@@ -289,7 +290,7 @@ def evaluate(env: EnvBase, actor: TensorDictModuleBase, episodes: int, max_steps
                 counting = counting & ~done
                 if not counting.any():
                     break
-                td = env.maybe_reset(step_mdp(td))  # resets only the envs whose episode ended
+                td = env.maybe_reset(env.step_mdp(td))  # resets only the envs that ended
             returns += torch.stack(rewards).sum(0).reshape(-1).tolist()
     return sum(returns[:episodes]) / episodes
 
