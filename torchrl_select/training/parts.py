@@ -132,12 +132,7 @@ def reset_snapshot(env: EnvBase) -> ResetSnapshot | None:
 
 
 def make_env(
-    env_cfg: DictConfig,
-    seed: int,
-    *,
-    device: str = "cpu",
-    resumable: bool = False,
-    num_envs: int = 1,
+    env_cfg: DictConfig, seed: int, *, resumable: bool = False, num_envs: int = 1
 ) -> EnvBase:
     """``GymEnv(env.name)``, seeded, with ``InitTracker`` (the OU noise resets on it),
     ``StepCounter(env.max_episode_steps)``, float32 observations, ``RewardSum`` and, when
@@ -150,7 +145,7 @@ def make_env(
     """
     transforms = [InitTracker(), StepCounter(env_cfg.max_episode_steps), DoubleToFloat()]
     transforms += [RewardSum(), *([ResetSnapshot()] if resumable else [])]
-    env = TransformedEnv(_gym_env(env_cfg, device, num_envs), Compose(*transforms))
+    env = TransformedEnv(_gym_env(env_cfg, num_envs), Compose(*transforms))
     env.set_seed(seed)
     return env
 
@@ -169,12 +164,12 @@ def make_eval_env(env_cfg: DictConfig, seed: int, *, num_envs: int = 1) -> EnvBa
         >>> env.reset()["observation"].dtype, env.batch_size
         (torch.float32, torch.Size([3]))
     """
-    env = TransformedEnv(_gym_env(env_cfg, "cpu", num_envs), DoubleToFloat())
+    env = TransformedEnv(_gym_env(env_cfg, num_envs), DoubleToFloat())
     env.set_seed(seed)
     return env
 
 
-def _gym_env(env_cfg: DictConfig, device: str, num_envs: int) -> EnvBase:
+def _gym_env(env_cfg: DictConfig, num_envs: int) -> EnvBase:
     if num_envs > 1 and env_cfg.library != "gymnasium":
         raise ConfigError(
             f"Config key 'env.library={env_cfg.library}': {num_envs} envs stepped together "
@@ -184,12 +179,12 @@ def _gym_env(env_cfg: DictConfig, device: str, num_envs: int) -> EnvBase:
     try:
         with set_gym_backend(env_cfg.library):
             if num_envs == 1:
-                return GymEnv(env_cfg.name, device=device)
+                return GymEnv(env_cfg.name, device="cpu")
             make = functools.partial(gymnasium.make, env_cfg.name, disable_env_checker=True)
             vector = gymnasium.vector.SyncVectorEnv(
                 [make] * num_envs, autoreset_mode=gymnasium.vector.AutoresetMode.DISABLED
             )
-            return GymWrapper(vector, device=device)
+            return GymWrapper(vector, device="cpu")
     except gymnasium.error.UnregisteredEnv as err:  # NameNotFound, VersionNotFound, …
         raise unknown_env(env_cfg.name, err) from err
 
@@ -247,8 +242,7 @@ def tanh_normal_mlp(
 
     The actor MLP writes ``loc`` and ``scale`` (``biased_softplus``, ``default_policy_scale``
     at zero, floored at ``scale_lb``); :class:`TanhNormal` squashes the Gaussian into the
-    action box. It samples under ``ExplorationType.RANDOM`` and acts deterministically under
-    ``ExplorationType.DETERMINISTIC``.
+    action box. It samples, except under ``ExplorationType.DETERMINISTIC``.
     """
     action_dim, box = action_spec.shape[-1], action_spec.space
     actor_net = nn.Sequential(
@@ -270,10 +264,8 @@ def tanh_normal_mlp(
 
 
 class PaperCritic(nn.Module):
-    """DDPG-paper critic: the state through one layer, the action joining at the second.
-
-    ``Q(s, a) = W3 · relu(W2 · [relu(W1 · s), a])``.
-    """
+    """DDPG-paper critic, the action joining at the second layer:
+    ``Q(s, a) = W3 · relu(W2 · [relu(W1 · s), a])``."""
 
     def __init__(self, observation_dim: int, action_dim: int, state_hidden: int, hidden: int):
         super().__init__()
@@ -374,16 +366,10 @@ class Learner:
     ``d``-th update, the critic on every one; ``compile`` wraps the step in :func:`torch.compile`.
 
     Examples:
-        >>> from torchrl.modules import MLP, Actor, ValueOperator
-        >>> actor = Actor(MLP(in_features=3, out_features=1, num_cells=[8]))
-        >>> critic = ValueOperator(
-        ...     MLP(in_features=4, out_features=1, num_cells=[8]), in_keys=["observation", "action"]
-        ... )
+        >>> actor, critic = sota_mlp(3, Bounded(-1.0, 1.0, shape=(1,)), hidden_sizes=[8])
         >>> loss = DDPGLoss(actor, critic, delay_actor=True, delay_value=True)
-        >>> learner = Learner(
-        ...     loss, torch.optim.Adam(loss.parameters()), SoftUpdate(loss, eps=0.99),
-        ...     policy_update_delay=2,
-        ... )
+        >>> optimizer = torch.optim.Adam(loss.parameters())
+        >>> learner = Learner(loss, optimizer, SoftUpdate(loss, eps=0.99), policy_update_delay=2)
         >>> learner.state_dict()
         {'updates': 0, 'policy_update_delay': 2}
     """
@@ -726,12 +712,10 @@ class Parts:
 
 
 def build(cfg: DictConfig, device: torch.device) -> Parts:
-    """The run's :class:`Parts` from the validated config; no environment step is taken. The
-    groups are instantiated first (no env yet), and the replay buffer must fit
-    (:func:`check_buffer_fits`) before anything is collected."""
+    """The run's :class:`Parts` from the validated config, the groups instantiated before any
+    env; no env step is taken, and the replay buffer must fit (:func:`check_buffer_fits`)."""
     groups = instantiate_groups(cfg)
     env = make_env(cfg.env, cfg.seed, resumable=True, num_envs=cfg.collector.num_envs)
-    # one env per eval episode, stepped together (train.evaluate)
     eval_seed = cfg.seed + EVAL_SEED_OFFSET
     eval_env = make_eval_env(cfg.env, eval_seed, num_envs=cfg.logger.eval_episodes)
     spec = env.action_spec_unbatched
