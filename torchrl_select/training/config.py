@@ -4,7 +4,7 @@ The YAML files (``conf/``; inside the wheel, ``torchrl_select/conf``: :data:`CON
 merged onto the dataclasses below (:data:`SCHEMA_NAME` heads ``conf/config.yaml``'s defaults),
 so an unknown key or a value of the wrong type fails at composition, naming the key. Range
 checks are declared next to each field and run by :func:`validate` before anything is built.
-The groups ``sampler``, ``exploration``, ``network`` and ``algo`` are ``_target_`` nodes.
+The groups (:data:`GROUPS`) are ``_target_`` nodes.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ SCHEMA_NAME = "torchrl_select_train_schema"
 # so a resumed run could not continue them (records.make_logger).
 LOGGER_BACKENDS = ("csv", "tensorboard", "wandb", "none", "")
 STORAGES = ("lazy_tensor", "lazy_memmap")
+GROUPS = ("sampler", "exploration", "network", "algo")  #: the config groups of ``_target_`` nodes
 BACKEND_MODULES = {"tensorboard": "tensorboard", "wandb": "wandb"}
 AUTO_RESUME = "auto"  #: ``resume=auto``: continue this run directory if it holds a checkpoint
 EVAL_SEED_OFFSET = 10_000  # the evaluation env's seed is seed + this
@@ -36,10 +37,8 @@ MAX_SEED = 2**32 - 1 - EVAL_SEED_OFFSET
 
 
 class ConfigError(ValueError):
-    """A config value or key that cannot run; the message names the key and what is allowed.
-
-    The entry point prints it as one line (no traceback unless ``HYDRA_FULL_ERROR=1``).
-    """
+    """A config value or key that cannot run; the message (one line: the entry point prints it)
+    names the key and what is allowed."""
 
 
 # A check is (rule, predicate): a value that fails it is refused as "must be <rule>".
@@ -182,11 +181,8 @@ def _walk(schema: type, node: Any, prefix: str) -> None:
 
 
 def validate(cfg: DictConfig) -> None:
-    """Checks value ranges and cross-field rules; raises :class:`ConfigError` naming the key.
-
-    Args:
-        cfg: the composed training config.
-    """
+    """Checks the composed config's value ranges and cross-field rules; raises
+    :class:`ConfigError` naming the key."""
     _walk(TrainConfig, cfg, "")
     c = cfg.collector
     if c.init_random_frames > c.total_frames:
@@ -199,7 +195,7 @@ def validate(cfg: DictConfig) -> None:
             f"Config key 'collector.frames_per_batch' ({c.frames_per_batch}) must be a multiple "
             f"of 'collector.num_envs' ({c.num_envs})."
         )
-    for group in ("sampler", "exploration", "network", "algo"):
+    for group in GROUPS:
         node = cfg[group]
         if node is None or "_target_" not in node:
             raise ConfigError(f"Config group '{group}' needs an option with a '_target_'.")
@@ -225,8 +221,7 @@ def validate(cfg: DictConfig) -> None:
     for key, value in cfg.algo.items():  # an algorithm's own rates, e.g. SAC's alpha_lr
         if str(key).endswith("_lr") and isinstance(value, (int, float)) and not ok(value):
             raise ConfigError(f"Config key 'algo.{key}' must be {rule}, got {value!r}.")
-    # This package's top-k samplers draw T * batch_size candidates per batch: refused here
-    # rather than at the first sample.
+    # This package's top-k samplers: refused here rather than at the first sample.
     T, batch_size = cfg.sampler.get("T"), cfg.optim.batch_size
     ours = str(cfg.sampler._target_).startswith("torchrl_select.")
     if ours and isinstance(T, int) and T * batch_size > MAX_CANDIDATES:

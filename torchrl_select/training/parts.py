@@ -64,7 +64,7 @@ from torchrl.modules import (
 from torchrl.objectives import DDPGLoss, LossModule, SACLoss, SoftUpdate, TD3Loss
 from torchrl.objectives.utils import TargetNetUpdater
 
-from torchrl_select.training.config import EVAL_SEED_OFFSET, ConfigError, unknown_env
+from torchrl_select.training.config import EVAL_SEED_OFFSET, GROUPS, ConfigError, unknown_env
 
 log = logging.getLogger(__name__)
 REWARD_KEY = ("next", "reward")
@@ -670,9 +670,6 @@ def resolve_device(name: str) -> torch.device:
             f"{', '.join(allowed)}."
         )
     return device
-
-
-GROUPS = ("sampler", "exploration", "network", "algo")
 
 
 def instantiate_groups(cfg: DictConfig) -> dict[str, Any]:
