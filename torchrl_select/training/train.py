@@ -98,7 +98,6 @@ def train(
         record = (
             {"id": uuid.uuid4().hex, "choices": choices} if point is None else {"id": point.run_id}
         )
-        # SIGTERM, Ctrl-C, USR2 (submitit's time-limit signal): finish the batch, checkpoint
         with StopOnSignal(stop_signals()) as stop:
             parts, device = setup(cfg)
             progress = run(cfg, parts, device, run_dir, stop=stop, point=point, record=record)
@@ -113,11 +112,8 @@ def train(
 def _resumed(
     cfg: DictConfig, run_dir: Path, overrides: Sequence[str] | None, config_name: str
 ) -> tuple[DictConfig, ResumePoint | None]:
-    """The config to run and the checkpoint to continue from (``None``: a fresh start).
-
-    Called under the run's lock, so what a cut-off save left is cleared first. ``resume=auto``
-    resumes a checkpoint if there is one, leaves a finished run as it is, else starts afresh.
-    """
+    """The config to run and the checkpoint to continue from (``None``: a fresh start); under
+    the run's lock, so what a cut-off save left is cleared first."""
     if not cfg.resume:
         return cfg, None
     clear_stale(checkpoint_dir(run_dir))
@@ -159,9 +155,8 @@ def run(
     """The loop proper: collect, store, learn, evaluate, log — until ``collector.total_frames``;
     returns the :class:`Progress` (its ``timings`` cover this process's learning phase).
 
-    Learning starts with the batch that brings the frame count to ``init_random_frames``
-    (``>=``, as TorchRL's sota scripts count). Once ``stop`` has seen a signal, the loop
-    checkpoints and returns after the batch. ``point`` is the checkpoint a resume continues
+    Once ``stop`` has seen a signal (:func:`~torchrl_select.training.slurm.stop_signals`), the
+    loop checkpoints and returns after the batch. ``point`` is the checkpoint a resume continues
     from; ``record`` a fresh run's ``id`` and ``choices`` for ``run.json``, a resumed run's
     ``id`` (:func:`train`).
     """
@@ -194,7 +189,7 @@ def run(
             rb.extend(data.select(*keep, strict=False).reshape(-1))
         progress.frames += data.numel()
         metrics = _episode_metrics(data)
-        learning = progress.frames >= c.init_random_frames  # this batch already learns
+        learning = progress.frames >= c.init_random_frames  # as config.CollectorConfig says
         if learning:  # the learner keeps its own schedule (e.g. TD3's delay)
             names, total = None, None
             last_batches = deque(maxlen=per_record)  # this batch's last updates, for the record
