@@ -61,26 +61,19 @@ def check_gl(env_name: str) -> None:
 
 
 def render_policy(
-    env_cfg: DictConfig,
-    actor: TensorDictModuleBase,
-    *,
-    seed: int,
-    steps: int = 150,
-    width: int = 320,
-    height: int = 240,
-    camera: str | None = "track",
+    env_cfg: DictConfig, actor: TensorDictModuleBase, *, seed: int, steps: int = 150
 ) -> tuple[np.ndarray, int]:
-    """Rolls out the noise-free ``actor`` for up to ``steps`` frames in a rendering copy of
-    the task, filmed by ``camera`` (MuJoCo's ``track`` follows the body); returns uint8 frames
+    """Rolls out the noise-free ``actor`` for up to ``steps`` frames in a 320x240 rendering copy
+    of the task, filmed by MuJoCo's ``track`` camera (it follows the body); returns uint8 frames
     ``[T, H, W, 3]`` and the task's ``render_fps``."""
     if steps <= 0:
         raise ValueError(f"render_policy: steps must be > 0, got {steps}.")
     set_gl_defaults()
     check_gl(env_cfg.name)
-    pixels = {"from_pixels": True, "pixels_only": False, "width": width, "height": height}
+    pixels = {"from_pixels": True, "pixels_only": False, "width": 320, "height": 240}
     with set_gym_backend(env_cfg.library):
         try:
-            base = GymEnv(env_cfg.name, camera_name=camera, **pixels)
+            base = GymEnv(env_cfg.name, camera_name="track", **pixels)
         except TypeError:  # a task that takes no camera_name (not MuJoCo)
             base = GymEnv(env_cfg.name, **pixels)
     env = TransformedEnv(base, Compose(DoubleToFloat(), StepCounter(env_cfg.max_episode_steps)))
