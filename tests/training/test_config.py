@@ -251,10 +251,10 @@ def test_optional_logger_backends(tmp_path, backend):
         with pytest.raises(ValueError, match="logger.backend"):
             validate(cfg)  # before anything is built
         with pytest.raises(ValueError, match="logger.backend"):
-            make_logger(cfg.logger, tmp_path, cfg)
+            make_logger(cfg, tmp_path)
     else:
         validate(cfg)
-        logger = make_logger(cfg.logger, tmp_path, cfg)
+        logger = make_logger(cfg, tmp_path)
         assert logger is not None
         logger.close()  # else a later wandb.init in this process returns this run
 

@@ -1,8 +1,4 @@
-"""The run's files and counters (names and layout: :mod:`torchrl_select.rundir`).
-
-:class:`Progress` is what a checkpoint saves of the loop; :class:`Timings` is what this
-process measured (never restored: a resumed run reports its own speed).
-"""
+"""The run's files and counters (names and layout: :mod:`torchrl_select.rundir`)."""
 
 from __future__ import annotations
 
@@ -27,15 +23,13 @@ from torchrl_select.rundir import code_commit
 from torchrl_select.training.config import ConfigError
 
 
-def make_logger(
-    logger_cfg: DictConfig, run_dir: str | Path, cfg: DictConfig, point: Any = None
-) -> Logger | None:
+def make_logger(cfg: DictConfig, run_dir: str | Path, point: Any = None) -> Logger | None:
     """TorchRL logger for ``logger.backend`` (``none``: ``None``), writing to ``run_dir``; a
     ``ValueError`` if it needs a missing package. A resume (``point``, a ``ResumePoint``) rebuilds
     it from the checkpoint's saved state (``get_logger(..., state_dict=...)``): W&B continues the
     saved run id, TensorBoard hides the steps logged after the checkpoint, CSV keeps its counters.
     """
-    backend = logger_cfg.backend
+    backend = cfg.logger.backend
     if backend in (None, "", "none"):
         return None
     state = point.component("logger") if point is not None else None
@@ -44,10 +38,10 @@ def make_logger(
         # a run directory may have moved, and TensorBoard saves its writer's own directory.
         state = {**state, "log_dir": str(run_dir), "exp_name": rundir.METRICS}
     wandb_kwargs = {
-        "project": logger_cfg.project_name,
-        "mode": logger_cfg.mode,
+        "project": cfg.logger.project_name,
+        "mode": cfg.logger.mode,
         "config": OmegaConf.to_container(cfg, resolve=True),
-        "name": logger_cfg.exp_name,
+        "name": cfg.logger.exp_name,
     }
     try:
         logger = get_logger(
@@ -182,7 +176,8 @@ def log_attempt(run_dir: str | Path, event: str, frame: int, **details: object) 
 
 @dataclass
 class Timings:
-    """Wall-clock measurements of the learning phase of this process (evaluation excluded)."""
+    """Wall-clock measurements of this process's learning phase (evaluation excluded), never
+    checkpointed: a resumed run reports its own speed."""
 
     learn_time_s: float = 0.0  #: seconds of learning iterations (collection included)
     learn_frames: int = 0  #: frames collected in those iterations

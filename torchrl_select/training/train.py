@@ -161,7 +161,7 @@ def run(
     ``id`` (:func:`train`).
     """
     run_dir, c, rb = Path(run_dir), cfg.collector, parts.replay_buffer
-    logger = make_logger(cfg.logger, run_dir, cfg, point)
+    logger = make_logger(cfg, run_dir, point)
     record = record or {"id": None, "choices": None}
     checkpoints = RunCheckpoints(cfg, parts, logger, run_dir, point, record["id"])
     restored = checkpoints.restore()  # None unless cfg.resume
