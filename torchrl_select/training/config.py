@@ -221,7 +221,6 @@ def validate(cfg: DictConfig) -> None:
     for key, value in cfg.algo.items():  # an algorithm's own rates, e.g. SAC's alpha_lr
         if str(key).endswith("_lr") and isinstance(value, (int, float)) and not ok(value):
             raise ConfigError(f"Config key 'algo.{key}' must be {rule}, got {value!r}.")
-    # This package's top-k samplers: refused here rather than at the first sample.
     T, batch_size = cfg.sampler.get("T"), cfg.optim.batch_size
     ours = str(cfg.sampler._target_).startswith("torchrl_select.")
     if ours and isinstance(T, int) and T * batch_size > MAX_CANDIDATES:

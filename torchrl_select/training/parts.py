@@ -207,7 +207,6 @@ def _mlp(in_features: int, out_features: int, hidden_sizes: Sequence[int], activ
 
 
 def _tanh_actor(net: nn.Module, action_spec: TensorSpec) -> TensorDictSequential:
-    # TanhModule maps (-inf, inf) onto the spec's [low, high] box.
     return TensorDictSequential(
         TensorDictModule(net, in_keys=["observation"], out_keys=["param"]),
         TanhModule(in_keys=["param"], out_keys=["action"], spec=action_spec),

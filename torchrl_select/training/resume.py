@@ -495,8 +495,7 @@ class SealedRotation(CheckpointRotation):
     run_id: str | None = None  #: the run each checkpoint is sealed for
 
     def save(self, checkpoint: Checkpoint, *, step: int, **kwargs: Any) -> Path:
-        """Saves, seals and publishes a checkpoint at ``step``, then prunes; on an ``OSError``
-        (a full disk) what it staged is removed."""
+        """On an ``OSError`` (a full disk) what it staged is removed."""
         self.directory.mkdir(parents=True, exist_ok=True)
         clear_stale(self.directory)
         path = self.directory / f"{self.prefix}-{step:012d}"
