@@ -88,7 +88,7 @@ def test_backend_none_still_writes_batch_rewards_and_marker(interval_run):
     assert not (run_dir / "metrics").exists()
     assert (run_dir / "batch_rewards.csv").is_file()
     assert (run_dir / "finished.json").is_file()
-    assert progress.updates_per_s > 0 and progress.timings.split["update"] > 0
+    assert progress.timings.updates_per_s > 0 and progress.timings.split["update"] > 0
 
 
 @pytest.mark.slow

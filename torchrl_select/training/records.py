@@ -221,11 +221,6 @@ class Progress:
 
     CHECKPOINTED = ("frames", "updates", "evals", "eval_frames", "eval_returns")
 
-    @property
-    def updates_per_s(self) -> float:
-        """This process's learning speed (:attr:`Timings.updates_per_s`)."""
-        return self.timings.updates_per_s
-
     def state_dict(self) -> dict[str, Any]:
         return {name: getattr(self, name) for name in self.CHECKPOINTED}
 

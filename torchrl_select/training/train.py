@@ -223,7 +223,7 @@ def run(
             metrics["time/updates_per_s"] = progress.timings.updates_per_s
             metrics["time/frames_per_s"] = progress.timings.frames_per_s
         last = f"{progress.eval_returns[-1]:.1f}" if progress.eval_returns else "-"
-        bar.set_postfix(upd_s=f"{progress.updates_per_s:.0f}", eval=last, refresh=False)
+        bar.set_postfix(upd_s=f"{progress.timings.updates_per_s:.0f}", eval=last, refresh=False)
         if logger is not None:
             for name, value in metrics.items():
                 logger.log_scalar(name, value, step=progress.frames)
