@@ -154,7 +154,7 @@ def resume_in_place(args: Sequence[str]) -> list[str]:
     args = list(args)
     values = [a.partition("=")[2] for a in args if a.startswith("resume=")]
     own = any(a.startswith(("hydra.run.dir=", "hydra.output_subdir=")) for a in args)
-    if not values or values[-1] in ("", "auto", "null") or own or set(args) & {"-m", "--multirun"}:
+    if not values or values[-1] in ("", "auto", "null") or own or set(args) & set(_MULTIRUN_FLAGS):
         return args
     logs = [p.stem for p in Path(values[-1]).glob("*.log") if _LOG_NAME.fullmatch(p.stem)]
     named = any(a.startswith("hydra.job.name=") for a in args) or len(logs) != 1

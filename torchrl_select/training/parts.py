@@ -151,11 +151,10 @@ def make_env(
 
 
 def make_eval_env(env_cfg: DictConfig, seed: int, *, num_envs: int = 1) -> EnvBase:
-    """The base env of :func:`make_env` (the same sub-envs and seeds) with float32
-    observations only: what :func:`~torchrl_select.training.train.evaluate` needs. Its
-    ``max_steps`` bounds an episode, it sums the rewards itself and its actor draws no noise,
-    so the training env's other transforms would cost a third of an evaluation's overhead
-    for nothing (``benchmarks/bench_training.py --eval``); the returns are the same.
+    """The base env of :func:`make_env` (the same sub-envs and seeds) with float32 observations
+    only: :func:`~torchrl_select.training.train.evaluate` bounds and sums its episodes itself,
+    and its actor draws no noise, so the training env's other transforms would only add a third
+    to an evaluation's overhead (``benchmarks/bench_training.py --eval``); the same returns.
 
     Example:
         >>> from omegaconf import OmegaConf
@@ -469,8 +468,7 @@ def ddpg(
     compile: bool = False,
 ) -> Learner:
     """DDPG: TorchRL's :class:`DDPGLoss` with target actor and critic (``delay_actor``,
-    ``delay_value``), and :class:`SoftUpdate`. ``action_spec`` is unused (the builder
-    signature); ``compile`` compiles the update step."""
+    ``delay_value``) and :class:`SoftUpdate`; ``action_spec`` is unused (the builder signature)."""
     loss_module = DDPGLoss(
         actor_network=actor,
         value_network=critic,
