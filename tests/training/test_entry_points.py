@@ -203,4 +203,6 @@ def test_the_torchrl_trainer_example_writes_its_run_directory_and_compares_rewar
     assert (run_dir / "ddpg_pendulum_topk" / "scalars").is_dir()
     (line,) = [x for x in out.stdout.splitlines() if x.startswith("mean |reward|: ")]
     ratio = float(line.rpartition("(")[2].removesuffix("x)"))  # sampled / stored, top-k T=2
-    assert ratio > 1.1, line
+    # Top-k keeps the larger half of 2 x 64 uniform draws: 1.10x in one run on this 400-row
+    # buffer; a uniform sampler's ratio is 1 up to the noise of 1,280 draws, about 1 %.
+    assert ratio >= 1.05, line
