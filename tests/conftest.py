@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+from collections import Counter
 from pathlib import Path
 
 import pytest
@@ -19,11 +20,15 @@ def pytest_xdist_auto_num_workers(config) -> int | None:
 
 
 def pytest_collection_modifyitems(items) -> None:
-    """Everything under ``tests/slow/`` is ``slow``, marked or not: ``-m "not slow"`` skips it."""
+    """Everything under ``tests/slow/`` is ``slow``, marked or not: ``-m "not slow"`` skips it.
+    Files with more slow tests run first: xdist hands out whole files (``--dist loadfile``) in
+    this order, and the suite ends sooner when its longest files do not start last."""
     slow = Path(__file__).parent / "slow"
     for item in items:
         if slow in item.path.parents:
             item.add_marker(pytest.mark.slow)
+    weight = Counter(item.path for item in items if item.get_closest_marker("slow"))
+    items.sort(key=lambda item: -weight[item.path])  # stable: a file's tests keep their order
 
 
 def pytest_sessionfinish(session) -> None:
