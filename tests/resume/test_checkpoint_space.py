@@ -6,6 +6,7 @@ import errno
 import logging
 from pathlib import Path
 
+import pytest
 from _tiny import SMALL
 from _tiny import compose as _compose
 from _tiny import metrics as _metrics
@@ -41,6 +42,7 @@ def test_a_checkpoint_grows_with_the_stored_rows_not_the_capacity(tmp_path):
     verify(checkpoint)
 
 
+@pytest.mark.slow
 def test_a_resume_from_a_partly_filled_buffer_matches_the_uninterrupted_run(tmp_path):
     twin, run = tmp_path / "twin", tmp_path / "run"
     training.train(_compose([*SMALL, "checkpoint_every=200", "replay_buffer.size=5000"]), twin)
@@ -52,6 +54,7 @@ def test_a_resume_from_a_partly_filled_buffer_matches_the_uninterrupted_run(tmp_
     assert (run / "batch_rewards.csv").read_text() == (twin / "batch_rewards.csv").read_text()
 
 
+@pytest.mark.slow
 def test_a_full_disk_skips_the_save_says_where_and_keeps_the_last_good_checkpoint(
     tmp_path, monkeypatch, caplog
 ):

@@ -74,6 +74,7 @@ def _wandb_attempt(path: Path) -> tuple[str, dict[str, list[int]]]:
     return run_id, steps
 
 
+@pytest.mark.slow
 def test_a_resumed_wandb_run_logs_to_the_same_run(tmp_path, monkeypatch):
     pytest.importorskip("wandb")
     for name, value in {

@@ -210,6 +210,7 @@ def test_a_recorded_override_that_could_name_code_is_refused(run_copy, override)
     assert override in str(err.value) and "\n" not in str(err.value)
 
 
+@pytest.mark.slow
 def test_a_run_with_your_own_sampler_resumes_where_its_target_is_restated(tmp_path):
     own = [*SMALL, "sampler._target_=_own_sampler.OwnUniformSampler"]
     training.train(_compose(own), tmp_path, overrides=own)

@@ -43,6 +43,7 @@ def test_each_env_is_seeded_with_seed_plus_its_index():
     assert len(set(states)) == 3
 
 
+@pytest.mark.slow
 def test_frames_updates_episodes_and_noise_are_per_env(tmp_path):
     cfg = compose(BATCHED)
     parts, device = setup(cfg)
