@@ -21,7 +21,8 @@ venv of its own (``--cleanrl-venv``, made on first use with CleanRL's pins, :dat
 and this environment's torch) on ``HalfCheetah-v4`` (Gymnasium 0.29.1 has no v5), with
 ``--policy-frequency 1`` (the actor every update, as ours), ``init_frames`` random steps, then
 ``learn_frames`` learning steps; its updates/s come from the arrival times of its ``SPS:`` lines
-(one per 100 updates; median interval).
+(one per 100 updates; median interval), with 1 torch thread or, ``--cleanrl-variants "2 threads"``,
+two (the second core for its update too, beside ours with ``threads=2``).
 
 Every job runs once per ``--rounds`` round, in a freshly shuffled order, so load drifts hit
 all; the summary gives each job's median over rounds and, per variant of ours, the median (and
@@ -65,6 +66,8 @@ OURS_VARIANTS = {
     # the second core: TorchRL's prefetch samples the next batch in a worker thread
     "prefetch": ["threads=1", "replay_buffer.prefetch=1"],
     "num_envs=4,prefetch": ["threads=1", "collector.num_envs=4", "replay_buffer.prefetch=1"],
+    # the second core for the update itself: torch's intra-op threads
+    "threads=2,num_envs=4": ["threads=2", "collector.num_envs=4"],
     # a GPU host (benchmarks/gpu_check.sh): networks on CUDA, the replay storage on the CPU
     "cuda": ["device=cuda", "threads=1"],
     "cuda,compile": ["device=cuda", "threads=1", "compile=true"],
@@ -94,6 +97,7 @@ CLEANRL_PINS = [
     "imageio==2.28.1",  # gymnasium 0.29.1 imports it with any MuJoCo env
 ]
 CLEANRL_SPS = re.compile(r"^SPS: ")
+CLEANRL_VARIANTS = {"1 thread": "1", "2 threads": "2"}  # its OMP_NUM_THREADS (torch's threads)
 
 
 def run_ours_once(overrides: list[str], init_frames: int, learn_frames: int) -> dict:
@@ -245,9 +249,11 @@ def cleanrl_utils_dir(script: Path) -> Path:
     )
 
 
-def run_cleanrl(script: Path, venv: Path, init_frames: int, learn_frames: int) -> dict:
-    """Runs CleanRL's DDPG (1 torch thread, CPU) and derives its learning-phase updates/s from
-    the arrival times of its ``SPS:`` lines, one per 100 steps (= 100 updates) while learning."""
+def run_cleanrl(
+    script: Path, venv: Path, init_frames: int, learn_frames: int, threads: str = "1"
+) -> dict:
+    """Runs CleanRL's DDPG (``threads`` torch threads, CPU) and derives its learning-phase
+    updates/s from the arrival times of its ``SPS:`` lines, one per 100 steps (= 100 updates)."""
     python = cleanrl_python(venv)
     cmd = [
         str(python), str(script.resolve()),
@@ -260,7 +266,7 @@ def run_cleanrl(script: Path, venv: Path, init_frames: int, learn_frames: int) -
     ]  # fmt: skip
     env = {
         **os.environ,
-        "OMP_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": threads,
         "PYTHONUNBUFFERED": "1",
         "PYTHONPATH": str(cleanrl_utils_dir(script.resolve())),
     }
@@ -352,6 +358,9 @@ def main() -> None:
     parser.add_argument(
         "--cleanrl-venv", type=Path, default=Path("/tmp/cleanrl_venv"), help="its venv (made once)"
     )
+    parser.add_argument(
+        "--cleanrl-variants", nargs="*", default=["1 thread"], choices=list(CLEANRL_VARIANTS)
+    )
     parser.add_argument("--rounds", type=int, default=1, help="interleaved rounds of every job")
     parser.add_argument("--eval", action="store_true", help="also time a 10-episode evaluation")
     parser.add_argument("--eval-rounds", type=int, default=11)
@@ -364,7 +373,7 @@ def main() -> None:
 
     jobs = [("ours", v) for v in args.variants]
     jobs += [("sota", v) for v in args.sota_variants] if args.sota is not None else []
-    jobs += [("cleanrl", "1 thread")] if args.cleanrl is not None else []
+    jobs += [("cleanrl", v) for v in args.cleanrl_variants] if args.cleanrl is not None else []
     rounds: list[dict] = []
     for number in range(args.rounds):
         order = jobs if number == 0 and args.rounds == 1 else random.sample(jobs, len(jobs))
@@ -381,8 +390,9 @@ def main() -> None:
                 )
             else:
                 results[(who, variant)] = run_cleanrl(
-                    args.cleanrl, args.cleanrl_venv, args.init_frames, args.learn_frames
-                )
+                    args.cleanrl, args.cleanrl_venv, args.init_frames, args.learn_frames,
+                    CLEANRL_VARIANTS[variant],
+                )  # fmt: skip
             print(f"    {json.dumps(results[(who, variant)])}", flush=True)
         rounds.append(results)
     eval_result = bench_eval(args.eval_rounds) if args.eval else None
@@ -415,9 +425,9 @@ def summarise(jobs: list[tuple[str, str]], rounds: list[dict], eval_result: dict
         if who != "ours":
             continue
         ours = [r[(who, variant)]["updates_per_s"] for r in rounds]
-        if any(w == "cleanrl" for w, _ in jobs):
-            theirs = [r[("cleanrl", "1 thread")]["updates_per_s"] for r in rounds]
-            print("  " + _ratio_line(f"ours [{variant}] / cleanrl", _div(ours, theirs)))
+        for peer in (v for w, v in jobs if w == "cleanrl"):
+            theirs = [r[("cleanrl", peer)]["updates_per_s"] for r in rounds]
+            print("  " + _ratio_line(f"ours [{variant}] / cleanrl [{peer}]", _div(ours, theirs)))
         if any(w == "sota" for w, _ in jobs):
             best = [
                 max(v["updates_per_s"] for (w, _), v in r.items() if w == "sota") for r in rounds

@@ -121,10 +121,8 @@ def _parse(run_dir: Path, name: str) -> Any:
 
 def default_threshold(env_id: str) -> float | None:
     """Gymnasium's registered ``reward_threshold`` of ``env_id``, else :data:`THRESHOLDS`'s."""
-    try:
-        import gymnasium
-    except ImportError:
-        return THRESHOLDS.get(env_id)
+    import gymnasium  # the analysis's extra, [examples], installs it
+
     try:
         threshold = gymnasium.spec(env_id).reward_threshold
     except gymnasium.error.Error:  # not registered
