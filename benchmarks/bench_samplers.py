@@ -13,12 +13,20 @@ length agreed to 0.003 on the top-k ratio, where 15 rounds left about ±0.1.
     python benchmarks/bench_samplers.py --clock cpu     # on a loaded machine: thread CPU time
     python benchmarks/bench_samplers.py --size 100000 --rounds 5 --calls 50   # quick look
     python benchmarks/bench_samplers.py --storages tensor --anatomy   # what a TopK call costs
+    python benchmarks/bench_samplers.py --storages tensor --anatomy --filled 200000  # training-like
 
 ``--anatomy`` adds two samplers written only for this benchmark, to split a top-k call's cost:
 ``Replayed indices`` hands back uniform indices drawn before the timing (so the row: everything
 ``rb.sample()`` does around its sampler), and ``7 no-op ops`` makes as many tensor calls as
 TopK T=2 (a draw of ``2N`` candidates, five trivial ops on them, a scalar read) on the same
 sizes, doing no selection, and returns the first ``N`` candidates: the cost of the call count.
+Two more rows time the storage read alone, on the same pre-drawn indices: ``storage.get(idx)``
+(what ``rb.sample()`` calls) and ``storage[idx] direct`` (the storage's TensorDict indexed
+without ``get``).
+
+``--filled`` stores fewer transitions than the storage holds, as in a training run (a 1M buffer
+after 100k-200k frames). TorchRL's tensor storages then index a view of the filled prefix, not the
+whole storage, so every sampler's ``rb.sample()`` pays for that slice, which a full storage skips.
 """
 
 from __future__ import annotations
@@ -81,6 +89,20 @@ class NoOpCalls(RandomSampler):
         return candidates[:batch_size], {}
 
 
+class StorageRead:
+    """Not a sampler: ``sample()`` reads pre-drawn indices from ``storage``, through TorchRL's
+    ``storage.get`` or (``direct``) by indexing the storage's TensorDict itself."""
+
+    def __init__(self, storage, filled: int, batch_size: int, direct: bool) -> None:
+        self.indices = ReplayedIndices(filled, batch_size)
+        self.read = storage._storage.__getitem__ if direct else storage.get
+
+    def sample(self):
+        return self.read(self.indices.sample(None, 0)[0])
+
+
+READS = {"storage.get(idx)": False, "storage[idx] direct": True}
+
 ANATOMY: dict[str, Callable[[int, int], object]] = {
     "Replayed indices": lambda size, n: ReplayedIndices(size, n),
     "7 no-op ops": lambda size, n: NoOpCalls(),
@@ -102,21 +124,27 @@ def halfcheetah_transitions(size: int) -> TensorDict:
     )
 
 
-def make_buffers(storage, size: int, batch_size: int, anatomy: bool = False) -> tuple[dict, dict]:
-    buffers, skipped = {}, {}
+def make_buffers(
+    storage, size: int, batch_size: int, anatomy: bool = False, filled: int | None = None
+) -> tuple[dict, dict]:
+    """One buffer per sampler on ``storage`` (``size`` slots), ``filled`` of them stored."""
+    buffers, skipped, filled = {}, {}, size if filled is None else filled
     for name, make in (SAMPLERS | ANATOMY if anatomy else SAMPLERS).items():
         try:
-            sampler = make(size, batch_size)
+            sampler = make(filled if name == "Replayed indices" else size, batch_size)
             rb = TensorDictReplayBuffer(storage=storage, sampler=sampler, batch_size=batch_size)
             if not buffers:
-                rb.extend(halfcheetah_transitions(size))
+                rb.extend(halfcheetah_transitions(filled))
             elif name == "Prioritized":
-                rb.sampler.extend(torch.arange(size))  # the storage is already filled
+                rb.sampler.extend(torch.arange(filled))  # the storage already holds them
             rb.sample()
         except Exception as err:  # noqa: BLE001 - reported, not hidden
             skipped[name] = f"{type(err).__name__}: {str(err).splitlines()[0][:90]}"
             continue
         buffers[name] = rb
+    if anatomy:
+        buffers |= {name: StorageRead(storage, filled, batch_size, direct)
+                    for name, direct in READS.items()}  # fmt: skip
     return buffers, skipped
 
 
@@ -153,7 +181,10 @@ def bench(
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--size", type=int, default=1_000_000, help="stored transitions")
+    parser.add_argument("--size", type=int, default=1_000_000, help="storage size (transitions)")
+    parser.add_argument(
+        "--filled", type=int, default=None, help="transitions stored (default: --size, full)"
+    )
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[64, 256])
     parser.add_argument("--storages", nargs="+", default=["tensor", "memmap"])
     parser.add_argument("--rounds", type=int, default=31, help="blocks per sampler")
@@ -166,9 +197,13 @@ def main() -> None:
         "--anatomy", action="store_true", help="add the two cost-splitting samplers (see above)"
     )
     args = parser.parse_args()
+    filled = args.size if args.filled is None else args.filled
+    if not 1 <= filled <= args.size:
+        parser.error(f"--filled must lie in [1, --size={args.size}], got {filled}")
     torch.set_num_threads(args.threads)
     print(
-        f"torch {torch.__version__}, {args.size:,} transitions, {args.rounds} rounds x "
+        f"torch {torch.__version__}, {filled:,} of {args.size:,} transitions stored, "
+        f"{args.rounds} rounds x "
         f"{args.calls} calls, {args.threads} thread(s), {args.clock} clock; median block mean, "
         f"ratio = median of per-round ratios to RandomSampler"
     )
@@ -184,7 +219,7 @@ def main() -> None:
                     storage = LazyTensorStorage(args.size)
                 else:
                     storage = LazyMemmapStorage(args.size, scratch_dir=f"{scratch}/{kind}{n}")
-                buffers, skipped = make_buffers(storage, args.size, n, args.anatomy)
+                buffers, skipped = make_buffers(storage, args.size, n, args.anatomy, filled)
                 notes.update(skipped)
                 for name, (seconds, ratio, q1, q3) in bench(
                     buffers, args.rounds, args.calls, CLOCKS[args.clock]

@@ -31,13 +31,14 @@ def _rows(table: str) -> list[list[str]]:
 
 
 def test_bench_samplers_prints_every_sampler_with_random_as_the_unit():
-    out = _bench(
-        "bench_samplers.py", "--size", "3000", "--rounds", "2", "--calls", "3", "--anatomy"
-    )
+    sizes = ["--size", "3000", "--filled", "2000", "--rounds", "2", "--calls", "3"]
+    out = _bench("bench_samplers.py", *sizes, "--anatomy")
     rows = _rows(out)
     names = {row[2] for row in rows}
     expected = {"RandomSampler", "TopK T=1", "TopK T=2", "TopK T=3", "Interval T=2"}
-    assert expected | {"Replayed indices", "7 no-op ops"} <= names
+    anatomy = {"Replayed indices", "7 no-op ops", "storage.get(idx)", "storage[idx] direct"}
+    assert expected | anatomy <= names
+    assert "2,000 of 3,000 transitions stored" in out
     assert {(row[0], row[1]) for row in rows} == {
         (storage, n) for storage in ("tensor", "memmap") for n in ("64", "256")
     }
