@@ -32,6 +32,7 @@ from _slurm import (
     REPORT,
     SlurmCluster,
     SlurmUnavailable,
+    _daemons_of,
     start_cluster,
     sweep_stale_clusters,
 )
@@ -299,6 +300,12 @@ def test_a_cluster_left_by_an_interrupted_session_is_stopped_by_the_next(tmp_pat
     (stale / OWNER).write_text(f"{dead.pid}\n")
     env = {**os.environ, "SLURM_CONF": str(stale / "etc" / "slurm.conf")}
     daemon = subprocess.Popen(["sleep", "300"], env=env)
+    # Popen returns once exec has begun, which can be before the kernel has set the new
+    # image's environment in /proc (then a sweep finds no daemon to SIGTERM, and SIGKILLs it
+    # later); a daemon left by a session has long had it.
+    deadline = time.monotonic() + 10
+    while daemon.pid not in _daemons_of(stale) and time.monotonic() < deadline:
+        time.sleep(0.01)
     live = tmp_path / f"{PREFIX}live"  # a running session's cluster: left alone
     live.mkdir()
     (live / OWNER).write_text(f"{os.getpid()}\n")
