@@ -62,16 +62,18 @@ SAMPLERS: dict[str, Callable[[int, int], object]] = {  # (stored size, batch siz
 
 
 class ReplayedIndices(RandomSampler):
-    """Uniform indices drawn before the timing, handed back in turn: a sampler that costs
-    nothing, so its row is the cost of ``rb.sample()`` around its sampler. (RandomSampler gives
-    the stateless rest of the Sampler interface.)"""
+    """Uniform indices drawn before the timing (on the first call, the warm-up, from the
+    storage's length), handed back in turn: a sampler that costs nothing, so its row is the cost
+    of ``rb.sample()`` around its sampler. (RandomSampler gives the stateless rest of the
+    Sampler interface.)"""
 
-    def __init__(self, size: int, batch_size: int, pool: int = 1024) -> None:
+    def __init__(self, pool: int = 1024) -> None:
         super().__init__()
-        self.pool = [torch.randint(0, size, (batch_size,)) for _ in range(pool)]
-        self.next = 0
+        self.pool, self.size, self.next = [], pool, 0
 
     def sample(self, storage, batch_size: int):
+        if not self.pool:
+            self.pool = [torch.randint(0, len(storage), (batch_size,)) for _ in range(self.size)]
         self.next = (self.next + 1) % len(self.pool)
         return self.pool[self.next], {}
 
@@ -93,18 +95,19 @@ class StorageRead:
     """Not a sampler: ``sample()`` reads pre-drawn indices from ``storage``, through TorchRL's
     ``storage.get`` or (``direct``) by indexing the storage's TensorDict itself."""
 
-    def __init__(self, storage, filled: int, batch_size: int, direct: bool) -> None:
-        self.indices = ReplayedIndices(filled, batch_size)
+    def __init__(self, storage, batch_size: int, direct: bool) -> None:
+        self.storage, self.batch_size, self.indices = storage, batch_size, ReplayedIndices()
         self.read = storage._storage.__getitem__ if direct else storage.get
+        self.sample()  # the warm-up: draws the indices
 
     def sample(self):
-        return self.read(self.indices.sample(None, 0)[0])
+        return self.read(self.indices.sample(self.storage, self.batch_size)[0])
 
 
 READS = {"storage.get(idx)": False, "storage[idx] direct": True}
 
 ANATOMY: dict[str, Callable[[int, int], object]] = {
-    "Replayed indices": lambda size, n: ReplayedIndices(size, n),
+    "Replayed indices": lambda size, n: ReplayedIndices(),
     "7 no-op ops": lambda size, n: NoOpCalls(),
 }
 
@@ -125,13 +128,13 @@ def halfcheetah_transitions(size: int) -> TensorDict:
 
 
 def make_buffers(
-    storage, size: int, batch_size: int, anatomy: bool = False, filled: int | None = None
+    storage, size: int, filled: int, batch_size: int, anatomy: bool = False
 ) -> tuple[dict, dict]:
     """One buffer per sampler on ``storage`` (``size`` slots), ``filled`` of them stored."""
-    buffers, skipped, filled = {}, {}, size if filled is None else filled
+    buffers, skipped = {}, {}
     for name, make in (SAMPLERS | ANATOMY if anatomy else SAMPLERS).items():
         try:
-            sampler = make(filled if name == "Replayed indices" else size, batch_size)
+            sampler = make(size, batch_size)
             rb = TensorDictReplayBuffer(storage=storage, sampler=sampler, batch_size=batch_size)
             if not buffers:
                 rb.extend(halfcheetah_transitions(filled))
@@ -143,7 +146,7 @@ def make_buffers(
             continue
         buffers[name] = rb
     if anatomy:
-        buffers |= {name: StorageRead(storage, filled, batch_size, direct)
+        buffers |= {name: StorageRead(storage, batch_size, direct)
                     for name, direct in READS.items()}  # fmt: skip
     return buffers, skipped
 
@@ -219,7 +222,7 @@ def main() -> None:
                     storage = LazyTensorStorage(args.size)
                 else:
                     storage = LazyMemmapStorage(args.size, scratch_dir=f"{scratch}/{kind}{n}")
-                buffers, skipped = make_buffers(storage, args.size, n, args.anatomy, filled)
+                buffers, skipped = make_buffers(storage, args.size, filled, n, args.anatomy)
                 notes.update(skipped)
                 for name, (seconds, ratio, q1, q3) in bench(
                     buffers, args.rounds, args.calls, CLOCKS[args.clock]
