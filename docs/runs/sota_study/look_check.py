@@ -10,6 +10,7 @@ allows no p-value of this study.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import sys
 from pathlib import Path
@@ -45,8 +46,7 @@ def main() -> int:
             f"{name}: U = {result.u:g} of {result.pairs} pairs, P(A > B) = {result.poi:.4f}, "
             f"two-sided p = {result.p_two_sided:.6f} ({result.method})"
         )
-    same = (ours.u, ours.pairs, ours.p_two_sided, ours.method) == (
-        theirs.u, theirs.pairs, theirs.p_two_sided, theirs.method)  # fmt: skip
+    same = dataclasses.astuple(ours) == dataclasses.astuple(theirs)  # the same fields at both
     print("the same test" if same else "THE TWO DIFFER")
     return 0 if same else 2
 
