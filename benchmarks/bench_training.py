@@ -63,6 +63,10 @@ OURS_VARIANTS = {
     "num_envs=2": ["threads=1", "collector.num_envs=2"],
     "num_envs=4": ["threads=1", "collector.num_envs=4"],
     "num_envs=8": ["threads=1", "collector.num_envs=8"],
+    # CleanRL's exploration: Gaussian noise of std 0.1 (its --exploration-noise), not our OU default
+    "gaussian": ["threads=1", "exploration=gaussian"],
+    "num_envs=4,gaussian": ["threads=1", "collector.num_envs=4", "exploration=gaussian"],
+    "num_envs=8,gaussian": ["threads=1", "collector.num_envs=8", "exploration=gaussian"],
     # the second core: TorchRL's prefetch samples the next batch in a worker thread
     "prefetch": ["threads=1", "replay_buffer.prefetch=1"],
     "num_envs=4,prefetch": ["threads=1", "collector.num_envs=4", "replay_buffer.prefetch=1"],
