@@ -28,6 +28,11 @@ Every job runs once per ``--rounds`` round, in a freshly shuffled order, so load
 all; the summary gives each job's median over rounds and, per variant of ours, the median (and
 range) of the per-round ratios to CleanRL and to the round's best sota setting.
 
+``--paired`` (with ``--cleanrl``, 1-thread variants, two cores) runs each variant of ours at
+the same time as a CleanRL run at 1 thread, each pinned to its own core, the cores swapped
+from pair to pair; the summary gives the median of the per-pair ratios. Both jobs of a pair
+share the host's drift, which on a shared VM is larger than the differences measured.
+
 ``--eval`` adds the evaluation benchmark: seconds per ``logger.eval_episodes=10`` evaluation of
 an untrained actor on HalfCheetah-v5 (:func:`torchrl_select.training.train.evaluate` on the run's
 eval env; 1000-step episodes), against a plain Gymnasium loop of 10,000 ``env.step`` calls with
@@ -51,6 +56,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from datetime import datetime
 from pathlib import Path
 
@@ -126,6 +132,10 @@ def run_ours_once(overrides: list[str], init_frames: int, learn_frames: int) -> 
     parts, device = setup(cfg)
     with tempfile.TemporaryDirectory() as tmp:
         progress = run(cfg, parts, device, tmp)
+    # The learning phase on the system-wide monotonic clock, for a job run beside it
+    # (--paired); its end includes the last evaluation and the final checkpoint (about 1 s).
+    learn_end = time.perf_counter()
+    learn_window = [learn_end - progress.timings.learn_time_s, learn_end]
     batches = [parts.replay_buffer.sample().to(device) for _ in range(320)]
     for batch in batches[:20]:
         parts.learner.update(batch)
@@ -147,15 +157,26 @@ def run_ours_once(overrides: list[str], init_frames: int, learn_frames: int) -> 
         "updates": progress.updates,
         "split_s": split,
         "threads": torch.get_num_threads(),
+        "learn_window": learn_window,
     }
 
 
-def run_ours(name: str, overrides: list[str], args: argparse.Namespace) -> dict:
-    """Runs :func:`run_ours_once` in a fresh subprocess (threads and compile state are global)."""
+def pinned_to(cpu: int | None):
+    """A ``preexec_fn`` that keeps the child on core ``cpu`` (``None``: no pinning)."""
+    return None if cpu is None else lambda: os.sched_setaffinity(0, {cpu})
+
+
+def run_ours(
+    name: str, overrides: list[str], args: argparse.Namespace, cpu: int | None = None
+) -> dict:
+    """Runs :func:`run_ours_once` in a fresh subprocess (threads and compile state are global),
+    on core ``cpu`` if given."""
     cmd = [sys.executable, __file__, "--one", json.dumps(overrides)]
     cmd += ["--init-frames", str(args.init_frames), "--learn-frames", str(args.learn_frames)]
     env = {**os.environ, "OMP_NUM_THREADS": overrides_threads(overrides)}
-    out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
+    out = subprocess.run(
+        cmd, capture_output=True, text=True, env=env, cwd=ROOT, preexec_fn=pinned_to(cpu)
+    )
     line = [ln for ln in out.stdout.splitlines() if ln.startswith("RESULT ")]
     if out.returncode or not line:
         raise RuntimeError(f"ours [{name}] failed:\n{out.stderr[-3000:]}")
@@ -254,10 +275,16 @@ def cleanrl_utils_dir(script: Path) -> Path:
 
 
 def run_cleanrl(
-    script: Path, venv: Path, init_frames: int, learn_frames: int, threads: str = "1"
+    script: Path,
+    venv: Path,
+    init_frames: int,
+    learn_frames: int,
+    threads: str = "1",
+    cpu: int | None = None,
 ) -> dict:
-    """Runs CleanRL's DDPG (``threads`` torch threads, CPU) and derives its learning-phase
-    updates/s from the arrival times of its ``SPS:`` lines, one per 100 steps (= 100 updates)."""
+    """Runs CleanRL's DDPG (``threads`` torch threads, CPU; on core ``cpu`` if given) and
+    derives its learning-phase updates/s from the arrival times of its ``SPS:`` lines, one per
+    100 steps (= 100 updates)."""
     python = cleanrl_python(venv)
     cmd = [
         str(python), str(script.resolve()),
@@ -278,7 +305,13 @@ def run_cleanrl(
     with tempfile.TemporaryDirectory() as tmp:  # its runs/ (TensorBoard) go there
         t0 = time.perf_counter()
         proc = subprocess.Popen(
-            cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=tmp
+            cmd,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=env,
+            cwd=tmp,
+            preexec_fn=pinned_to(cpu),
         )
         for line in proc.stdout:
             if CLEANRL_SPS.match(line):
@@ -293,7 +326,23 @@ def run_cleanrl(
         "updates_per_s_mean": 100 * len(intervals) / sum(intervals),
         "intervals": len(intervals),
         "wall_s": wall,
+        "stamps": stamps,  # time.perf_counter(): the system-wide monotonic clock on Linux
     }
+
+
+def rate_within(cleanrl: dict, window: list[float], minimum: int = 10) -> float:
+    """CleanRL's updates/s from its ``SPS:`` intervals that lie inside ``window``."""
+    low, high = window
+    inside = [
+        b - a for a, b in zip(cleanrl["stamps"], cleanrl["stamps"][1:], strict=False)
+        if low <= a and b <= high
+    ]  # fmt: skip
+    if len(inside) < minimum:
+        raise RuntimeError(
+            f"only {len(inside)} CleanRL intervals overlap the learning phase of ours beside it "
+            f"(at least {minimum} needed): raise --learn-frames"
+        )
+    return 100 / statistics.median(inside)
 
 
 def bench_eval(rounds: int, episodes: int = 10) -> dict:
@@ -366,6 +415,11 @@ def main() -> None:
         "--cleanrl-variants", nargs="*", default=["1 thread"], choices=list(CLEANRL_VARIANTS)
     )
     parser.add_argument("--rounds", type=int, default=1, help="interleaved rounds of every job")
+    parser.add_argument(
+        "--paired",
+        action="store_true",
+        help="run each variant of ours at the same time as CleanRL, one core each",
+    )
     parser.add_argument("--eval", action="store_true", help="also time a 10-episode evaluation")
     parser.add_argument("--eval-rounds", type=int, default=11)
     parser.add_argument("--one", default=None, help=argparse.SUPPRESS)
@@ -375,6 +429,12 @@ def main() -> None:
         print("RESULT " + json.dumps(result), flush=True)
         return
 
+    if args.paired:
+        rounds = run_paired(args)
+        summarise_paired(args.variants, rounds)
+        if args.eval:
+            print_eval(bench_eval(args.eval_rounds))
+        return
     jobs = [("ours", v) for v in args.variants]
     jobs += [("sota", v) for v in args.sota_variants] if args.sota is not None else []
     jobs += [("cleanrl", v) for v in args.cleanrl_variants] if args.cleanrl is not None else []
@@ -397,10 +457,71 @@ def main() -> None:
                     args.cleanrl, args.cleanrl_venv, args.init_frames, args.learn_frames,
                     CLEANRL_VARIANTS[variant],
                 )  # fmt: skip
-            print(f"    {json.dumps(results[(who, variant)])}", flush=True)
+            shown = {k: v for k, v in results[(who, variant)].items() if k != "stamps"}
+            print(f"    {json.dumps(shown)}", flush=True)
         rounds.append(results)
     eval_result = bench_eval(args.eval_rounds) if args.eval else None
     summarise(jobs, rounds, eval_result)
+
+
+def run_paired(args: argparse.Namespace) -> list[dict[str, tuple[dict, dict]]]:
+    """Each round runs every variant of ours (shuffled) at the same time as a CleanRL run at
+    1 thread, each pinned to its own core, the cores swapped from pair to pair. Both jobs of a
+    pair see the same drift of a shared host, so their ratio does not carry it; one job at a
+    time cannot tell a 5 % difference on a VM whose speed moves 20 % between minutes."""
+    if args.cleanrl is None or args.sota is not None:
+        raise SystemExit("--paired pairs ours with CleanRL: give --cleanrl, and no --sota")
+    if len(os.sched_getaffinity(0)) < 2:
+        raise SystemExit("--paired needs two cores, one per job of a pair")
+    if any(overrides_threads(OURS_VARIANTS[v]) != "1" for v in args.variants):
+        raise SystemExit("--paired runs each job on one core: use 1-thread variants only")
+    cores = sorted(os.sched_getaffinity(0))[:2]
+    cleanrl_python(args.cleanrl_venv)  # made before the first pair, not inside it
+    rounds, pair = [], 0
+    for number in range(args.rounds):
+        results = {}
+        for variant in random.sample(args.variants, len(args.variants)):
+            ours_cpu, their_cpu = cores[pair % 2], cores[1 - pair % 2]
+            pair += 1
+            t = time.strftime("%H:%M:%S")
+            print(
+                f"[{t}] round {number + 1}/{args.rounds}, ours [{variant}] on core {ours_cpu} "
+                f"beside cleanrl [1 thread] on core {their_cpu}",
+                flush=True,
+            )
+            with ThreadPoolExecutor(2) as pool:
+                # CleanRL starts learning sooner (its random phase is faster): its longer run
+                # covers the whole learning phase of ours, which is where the two are compared.
+                theirs = pool.submit(
+                    run_cleanrl, args.cleanrl, args.cleanrl_venv, args.init_frames,
+                    int(args.learn_frames * 1.4), "1", their_cpu,
+                )  # fmt: skip
+                ours = pool.submit(run_ours, variant, OURS_VARIANTS[variant], args, ours_cpu)
+                mine, peer = ours.result(), theirs.result()
+            peer["updates_per_s_beside"] = rate_within(peer, mine["learn_window"])
+            results[variant] = (mine, peer)
+            shown = {k: v for k, v in peer.items() if k != "stamps"}
+            print(f"    ours {json.dumps(mine)}", flush=True)
+            print(f"    cleanrl {json.dumps(shown)}", flush=True)
+        rounds.append(results)
+    return rounds
+
+
+def summarise_paired(variants: list[str], rounds: list[dict[str, tuple[dict, dict]]]) -> None:
+    """Prints, per variant of ours, the median rates and the median of the per-pair ratios
+    (CleanRL's rate over the learning phase of ours beside it)."""
+    print(
+        f"\nupdates/s over the learning phase (collection included), HalfCheetah, batch 256; "
+        f"each variant of ours run beside CleanRL at 1 thread, one core each; {len(rounds)} pair(s)"
+    )
+    for variant in variants:
+        ours = [r[variant][0]["updates_per_s"] for r in rounds]
+        theirs = [r[variant][1]["updates_per_s_beside"] for r in rounds]
+        print(
+            f"  ours {variant:22s} {statistics.median(ours):7.1f}   "
+            f"cleanrl beside it {statistics.median(theirs):7.1f}"
+        )
+        print("  " + _ratio_line(f"ours [{variant}] / cleanrl beside it", _div(ours, theirs)))
 
 
 def summarise(jobs: list[tuple[str, str]], rounds: list[dict], eval_result: dict | None) -> None:
@@ -438,13 +559,16 @@ def summarise(jobs: list[tuple[str, str]], rounds: list[dict], eval_result: dict
             ]
             print("  " + _ratio_line(f"ours [{variant}] / best sota", _div(ours, best)))
     if eval_result is not None:
-        e = eval_result
-        low, high = e["ratio_range"]
-        print(
-            f"\nevaluation, HalfCheetah-v5, 10 episodes: ours {e['ours_s']:.3f} s, plain gymnasium "
-            f"10,000 steps {e['plain_s']:.3f} s; ours / plain {e['ratio']:.2f}x "
-            f"(rounds: {low:.2f}-{high:.2f}; target <= 1.5x)"
-        )
+        print_eval(eval_result)
+
+
+def print_eval(e: dict) -> None:
+    low, high = e["ratio_range"]
+    print(
+        f"\nevaluation, HalfCheetah-v5, 10 episodes: ours {e['ours_s']:.3f} s, plain gymnasium "
+        f"10,000 steps {e['plain_s']:.3f} s; ours / plain {e['ratio']:.2f}x "
+        f"(rounds: {low:.2f}-{high:.2f}; target <= 1.5x)"
+    )
 
 
 def _div(a: list[float], b: list[float]) -> list[float]:

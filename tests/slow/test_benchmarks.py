@@ -84,6 +84,19 @@ def test_bench_training_prints_the_updates_per_second_of_each_variant():
     assert float(row[2]) > 0 and "bare" in row[3], row
 
 
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        ([], "give --cleanrl, and no --sota"),
+        (["--cleanrl", "x.py", "--variants", "threads=2"], "use 1-thread variants only"),
+    ],
+)
+def test_bench_training_paired_refuses_what_it_cannot_pair(args, message):
+    script = ROOT / "benchmarks" / "bench_training.py"
+    out = run_forked(script, ["--paired", *args], cwd=ROOT, env=dict(os.environ))
+    assert out.returncode != 0 and message in out.stderr, out.stderr[-2000:]
+
+
 @pytest.mark.slow
 def test_bench_num_envs_learning_prints_a_curve_per_k():
     tiny = ["collector.total_frames=400", "collector.init_random_frames=200",
