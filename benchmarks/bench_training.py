@@ -457,8 +457,7 @@ def main() -> None:
                     args.cleanrl, args.cleanrl_venv, args.init_frames, args.learn_frames,
                     CLEANRL_VARIANTS[variant],
                 )  # fmt: skip
-            shown = {k: v for k, v in results[(who, variant)].items() if k != "stamps"}
-            print(f"    {json.dumps(shown)}", flush=True)
+            print(f"    {_shown(results[(who, variant)])}", flush=True)
         rounds.append(results)
     eval_result = bench_eval(args.eval_rounds) if args.eval else None
     summarise(jobs, rounds, eval_result)
@@ -500,9 +499,8 @@ def run_paired(args: argparse.Namespace) -> list[dict[str, tuple[dict, dict]]]:
                 mine, peer = ours.result(), theirs.result()
             peer["updates_per_s_beside"] = rate_within(peer, mine["learn_window"])
             results[variant] = (mine, peer)
-            shown = {k: v for k, v in peer.items() if k != "stamps"}
-            print(f"    ours {json.dumps(mine)}", flush=True)
-            print(f"    cleanrl {json.dumps(shown)}", flush=True)
+            print(f"    ours {_shown(mine)}", flush=True)
+            print(f"    cleanrl {_shown(peer)}", flush=True)
         rounds.append(results)
     return rounds
 
@@ -569,6 +567,11 @@ def print_eval(e: dict) -> None:
         f"10,000 steps {e['plain_s']:.3f} s; ours / plain {e['ratio']:.2f}x "
         f"(rounds: {low:.2f}-{high:.2f}; target <= 1.5x)"
     )
+
+
+def _shown(result: dict) -> str:
+    """A job's figures as one JSON line, without CleanRL's per-line time stamps."""
+    return json.dumps({k: v for k, v in result.items() if k != "stamps"})
 
 
 def _div(a: list[float], b: list[float]) -> list[float]:
