@@ -1,6 +1,7 @@
-"""The collector's policy: the OU noise clamped into the action box gives the values of TorchRL's
-``safe=True`` projection, a ``safe`` set in the config is obeyed, and the collector's state
-(policy weights, no trajectory ids) loads as an older checkpoint saved it."""
+"""The collector's policy: the OU and Gaussian noise without TorchRL's ``safe=True`` hook give
+the values of its projection onto the action box, a ``safe`` set in the config is obeyed, and
+the collector's state (policy weights, no trajectory ids) loads as an older checkpoint saved
+it."""
 
 from __future__ import annotations
 
@@ -11,13 +12,17 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictSequential
 from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
-from torchrl.modules import OrnsteinUhlenbeckProcessModule
+from torchrl.modules import AdditiveGaussianModule, OrnsteinUhlenbeckProcessModule
 
 from torchrl_select.training.parts import exploration_parts, instantiate_groups
 from torchrl_select.training.train import close, setup
 
 # sigma 5 on Pendulum's [-2, 2] box: a good share of the noisy actions leave the box
 LOUD = ["exploration=ou", "exploration.sigma=5.0", "logger.backend=none"]
+LOUD_NOISE = {
+    "ou": (OrnsteinUhlenbeckProcessModule, ["exploration=ou", "exploration.sigma=5.0"], 3),
+    "gaussian": (AdditiveGaussianModule, ["exploration=gaussian", "exploration.std=5.0"], 2),
+}
 
 
 @pytest.fixture(scope="module")
@@ -43,20 +48,24 @@ def noisy_actions(policy, observations: torch.Tensor, seed: int) -> torch.Tensor
     return torch.stack(actions)
 
 
-def test_clamped_ou_policy_gives_the_actions_of_the_safe_hook(parts):
+@pytest.mark.parametrize("name", sorted(LOUD_NOISE))
+def test_unhooked_policy_gives_the_actions_of_the_safe_hook(parts, name):
+    module_class, overrides, policy_length = LOUD_NOISE[name]
     spec = parts.env.action_spec_unbatched
-    builder = instantiate_groups(compose([*TINY_PENDULUM, *LOUD]))["exploration"]
+    cfg = compose([*TINY_PENDULUM, *overrides, "logger.backend=none"])
+    builder = instantiate_groups(cfg)["exploration"]
     safe = TensorDictSequential(parts.actor, builder(spec=spec, safe=True))
-    noise, clamped = exploration_parts(builder, parts.actor, spec)
-    assert isinstance(noise, OrnsteinUhlenbeckProcessModule) and not noise.safe
+    noise, unhooked = exploration_parts(builder, parts.actor, spec)
+    assert isinstance(noise, module_class) and not noise.safe
+    assert len(unhooked.module) == policy_length  # the OU policy ends with its clamp
     observations = torch.randn(64, 3, generator=torch.Generator().manual_seed(0))
     expected = noisy_actions(safe, observations, seed=1)
-    got = noisy_actions(clamped, observations, seed=1)
+    got = noisy_actions(unhooked, observations, seed=1)
     at_bound = (expected.abs() == 2.0).float().mean().item()
-    print(f"share of actions projected onto the box: {at_bound:.3f}")
+    print(f"{name}: share of actions projected onto the box: {at_bound:.3f}")
     assert at_bound > 0.2  # the projection is exercised
     assert torch.equal(got, expected)
-    assert sorted(clamped.state_dict()) == sorted(safe.state_dict())
+    assert sorted(unhooked.state_dict()) == sorted(safe.state_dict())
 
 
 @pytest.mark.parametrize("safe", [True, False])

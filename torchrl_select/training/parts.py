@@ -55,6 +55,7 @@ from torchrl.envs.libs.gym import GymEnv, GymWrapper, set_gym_backend
 from torchrl.envs.utils import ExplorationType
 from torchrl.modules import (
     MLP,
+    AdditiveGaussianModule,
     OrnsteinUhlenbeckProcessModule,
     ProbabilisticActor,
     TanhModule,
@@ -329,20 +330,28 @@ def exploration_parts(
     """The exploration module (``noise.step(frames)`` anneals it) and the collector's policy:
     ``actor``, then the noise.
 
-    TorchRL's OU module keeps its action in the box with a forward hook (``safe=True``):
-    ``spec.is_in``, then ``spec.project`` (a clamp). Where the config leaves ``safe`` unset,
-    the policy ends with that clamp instead: the same values for 0.02 ms per frame, against
-    0.13 ms for the hook (HalfCheetah, 1 thread), and no state.
+    TorchRL's noise modules keep their action in the box with a forward hook (``safe=True``):
+    ``spec.is_in``, then ``spec.project`` (a clamp). Where the config leaves ``safe`` unset and
+    the box is bounded, the hook is left out for the same values at less cost:
+
+    - OU: the policy ends with that clamp instead, 0.02 ms per frame against 0.13 ms for the
+      hook (HalfCheetah, 1 thread), and no state;
+    - Gaussian: its noise step projects onto the box already, so the hook's second projection
+      never moves an action; leaving it out saves about 0.12 ms per frame (HalfCheetah's
+      actor, 1 thread, CPU clock, median of 5 rounds on a loaded machine).
     """
-    clamp_here = (
-        getattr(builder, "func", None) is OrnsteinUhlenbeckProcessModule
+    func = getattr(builder, "func", None)
+    unhooked = (
+        func in (OrnsteinUhlenbeckProcessModule, AdditiveGaussianModule)
         and "safe" not in builder.keywords
         and isinstance(action_spec, Bounded)
     )
-    if not clamp_here:
+    if not unhooked:
         noise = builder(spec=action_spec, device=device)
         return noise, TensorDictSequential(actor, noise)
     noise = builder(spec=action_spec, device=device, safe=False)
+    if func is AdditiveGaussianModule:
+        return noise, TensorDictSequential(actor, noise)
     low, high = (bound.to(device) for bound in (action_spec.space.low, action_spec.space.high))
     key = noise.in_keys[0]
     clamp = functools.partial(torch.clamp, min=low, max=high)
