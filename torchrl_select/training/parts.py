@@ -346,11 +346,8 @@ def exploration_parts(
         and "safe" not in builder.keywords
         and isinstance(action_spec, Bounded)
     )
-    if not unhooked:
-        noise = builder(spec=action_spec, device=device)
-        return noise, TensorDictSequential(actor, noise)
-    noise = builder(spec=action_spec, device=device, safe=False)
-    if func is AdditiveGaussianModule:
+    noise = builder(spec=action_spec, device=device, **({"safe": False} if unhooked else {}))
+    if not (unhooked and func is OrnsteinUhlenbeckProcessModule):
         return noise, TensorDictSequential(actor, noise)
     low, high = (bound.to(device) for bound in (action_spec.space.low, action_spec.space.high))
     key = noise.in_keys[0]
