@@ -504,6 +504,9 @@ def test_training_keeps_the_key_a_sampler_selects_on():
     assert stored_keys(parts(RandomSampler())) == [
         "observation", ("next", "observation"), ("next", "reward")
     ]  # fmt: skip
+    loss_reads_reward = parts(RandomSampler())
+    loss_reads_reward.learner.loss_module.in_keys.append(("next", "reward"))
+    assert stored_keys(loss_reads_reward).count(("next", "reward")) == 1
     assert batches_per_record(IntervalSampler(selected_batches=2, uniform_batches=3)) == 5
     assert batches_per_record(RandomSampler()) == batches_per_record(TopKRewardSampler()) == 1
 

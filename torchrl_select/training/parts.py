@@ -592,9 +592,9 @@ def record_key(sampler: Sampler) -> NestedKey:
 
 
 def stored_keys(parts: Parts) -> list[NestedKey]:
-    """Keys kept in the replay buffer: what the loss reads, and :func:`record_key`."""
+    """Keys kept in the replay buffer, each once: what the loss reads, and :func:`record_key`."""
     keys = [k if isinstance(k, str) else tuple(k) for k in parts.learner.loss_module.in_keys]
-    return [*keys, record_key(parts.replay_buffer.sampler)]
+    return list(dict.fromkeys([*keys, record_key(parts.replay_buffer.sampler)]))
 
 
 def transition_bytes(parts: Parts) -> int:
