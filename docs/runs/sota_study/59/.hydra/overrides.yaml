@@ -1,0 +1,7 @@
+- seed=204
+- algo=sac
+- env=walker2d
+- sampler=topk2
+- experiment=sota_study
+- logger.progress_bar=False
+- resume=auto
