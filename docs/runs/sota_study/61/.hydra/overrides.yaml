@@ -1,0 +1,7 @@
+- seed=205
+- algo=td3
+- env=halfcheetah
+- sampler=topk2
+- experiment=sota_study
+- logger.progress_bar=False
+- resume=auto
